@@ -1,0 +1,40 @@
+# Every target creates .venv from nothing when it is missing.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: venv demo test lint typecheck unit figures bench clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
+test: lint typecheck
+	$(BIN)/python -m pytest -q
+
+unit: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not e2e"
+
+demo: $(STAMP)
+	$(BIN)/python -m services.demo
+
+figures: $(STAMP)
+	$(BIN)/python -m services.figures docs/img
+
+bench: $(STAMP)
+	$(BIN)/pursuit bench sim
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

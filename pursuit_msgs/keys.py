@@ -1,0 +1,106 @@
+"""Every key expression of SPEC section 3, built here and nowhere else."""
+
+from __future__ import annotations
+
+import re
+
+from pursuit_msgs.errors import KeyError_
+
+PREFIX = "pursuit"
+DEFAULT_WORLD = "default"
+_CHUNK = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
+ROLES = ("world", "agent", "agents", "recorder", "replay", "router", "viewer")
+
+
+def check_chunk(value: str, what: str) -> str:
+    """Return `value` if it can stand as one key-expression chunk, else raise KeyError_."""
+    if not isinstance(value, str) or not _CHUNK.match(value):
+        raise KeyError_(
+            f"{what} {value!r} must be 1-64 characters of letters, digits, '_' or '-'"
+        )
+    return value
+
+
+def _base(world: str) -> str:
+    return f"{PREFIX}/{check_chunk(world, 'world name')}"
+
+
+def map_key(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/map"
+
+
+def state_key(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/state"
+
+
+def events_key(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/events"
+
+
+def obs_key(world: str, robot_id: str) -> str:
+    return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/obs"
+
+
+def cmd_key(world: str, robot_id: str) -> str:
+    return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/cmd"
+
+
+def status_key(world: str, robot_id: str) -> str:
+    return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/status"
+
+
+def scene_key(world: str = DEFAULT_WORLD) -> str:
+    """Foxglove `foxglove.SceneUpdate` channel (JSON)."""
+    return f"{_base(world)}/scene"
+
+
+def alive_key(world: str, role: str, ident: str) -> str:
+    return f"{_base(world)}/alive/{check_chunk(role, 'role')}/{check_chunk(ident, 'id')}"
+
+
+def all_cmd_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/robot/*/cmd"
+
+
+def all_status_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/robot/*/status"
+
+
+def all_obs_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/robot/*/obs"
+
+
+def all_alive_keys(world: str = DEFAULT_WORLD, role: str = "*") -> str:
+    return f"{_base(world)}/alive/{role}/*"
+
+
+def everything(world: str = "*") -> str:
+    return f"{PREFIX}/{world}/**"
+
+
+def robot_id_of(key: str) -> str | None:
+    """The robot id inside `pursuit/{w}/robot/{id}/...`, or None for any other key."""
+    parts = str(key).split("/")
+    if len(parts) >= 5 and parts[0] == PREFIX and parts[2] == "robot":
+        return parts[3]
+    return None
+
+
+def alive_parts(key: str) -> tuple[str, str] | None:
+    """(role, id) of a liveliness key `pursuit/{w}/alive/{role}/{id}`, else None."""
+    parts = str(key).split("/")
+    if len(parts) == 5 and parts[0] == PREFIX and parts[2] == "alive":
+        return parts[3], parts[4]
+    return None
+
+
+def topic_kind(key: str) -> str | None:
+    """The message kind a key carries: 'map', 'state', 'events', 'scene', 'obs', 'cmd',
+    'status', or None for a key outside SPEC section 3."""
+    parts = str(key).split("/")
+    if len(parts) == 3 and parts[0] == PREFIX and parts[2] in ("map", "state", "events", "scene"):
+        return parts[2]
+    if len(parts) == 5 and parts[0] == PREFIX and parts[2] == "robot":
+        if parts[4] in ("obs", "cmd", "status"):
+            return parts[4]
+    return None

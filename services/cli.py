@@ -1,0 +1,69 @@
+"""`pursuit`: one entry point; each subcommand lives in its own module.
+
+A subcommand module exposes `configure(parser)` (adds its arguments) and `run(args) -> int`
+(the exit status). Modules are imported only when their subcommand runs, so `pursuit sim`
+never loads zenoh and `pursuit --help` is quick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from pursuit_msgs.errors import PursuitError
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "sim": ("services.headless", "run a scenario headless in one process"),
+    "world": ("services.world_server", "world server: physics, observations, events"),
+    "agent": ("services.agent", "one pursuer agent process"),
+    "agents": ("services.agent_host", "agent host: many pursuers in one process"),
+    "router": ("services.router", "standalone zenoh router"),
+    "up": ("services.launcher", "start world, agents and recorder as processes"),
+    "record": ("services.recorder", "record pursuit/** to MCAP"),
+    "replay": ("services.replay", "re-publish an MCAP log on zenoh"),
+    "log": ("services.log_tools", "inspect, recover and verify MCAP logs"),
+    "plot": ("services.plot", "draw trajectories, ranges and polar diagrams from a log"),
+    "bench": ("services.bench", "benchmarks that print their figures"),
+}
+
+EXIT_USAGE = 2
+
+
+def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, object | None]:
+    parser = argparse.ArgumentParser(
+        prog="pursuit",
+        description="Networked multi-robot pursuit of a moving goal over Eclipse Zenoh.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    wanted = next((a for a in argv if not a.startswith("-")), None)
+    module = None
+    for name, (module_name, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == wanted:
+            module = importlib.import_module(module_name)
+            module.configure(p)
+    return parser, module
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser, module = build_parser(argv)
+    args = parser.parse_args(argv)
+    if module is None:
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return int(module.run(args))
+    except PursuitError as exc:
+        print(f"pursuit {args.command}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"pursuit {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""One place that builds every process's zenoh config (SPEC section 3).
+
+Order, as in zenoh-python's examples: the config file first (`--zenoh-config`, JSON5), then the
+command-line flags (`--mode`, `--connect`, `--listen`), then the rules that always hold here:
+multicast scouting off, and a short lease so that a peer whose link goes silent is seen as lost
+within about a second rather than zenoh's default ten.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import zenoh
+
+from pursuit_msgs.errors import ConfigError
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+"""The world's embedded router listens here; every other process connects here."""
+
+LEASE_MS = 1000
+"""Transport lease: a link silent for this long is closed (zenoh's default is 10 s)."""
+
+KEEP_ALIVE = 4
+"""Keep-alive messages per lease period (zenoh's default)."""
+
+
+@dataclass(frozen=True)
+class ZenohOptions:
+    """What a process asked for on its command line; `build_config` turns it into a Config."""
+
+    mode: str = "client"
+    connect: Sequence[str] = ()
+    listen: Sequence[str] = ()
+    config_file: Path | None = None
+    extra: dict[str, object] = field(default_factory=dict)
+    """More `key -> JSON value` insertions, applied after the flags (used by --secure)."""
+
+
+def add_zenoh_arguments(parser: argparse.ArgumentParser, *, listens: bool = False) -> None:
+    """The flags every process shares. A world (`listens=True`) listens by default; the others
+    connect by default."""
+    group = parser.add_argument_group("zenoh")
+    group.add_argument(
+        "--connect",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help=f"endpoint to connect to (repeatable; default {DEFAULT_ENDPOINT} for clients)",
+    )
+    group.add_argument(
+        "--listen",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help=(
+            f"endpoint to listen on (repeatable; default {DEFAULT_ENDPOINT})"
+            if listens
+            else "endpoint to listen on (repeatable; default: none)"
+        ),
+    )
+    group.add_argument(
+        "--zenoh-config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="zenoh JSON5 config file, applied before the flags",
+    )
+
+
+def options_from_args(args: argparse.Namespace, *, mode: str) -> ZenohOptions:
+    connect = tuple(args.connect or ())
+    listen = tuple(args.listen or ())
+    if args.zenoh_config is None:
+        if mode == "router" and not listen and not connect:
+            listen = (DEFAULT_ENDPOINT,)
+        elif mode != "router" and not connect and not listen:
+            connect = (DEFAULT_ENDPOINT,)
+    return ZenohOptions(mode=mode, connect=connect, listen=listen, config_file=args.zenoh_config)
+
+
+def build_config(options: ZenohOptions) -> zenoh.Config:
+    """A zenoh Config from a file and flags, with multicast scouting always off."""
+    if options.config_file is not None:
+        path = Path(options.config_file)
+        if not path.is_file():
+            raise ConfigError(f"{path}: zenoh config file not found")
+        try:
+            config = zenoh.Config.from_file(str(path))
+        except Exception as exc:  # zenoh raises ZError and others for a bad file
+            raise ConfigError(f"{path}: not a valid zenoh config: {exc}") from None
+    else:
+        config = zenoh.Config()
+    _insert(config, "mode", options.mode)
+    if options.connect:
+        _insert(config, "connect/endpoints", list(options.connect))
+    if options.listen:
+        _insert(config, "listen/endpoints", list(options.listen))
+    _insert(config, "scouting/multicast/enabled", False)
+    _insert(config, "scouting/gossip/enabled", True)
+    _insert(config, "transport/link/tx/lease", LEASE_MS)
+    _insert(config, "transport/link/tx/keep_alive", KEEP_ALIVE)
+    # A client keeps retrying its router forever instead of failing at open: the world may
+    # start after the agents, or be restarted under them.
+    if options.mode == "client":
+        _insert(config, "connect/timeout_ms", -1)
+        _insert(config, "connect/exit_on_failure", False)
+    for key, value in options.extra.items():
+        _insert(config, key, value)
+    return config
+
+
+def config_from_args(args: argparse.Namespace, *, mode: str) -> zenoh.Config:
+    return build_config(options_from_args(args, mode=mode))
+
+
+def _insert(config: zenoh.Config, key: str, value: object) -> None:
+    try:
+        config.insert_json5(key, json.dumps(value))
+    except Exception as exc:
+        raise ConfigError(f"zenoh config {key} = {value!r}: {exc}") from None
