@@ -15,9 +15,7 @@ ROLES = ("world", "agent", "agents", "recorder", "replay", "router", "viewer")
 def check_chunk(value: str, what: str) -> str:
     """Return `value` if it can stand as one key-expression chunk, else raise KeyError_."""
     if not isinstance(value, str) or not _CHUNK.match(value):
-        raise KeyError_(
-            f"{what} {value!r} must be 1-64 characters of letters, digits, '_' or '-'"
-        )
+        raise KeyError_(f"{what} {value!r} must be 1-64 characters of letters, digits, '_' or '-'")
     return value
 
 
@@ -100,7 +98,7 @@ def topic_kind(key: str) -> str | None:
     parts = str(key).split("/")
     if len(parts) == 3 and parts[0] == PREFIX and parts[2] in ("map", "state", "events", "scene"):
         return parts[2]
-    if len(parts) == 5 and parts[0] == PREFIX and parts[2] == "robot":
-        if parts[4] in ("obs", "cmd", "status"):
-            return parts[4]
+    robot_key = len(parts) == 5 and parts[0] == PREFIX and parts[2] == "robot"
+    if robot_key and parts[4] in ("obs", "cmd", "status"):
+        return parts[4]
     return None

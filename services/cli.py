@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from pursuit_msgs.errors import PursuitError
 
@@ -32,7 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 EXIT_USAGE = 2
 
 
-def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, object | None]:
+def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, ModuleType | None]:
     parser = argparse.ArgumentParser(
         prog="pursuit",
         description="Networked multi-robot pursuit of a moving goal over Eclipse Zenoh.",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 
@@ -18,8 +19,8 @@ from pursuit_msgs.models import (
     Event,
     Map,
     Observation,
-    Pose2D,
     PolygonObstacle,
+    Pose2D,
     Twist2D,
     VelocityCommand,
     WorldState,
@@ -109,10 +110,8 @@ def test_oversized_payload_is_rejected_before_parsing() -> None:
 
 @given(st.binary(max_size=200))
 def test_random_bytes_never_escape_as_other_errors(data: bytes) -> None:
-    try:
+    with contextlib.suppress(DecodeError):
         codec.decode(VelocityCommand, data)
-    except DecodeError:
-        pass
 
 
 def test_messages_are_frozen() -> None:
