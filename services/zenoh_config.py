@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import socket
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import json5
 import zenoh
 
-from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.errors import ConfigError, PursuitError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """The world's embedded router listens here; every other process connects here."""
@@ -26,6 +28,27 @@ LEASE_MS = 1000
 
 KEEP_ALIVE = 4
 """Keep-alive messages per lease period (zenoh's default)."""
+
+MODES = ("router", "peer", "client")
+
+
+class SessionError(PursuitError):
+    """zenoh could not open a session (a port in use, an unreachable endpoint, ...)."""
+
+
+def loopback_endpoint(port: int) -> str:
+    """`tcp/127.0.0.1:{port}`: the endpoint of a world or router on this machine."""
+    if not 0 < port < 65536:
+        raise ConfigError(f"port {port} is not between 1 and 65535")
+    return f"tcp/127.0.0.1:{port}"
+
+
+def free_tcp_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now (the kernel's choice)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
 
 
 @dataclass(frozen=True)
@@ -44,6 +67,12 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, *, listens: bool = Fals
     """The flags every process shares. A world (`listens=True`) listens by default; the others
     connect by default."""
     group = parser.add_argument_group("zenoh")
+    group.add_argument(
+        "--zenoh-mode",
+        choices=MODES,
+        default=None,
+        help="zenoh session mode (default: router for a world or router, client otherwise)",
+    )
     group.add_argument(
         "--connect",
         action="append",
@@ -72,8 +101,14 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, *, listens: bool = Fals
 
 
 def options_from_args(args: argparse.Namespace, *, mode: str) -> ZenohOptions:
+    """`mode` is the process's default; `--zenoh-mode`, else a mode set in the config file,
+    overrides it."""
     connect = tuple(args.connect or ())
     listen = tuple(args.listen or ())
+    chosen = getattr(args, "zenoh_mode", None)
+    if chosen is None and args.zenoh_config is not None:
+        chosen = _mode_in_file(Path(args.zenoh_config))
+    mode = chosen or mode
     if args.zenoh_config is None:
         if mode == "router" and not listen and not connect:
             listen = (DEFAULT_ENDPOINT,)
@@ -115,6 +150,24 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
 
 def config_from_args(args: argparse.Namespace, *, mode: str) -> zenoh.Config:
     return build_config(options_from_args(args, mode=mode))
+
+
+def open_session(config: zenoh.Config) -> zenoh.Session:
+    """`zenoh.open`, with its failure as a one-line SessionError. Use it in a `with` block."""
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError as exc:
+        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source locations
+        raise SessionError(f"cannot open zenoh session: {reason}") from None
+
+
+def _mode_in_file(path: Path) -> str | None:
+    try:
+        data = json5.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # build_config reports the bad file
+    mode = data.get("mode") if isinstance(data, dict) else None
+    return mode if mode in MODES else None
 
 
 def _insert(config: zenoh.Config, key: str, value: object) -> None:

@@ -1,0 +1,56 @@
+"""SIGINT and SIGTERM as a stop flag, so that every process leaves its loop and closes its zenoh
+session (SPEC section 3: a session left open can hang the interpreter at exit)."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopFlag:
+    """Set by a signal (or by the program); loops poll `is_set()` or `wait(timeout)`."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.signal: int | None = None
+        """the signal that set the flag, if one did"""
+
+    def set(self) -> None:
+        self._event.set()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+    def wait(self, timeout: float) -> bool:
+        """Sleep up to `timeout` s; True at once if the flag is (or becomes) set."""
+        return self._event.wait(timeout)
+
+    def __bool__(self) -> bool:
+        return self._event.is_set()
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[StopFlag]:
+    """Within the block, SIGINT and SIGTERM set the returned flag instead of raising."""
+    flag = StopFlag()
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        flag.signal = signum
+        flag.set()
+
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield flag
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def exit_status(flag: StopFlag, normal: int = 0) -> int:
+    """130 after SIGINT, 143 after SIGTERM (the shell's 128 + n), else `normal`."""
+    return normal if flag.signal is None else 128 + flag.signal
