@@ -1,0 +1,380 @@
+"""Foxglove `foxglove.SceneUpdate` messages (JSON) of a world: the scene channel
+`pursuit/{w}/scene` that Foxglove's 3D panel draws from a log.
+
+One update per WorldState: the goal as a red sphere with its capture circle, each robot as a
+sphere with an arrow along its heading and its id as a label (green once it has captured), and,
+when asked, the map: circular obstacles as cylinders, polygons as closed line strips, the bounds
+as a rectangle. Entities keep their `id` from update to update, so each one replaces the last;
+the lifetime is zero (they stay until replaced). The world is the plane z = 0 of frame `world`.
+
+The JSON Schema is the shape Foxglove publishes for SceneUpdate (deletions and entities with
+timestamp, frame_id, id, lifetime, frame_locked, metadata and the primitive arrays), built here
+field by field. `scene_update_schema(strict=True)` also requires every field and forbids others:
+the tests check our messages against it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from pursuit_msgs.models import BodyState, Map, WorldState
+
+SCHEMA_NAME = "foxglove.SceneUpdate"
+FRAME_ID = "world"
+
+Json = dict[str, Any]
+
+GOAL_COLOR = (0.85, 0.15, 0.15, 1.0)
+ROBOT_COLOR = (0.15, 0.35, 0.85, 1.0)
+CAPTOR_COLOR = (0.1, 0.65, 0.2, 1.0)
+OBSTACLE_COLOR = (0.45, 0.45, 0.45, 0.8)
+BOUNDS_COLOR = (0.2, 0.2, 0.2, 1.0)
+
+MIN_BODY_RADIUS = 0.3
+"""m: drawn size of a body whose radius is zero (the goal is a point)."""
+OBSTACLE_HEIGHT = 1.0
+"""m: cylinders stand on z = 0 with this height."""
+CIRCLE_SEGMENTS = 48
+
+
+# ----------------------------------------------------------------------------- the schema
+
+
+def _obj(properties: dict[str, Json], strict: bool, title: str | None = None) -> Json:
+    schema: Json = {"type": "object", "properties": properties}
+    if title:
+        schema["title"] = title
+    if strict:
+        schema["required"] = sorted(properties)
+        schema["additionalProperties"] = False
+    return schema
+
+
+def _number() -> Json:
+    return {"type": "number"}
+
+
+def _time(strict: bool, *, duration: bool = False) -> Json:
+    sec: Json = {"type": "integer"} if duration else {"type": "integer", "minimum": 0}
+    nsec: Json = {"type": "integer", "minimum": 0, "maximum": 999_999_999}
+    return _obj({"sec": sec, "nsec": nsec}, strict, "duration" if duration else "time")
+
+
+def _xyz(strict: bool, title: str) -> Json:
+    return _obj({k: _number() for k in ("x", "y", "z")}, strict, title)
+
+
+def _pose(strict: bool) -> Json:
+    quaternion = _obj({k: _number() for k in ("x", "y", "z", "w")}, strict, "foxglove.Quaternion")
+    return _obj(
+        {"position": _xyz(strict, "foxglove.Vector3"), "orientation": quaternion},
+        strict,
+        "foxglove.Pose",
+    )
+
+
+def _color(strict: bool) -> Json:
+    return _obj({k: _number() for k in ("r", "g", "b", "a")}, strict, "foxglove.Color")
+
+
+def _array(items: Json) -> Json:
+    return {"type": "array", "items": items}
+
+
+def _enum(title: str, names: tuple[str, ...]) -> Json:
+    return {"title": title, "oneOf": [{"title": n, "const": i} for i, n in enumerate(names)]}
+
+
+def _primitives(strict: bool) -> dict[str, Json]:
+    """The primitive arrays of an entity. In strict mode only the fields we write are
+    required; Foxglove's optional ones (`colors`, `indices`) stay optional."""
+    pose, color = _pose(strict), _color(strict)
+    vector = _xyz(strict, "foxglove.Vector3")
+    point = _xyz(strict, "foxglove.Point3")
+
+    def prim(title: str, fields: dict[str, Json], optional: dict[str, Json] | None = None) -> Json:
+        schema = _obj(fields, strict, title)
+        schema["properties"].update(optional or {})
+        return _array(schema)
+
+    per_point = {"colors": _array(color), "indices": _array({"type": "integer", "minimum": 0})}
+    return {
+        "arrows": prim(
+            "foxglove.ArrowPrimitive",
+            {
+                "pose": pose,
+                "shaft_length": _number(),
+                "shaft_diameter": _number(),
+                "head_length": _number(),
+                "head_diameter": _number(),
+                "color": color,
+            },
+        ),
+        "cubes": prim("foxglove.CubePrimitive", {"pose": pose, "size": vector, "color": color}),
+        "spheres": prim("foxglove.SpherePrimitive", {"pose": pose, "size": vector, "color": color}),
+        "cylinders": prim(
+            "foxglove.CylinderPrimitive",
+            {
+                "pose": pose,
+                "size": vector,
+                "bottom_scale": _number(),
+                "top_scale": _number(),
+                "color": color,
+            },
+        ),
+        "lines": prim(
+            "foxglove.LinePrimitive",
+            {
+                "type": _enum("foxglove.LineType", ("LINE_STRIP", "LINE_LOOP", "LINE_LIST")),
+                "pose": pose,
+                "thickness": _number(),
+                "scale_invariant": {"type": "boolean"},
+                "points": _array(point),
+                "color": color,
+            },
+            per_point,
+        ),
+        "triangles": prim(
+            "foxglove.TriangleListPrimitive",
+            {"pose": pose, "points": _array(point), "color": color},
+            per_point,
+        ),
+        "texts": prim(
+            "foxglove.TextPrimitive",
+            {
+                "pose": pose,
+                "billboard": {"type": "boolean"},
+                "font_size": _number(),
+                "scale_invariant": {"type": "boolean"},
+                "color": color,
+                "text": {"type": "string"},
+            },
+        ),
+        "models": prim(
+            "foxglove.ModelPrimitive",
+            {
+                "pose": pose,
+                "scale": vector,
+                "color": color,
+                "override_color": {"type": "boolean"},
+                "url": {"type": "string"},
+                "media_type": {"type": "string"},
+                "data": {"type": "string", "contentEncoding": "base64"},
+            },
+        ),
+    }
+
+
+def scene_update_schema(*, strict: bool = False) -> Json:
+    """JSON Schema of foxglove.SceneUpdate (see the module docstring for `strict`)."""
+    key_value = _obj({"key": {"type": "string"}, "value": {"type": "string"}}, strict)
+    key_value["title"] = "foxglove.KeyValuePair"
+    entity = _obj(
+        {
+            "timestamp": _time(strict),
+            "frame_id": {"type": "string"},
+            "id": {"type": "string"},
+            "lifetime": _time(strict, duration=True),
+            "frame_locked": {"type": "boolean"},
+            "metadata": _array(key_value),
+            **_primitives(strict),
+        },
+        strict,
+        "foxglove.SceneEntity",
+    )
+    deletion = _obj(
+        {
+            "timestamp": _time(strict),
+            "type": _enum("foxglove.SceneEntityDeletionType", ("MATCHING_ID", "ALL")),
+            "id": {"type": "string"},
+        },
+        strict,
+        "foxglove.SceneEntityDeletion",
+    )
+    schema = _obj({"deletions": _array(deletion), "entities": _array(entity)}, strict)
+    schema["title"] = SCHEMA_NAME
+    schema["description"] = "An update to the entities displayed in a 3D scene"
+    return schema
+
+
+def schema_bytes() -> bytes:
+    """The (published, non-strict) schema as the bytes of an MCAP schema record."""
+    return json.dumps(scene_update_schema(), sort_keys=True).encode()
+
+
+# ---------------------------------------------------------------------------- the messages
+
+
+def _stamp(stamp_s: float) -> Json:
+    ns = max(0, round(stamp_s * 1e9))
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _rgba(color: tuple[float, float, float, float]) -> Json:
+    return dict(zip("rgba", color, strict=True))
+
+
+def _pose_of(x: float, y: float, z: float = 0.0, theta: float = 0.0) -> Json:
+    # A rotation by theta about +z.
+    return {
+        "position": {"x": x, "y": y, "z": z},
+        "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)},
+    }
+
+
+def _point(x: float, y: float, z: float = 0.0) -> Json:
+    return {"x": x, "y": y, "z": z}
+
+
+def _line(points: list[Json], color: tuple[float, float, float, float], width: float) -> Json:
+    return {
+        "type": 0,  # LINE_STRIP; closed shapes repeat their first point
+        "pose": _pose_of(0.0, 0.0),
+        "thickness": width,
+        "scale_invariant": False,
+        "points": points,
+        "color": _rgba(color),
+    }
+
+
+def _circle_points(x: float, y: float, radius: float) -> list[Json]:
+    step = 2 * math.pi / CIRCLE_SEGMENTS
+    return [
+        _point(x + radius * math.cos(i * step), y + radius * math.sin(i * step))
+        for i in range(CIRCLE_SEGMENTS + 1)
+    ]
+
+
+def _entity(ident: str, stamp: Json, frame_id: str, **primitives: list[Json]) -> Json:
+    entity: Json = {
+        "timestamp": stamp,
+        "frame_id": frame_id,
+        "id": ident,
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False,
+        "metadata": [],
+    }
+    for name in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts"):
+        entity[name] = primitives.get(name, [])
+    entity["models"] = []
+    return entity
+
+
+def _body_sphere(body: BodyState, color: tuple[float, float, float, float]) -> Json:
+    diameter = 2 * max(body.radius, MIN_BODY_RADIUS)
+    return {
+        "pose": _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta),
+        "size": {"x": diameter, "y": diameter, "z": diameter},
+        "color": _rgba(color),
+    }
+
+
+def _robot_entity(body: BodyState, captor: bool, stamp: Json, frame_id: str) -> Json:
+    color = CAPTOR_COLOR if captor else ROBOT_COLOR
+    radius = max(body.radius, MIN_BODY_RADIUS)
+    arrow = {
+        "pose": _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta),
+        "shaft_length": 3 * radius,
+        "shaft_diameter": 0.4 * radius,
+        "head_length": 1.2 * radius,
+        "head_diameter": 1.0 * radius,
+        "color": _rgba(color),
+    }
+    label = {
+        "pose": _pose_of(body.pose.x, body.pose.y + 2.5 * radius, 0.0),
+        "billboard": True,
+        "font_size": 14.0,
+        "scale_invariant": True,
+        "color": _rgba(color),
+        "text": body.id,
+    }
+    entity = _entity(
+        f"robot/{body.id}",
+        stamp,
+        frame_id,
+        spheres=[_body_sphere(body, color)],
+        arrows=[arrow],
+        texts=[label],
+    )
+    entity["metadata"] = [
+        {"key": "v", "value": f"{body.twist.v:.3f}"},
+        {"key": "w", "value": f"{body.twist.w:.3f}"},
+    ]
+    return entity
+
+
+def map_entities(world_map: Map, stamp_s: float = 0.0, frame_id: str = FRAME_ID) -> list[Json]:
+    """The static part of the scene: obstacles and bounds."""
+    stamp = _stamp(stamp_s)
+    entities: list[Json] = []
+    for obstacle in world_map.obstacles:
+        if obstacle.kind == "circle":
+            cylinder = {
+                "pose": _pose_of(obstacle.x, obstacle.y, OBSTACLE_HEIGHT / 2),
+                "size": {"x": 2 * obstacle.radius, "y": 2 * obstacle.radius, "z": OBSTACLE_HEIGHT},
+                "bottom_scale": 1.0,
+                "top_scale": 1.0,
+                "color": _rgba(OBSTACLE_COLOR),
+            }
+            entities.append(
+                _entity(f"obstacle/{obstacle.id}", stamp, frame_id, cylinders=[cylinder])
+            )
+        else:
+            points = [_point(x, y) for x, y in obstacle.points]
+            points.append(points[0])
+            entities.append(
+                _entity(
+                    f"obstacle/{obstacle.id}",
+                    stamp,
+                    frame_id,
+                    lines=[_line(points, OBSTACLE_COLOR, 0.1)],
+                )
+            )
+    if world_map.bounds is not None:
+        (x0, y0), (x1, y1) = world_map.bounds
+        corners = [_point(x0, y0), _point(x1, y0), _point(x1, y1), _point(x0, y1), _point(x0, y0)]
+        entities.append(
+            _entity("bounds", stamp, frame_id, lines=[_line(corners, BOUNDS_COLOR, 0.05)])
+        )
+    return entities
+
+
+def scene_update(
+    state: WorldState,
+    world_map: Map | None = None,
+    *,
+    include_map: bool = True,
+    frame_id: str = FRAME_ID,
+) -> Json:
+    """The SceneUpdate of one WorldState (plus the map's entities when `include_map`)."""
+    stamp = _stamp(state.stamp)
+    capture_radius = world_map.capture_radius if world_map is not None else 0.0
+    goal_lines = []
+    if capture_radius > 0:
+        ring = _circle_points(state.goal.pose.x, state.goal.pose.y, capture_radius)
+        goal_lines.append(_line(ring, GOAL_COLOR, 0.03))
+    entities = [
+        _entity(
+            "goal",
+            stamp,
+            frame_id,
+            spheres=[_body_sphere(state.goal, GOAL_COLOR)],
+            lines=goal_lines,
+        )
+    ]
+    captors = set(state.captured_by)
+    entities.extend(
+        _robot_entity(robot, robot.id in captors, stamp, frame_id) for robot in state.robots
+    )
+    if include_map and world_map is not None:
+        entities.extend(map_entities(world_map, state.stamp, frame_id))
+    for entity in entities:
+        entity["metadata"].append({"key": "tick", "value": str(state.tick)})
+    return {"deletions": [], "entities": entities}
+
+
+def encode(update: Json) -> bytes:
+    """Compact UTF-8 JSON of an update."""
+    return json.dumps(update, separators=(",", ":")).encode()
