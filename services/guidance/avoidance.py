@@ -1,0 +1,164 @@
+"""Obstacle avoidance mode of SPEC 1.3: blocking test, detour side (eq. 45), point A.
+
+`assess()` is the single source of truth for the mode decision near obstacles; the scalar
+`Pursuer` and the numpy `BatchPursuer` both call it for every robot that may be blocked, so
+they decide identically.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+from services.guidance.geometry import fixed_point_los_rate, wrap_angle
+from services.guidance.polar_diagram import ESCAPE_EDGE, Arc, Beam, PolarDiagram
+from services.guidance.types import LEFT, RIGHT
+
+Circle = tuple[float, float, float]  # enlarged obstacle (x, y, d): m
+
+
+class AvoidancePlan(NamedTuple):
+    """What to steer in avoidance mode.
+
+    heading: desired heading θ* (rad): the direction to point A, or straight away from the
+        centre of an obstacle the robot is inside. heading_rate: its feed-forward rate (rad/s).
+    side: committed detour side or None. waypoint: point A (x, y), or the exit point on the
+        enlarged surface when escaping, or None.
+    """
+
+    heading: float
+    heading_rate: float
+    side: str | None
+    waypoint: tuple[float, float] | None
+
+
+class Assessment(NamedTuple):
+    """The polar diagram at this pose and the avoidance plan; `plan` None means pursuit."""
+
+    diagram: PolarDiagram
+    plan: AvoidancePlan | None
+
+
+def detour_side(los: float, sector: Arc) -> str:
+    """Eq. 45: ε1 = |wrap(λ − ρ1)|, ε2 = |wrap(λ − ρ2)|; left (θ > ρ2) if ε2 < ε1, else right."""
+    eps1 = abs(wrap_angle(los - sector.start))
+    eps2 = abs(wrap_angle(los - sector.end))
+    return LEFT if eps2 < eps1 else RIGHT
+
+
+def edge_rate(b: Beam, sign: int, speed: float, heading: float) -> float:
+    """Rate of the tangent direction λ_i ± β_i while the robot moves (fixed obstacle).
+
+    λ̇_i from eq. 11 with v_G = 0; β̇_i = d/dt asin(d_i/r_i) = −d_i ṙ_i / (r_i t_i) with
+    ṙ_i = −v cos(θ − λ_i) and t_i the tangent distance (floored: it vanishes at the surface).
+    """
+    lam_rate = fixed_point_los_rate(b.distance, b.direction, speed, heading)
+    t = max(b.tangent_distance, 0.05 * b.radius, 1e-6)
+    beta_rate = b.radius * speed * math.cos(heading - b.direction) / (b.distance * t)
+    return lam_rate + sign * beta_rate
+
+
+def blocking_beam(diagram: PolarDiagram, theta_star: float) -> int | None:
+    """Index of the nearest beam that contains θ* (θ* is blocked), or None (θ* is free)."""
+    best: int | None = None
+    for i, b in enumerate(diagram.beams):
+        if b.contains(theta_star) and (
+            best is None or b.free_distance < diagram.beams[best].free_distance
+        ):
+            best = i
+    return best
+
+
+def diagram_at(
+    x: float, y: float, los: float, look_ahead: float, circles: Sequence[Circle]
+) -> tuple[PolarDiagram, Circle | None, float]:
+    """The diagram of the circles nearer than the look-ahead (l_i < L), and the circle the
+    robot is deepest inside (r_i ≤ d_i) with its range, if any."""
+    beams: list[Beam] = []
+    inside: Circle | None = None
+    inside_range = 0.0
+    depth = -1.0
+    for cx, cy, d in circles:
+        dx = cx - x
+        dy = cy - y
+        r = math.hypot(dx, dy)
+        if r - d >= look_ahead:
+            continue
+        if r <= d:
+            if d - r > depth:
+                depth = d - r
+                inside = (cx, cy, d)
+                inside_range = r
+            continue
+        beams.append(Beam(math.atan2(dy, dx), math.asin(d / r), r - d, r, d))
+    return PolarDiagram(los, beams), inside, inside_range
+
+
+def escape_plan(
+    x: float, y: float, heading: float, circle: Circle, r: float, side: str | None
+) -> AvoidancePlan:
+    """Inside an enlarged obstacle: steer straight away from its centre (SPEC 1.3)."""
+    cx, cy, d = circle
+    away = math.atan2(y - cy, x - cx) if r > 0.0 else heading
+    exit_point = (cx + d * math.cos(away), cy + d * math.sin(away))
+    return AvoidancePlan(away, 0.0, side, exit_point)
+
+
+def assess(
+    x: float,
+    y: float,
+    heading: float,
+    speed: float,
+    los: float,
+    los_rate: float,
+    theta_star: float,
+    look_ahead: float,
+    circles: Sequence[Circle],
+    committed: str | None,
+    margin: float,
+) -> Assessment:
+    """Decide pursuit or avoidance at pose (x, y, θ) (SPEC 1.3).
+
+    Pursuit while θ* is free up to the look-ahead L: no beam with l_i < L contains it.
+    Otherwise detour around the merged sector [ρ1, ρ2] containing θ*, on the side chosen by
+    eq. 45 unless `committed` already names one (hysteresis), towards point A: at the edge
+    obstacle's tangent distance, `margin` rad past the sector edge. If that direction lies in
+    the escape half, take the free direction of H closest to λ instead.
+    """
+    diagram, inside, inside_range = diagram_at(x, y, los, look_ahead, circles)
+    if inside is not None:
+        return Assessment(diagram, escape_plan(x, y, heading, inside, inside_range, committed))
+    hit = blocking_beam(diagram, theta_star)
+    if hit is None:
+        return Assessment(diagram, None)
+    sector = diagram.sector_of_beam(hit)
+    side = committed if committed is not None else detour_side(los, sector)
+    if sector.is_full:
+        return Assessment(diagram, boxed_plan(x, y, heading, diagram, side))
+    sign = 1 if side == LEFT else -1
+    direction = diagram.edge_direction(sector, sign, margin)
+    edge: int | None = sector.last if sign > 0 else sector.first
+    if diagram.h2(direction):
+        free = diagram.free_direction_closest(los, margin)
+        if free is None:
+            return Assessment(diagram, boxed_plan(x, y, heading, diagram, side))
+        direction, edge, sign = free
+    if edge is None or edge == ESCAPE_EDGE:
+        # Bounded by the escape half (or λ itself is free): it turns with the LOS.
+        rate = los_rate
+        distance = look_ahead
+    else:
+        b = diagram.beams[edge]
+        rate = edge_rate(b, sign, speed, heading)
+        distance = b.tangent_distance
+    waypoint = (x + distance * math.cos(direction), y + distance * math.sin(direction))
+    return Assessment(diagram, AvoidancePlan(direction, rate, side, waypoint))
+
+
+def boxed_plan(
+    x: float, y: float, heading: float, diagram: PolarDiagram, side: str | None
+) -> AvoidancePlan:
+    """No free direction at all: back away from the nearest obstacle."""
+    nearest = min(diagram.beams, key=lambda b: b.free_distance)
+    return AvoidancePlan(wrap_angle(nearest.direction + math.pi), 0.0, side, None)
