@@ -86,6 +86,11 @@ class LatestByKey(Generic[T]):
             self._items[key] = item
             self._cond.notify()
 
+    def wait_any(self, timeout: float) -> bool:
+        """Wait (at most `timeout` s) until some key has an item; whether one has."""
+        with self._cond:
+            return self._cond.wait_for(lambda: bool(self._items), timeout)
+
     def take_all(self, timeout: float) -> dict[str, T]:
         with self._cond:
             if not self._items:

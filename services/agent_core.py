@@ -1,0 +1,216 @@
+"""What a single agent and an agent host share: getting the map, resolving robot specs,
+checking observations, putting commands and statuses, holding liveliness tokens.
+
+Hostile or broken observations (undecodable, non-finite, for another robot than their key) are
+dropped: the robot keeps its last good state and last command, the drop is counted, logged on
+stderr and reported as an `observation_rejected` Event, at most once a second per reason.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter
+from collections.abc import Sequence
+from contextlib import ExitStack
+from pathlib import Path
+from types import TracebackType
+
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.codec import ENCODING, decode, encode
+from pursuit_msgs.errors import ConfigError, DecodeError
+from pursuit_msgs.models import Event, Observation
+from services.convert import (
+    WorldMap,
+    decision_to_command,
+    decision_to_status,
+    params_from_map,
+    perception_from_observation,
+    robot_info,
+    spec_from_info,
+)
+from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
+from services.mailbox import Received
+from services.shutdown import StopFlag
+
+MAP_RETRY = 0.5
+"""wall s between map queries while no world answers"""
+REPORT_INTERVAL = 1.0
+"""wall s between reports of one kind of rejected observation"""
+
+
+class Rejections:
+    """Counts dropped observations; logs progress lines and rate-limited reports."""
+
+    def __init__(self, name: str, *, quiet: bool = False) -> None:
+        self.name = name
+        self.quiet = quiet
+        self.counts: Counter[str] = Counter()
+        self._last_report: dict[str, float] = {}
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(f"{self.name}: {text}", file=sys.stderr, flush=True)
+
+    def count(self, reason: str, detail: str) -> str | None:
+        """Count one rejection; the report line when one is due, else None."""
+        self.counts[reason] += 1
+        now = time.monotonic()
+        if now - self._last_report.get(reason, float("-inf")) < REPORT_INTERVAL:
+            return None
+        self._last_report[reason] = now
+        line = f"observation rejected ({reason}, {self.counts[reason]} so far): {detail[:200]}"
+        self.say(line)
+        return line
+
+    def summary(self) -> str:
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none"
+        return f"{self.name}: observations rejected: {counts}"
+
+
+def fetch_map(
+    session: zenoh.Session, world: str, stop: StopFlag, log: Rejections
+) -> WorldMap | None:
+    """Ask the world for its map until one answers (None if stopped first)."""
+    key = keys.map_key(world)
+    waited = False
+    while not stop:
+        for reply in session.get(key, timeout=1.0):
+            sample = reply.ok
+            if sample is None:
+                continue
+            try:
+                return decode(WorldMap, sample.payload.to_bytes())
+            except DecodeError as exc:
+                log.count("bad_map", str(exc))
+        if not waited:
+            log.say(f"waiting for the world {world!r} to answer on {key}")
+            waited = True
+        stop.wait(MAP_RETRY)
+    return None
+
+
+def resolve_specs(
+    world_map: WorldMap,
+    robot_ids: Sequence[str],
+    scenario_path: Path | None,
+    *,
+    law: str | None = None,
+    alpha: float | None = None,
+) -> tuple[list[RobotSpec], GuidanceParams]:
+    """Specs of `robot_ids` (from the scenario file if given, else the map) and the guidance
+    parameters; `law`/`alpha` override every robot's."""
+    if scenario_path is not None:
+        from services.perception import guidance_params
+        from sim_world.scenario import load_scenario
+
+        scenario = load_scenario(scenario_path)
+        infos = {r.id: robot_info(r) for r in scenario.robots}
+        params = guidance_params(scenario)
+        source = str(scenario_path)
+    else:
+        infos = {r.id: r for r in world_map.robots}
+        params = params_from_map(world_map)
+        source = f"the map of world {world_map.world!r}"
+    missing = [rid for rid in robot_ids if rid not in infos]
+    if missing:
+        raise ConfigError(f"robot {', '.join(missing)} not in {source}")
+    return [spec_from_info(infos[rid], law=law, alpha=alpha) for rid in robot_ids], params
+
+
+class AgentIO:
+    """Publishers and tokens of the agents of `specs` (one, or a host's many)."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        specs: Sequence[RobotSpec],
+        *,
+        host: str | None,
+    ) -> None:
+        self.world = world
+        self._stack = ExitStack()
+        enter = self._stack.enter_context
+        self._cmd = {
+            s.id: enter(
+                session.declare_publisher(
+                    keys.cmd_key(world, s.id), encoding=ENCODING, express=True
+                )
+            )
+            for s in specs
+        }
+        self._status = {
+            s.id: enter(session.declare_publisher(keys.status_key(world, s.id), encoding=ENCODING))
+            for s in specs
+        }
+        self._events = enter(session.declare_publisher(keys.events_key(world), encoding=ENCODING))
+        self.last_tick: dict[str, int] = {}
+        self._last_cmd: dict[str, bytes] = {}
+        liveliness = session.liveliness()
+        if host is not None:
+            enter(liveliness.declare_token(keys.alive_key(world, "agents", host)))
+        for s in specs:
+            enter(liveliness.declare_token(keys.alive_key(world, "agent", s.id)))
+
+    def accept(self, sample: Received, log: Rejections) -> Observation | None:
+        """The observation in `sample` if it is sound, else None (counted and reported)."""
+        rid = keys.robot_id_of(sample.key)
+        try:
+            obs = decode(Observation, sample.payload)
+        except DecodeError as exc:
+            reason = "non_finite" if "finite" in exc.reason else "invalid"
+            self._report(log, rid, reason, exc.reason)
+            return None
+        if obs.robot.id != rid or rid not in self._cmd:
+            self._report(
+                log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}"
+            )
+            return None
+        return obs
+
+    def _report(self, log: Rejections, rid: str | None, reason: str, detail: str) -> None:
+        line = log.count(reason, detail)
+        if line is None:
+            return
+        tick = self.last_tick.get(rid or "", 0)
+        event = Event(tick=tick, stamp=0.0, kind="observation_rejected", robot_id=rid, detail=line)
+        self._events.put(encode(event))
+
+    def is_repeat(self, obs: Observation) -> bool:
+        """The world put this tick again (it waits for our answer): answer it again."""
+        return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
+
+    def repeat(self, robot_id: str) -> None:
+        self._cmd[robot_id].put(self._last_cmd[robot_id])
+
+    def restarted(self, obs: Observation) -> bool:
+        last = self.last_tick.get(obs.robot.id)
+        return last is not None and obs.tick < last
+
+    @staticmethod
+    def perception(obs: Observation) -> Perception:
+        return perception_from_observation(obs)
+
+    def answer(self, spec: RobotSpec, obs: Observation, decision: Decision) -> None:
+        payload = encode(decision_to_command(spec.id, obs.tick, obs.stamp, decision))
+        self._cmd[spec.id].put(payload)
+        self._last_cmd[spec.id] = payload
+        self.last_tick[spec.id] = obs.tick
+        self._status[spec.id].put(encode(decision_to_status(spec, obs.tick, obs.stamp, decision)))
+
+    def close(self) -> None:
+        self._stack.close()
+
+    def __enter__(self) -> AgentIO:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

@@ -1,0 +1,174 @@
+"""`pursuit agents --robots ID,ID... | --all`: an agent host, many pursuers in one process.
+
+One session, one observation subscription per robot (newest per robot kept), one
+`BatchPursuer` (numpy over the host's robots) instead of a Python loop of scalar pursuers.
+Observations that arrive together are decided together: the host waits a moment
+(`GATHER_S`) after the first one of a round for the others, then steps once per tick number
+present. Each robot sees the union of what the host's robots sense (obstacles and neighbours);
+guidance's active-region filter keeps each one to its own sensing range.
+
+It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.models import Observation
+from services.agent_core import AgentIO, Rejections, fetch_map, resolve_specs
+from services.guidance import BatchPursuer, RobotSpec
+from services.liveness import process_ident
+from services.mailbox import LatestByKey, Received, received
+from services.shutdown import exit_status, stop_on_signals
+from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+
+GATHER_S = 0.002
+"""wall s to wait after the first observation of a round for the other robots' ones"""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--robots", help="comma-separated robot ids")
+    which.add_argument("--all", action="store_true", help="every robot of the world")
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument("--scenario", type=Path, help="take the robots' specs from this file")
+    parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_zenoh_arguments(parser)
+
+
+def _robot_ids(text: str) -> list[str]:
+    ids = [keys.check_chunk(r.strip(), "robot id") for r in text.split(",") if r.strip()]
+    if not ids or len(set(ids)) != len(ids):
+        raise ConfigError(f"--robots {text!r}: give distinct robot ids, comma-separated")
+    return ids
+
+
+class HostDecider:
+    """Turns a round of observations into BatchPursuer calls, one per tick number."""
+
+    def __init__(self, specs: list[RobotSpec], batch: BatchPursuer) -> None:
+        self.specs = specs
+        self.batch = batch
+        self.index = {s.id: i for i, s in enumerate(specs)}
+        n = len(specs)
+        self.poses = np.zeros((n, 3))
+        self.goals = np.zeros((n, 2))
+        self.goal_velocity = np.zeros((n, 2))
+        self.radii = np.array([s.radius for s in specs], dtype=float)
+
+    def decide(self, observations: list[Observation], io: AgentIO) -> None:
+        by_tick: dict[int, list[Observation]] = defaultdict(list)
+        for obs in observations:
+            by_tick[obs.tick].append(obs)
+        for tick in sorted(by_tick):
+            self._step(by_tick[tick], io)
+
+    def _step(self, group: list[Observation], io: AgentIO) -> None:
+        n = len(self.specs)
+        active = np.zeros(n, dtype=bool)
+        obstacles: dict[str, tuple[float, float, float]] = {}
+        neighbours: dict[str, tuple[float, float, float]] = {}
+        for obs in group:
+            i = self.index[obs.robot.id]
+            active[i] = True
+            p = io.perception(obs)
+            self.poses[i] = p.pose
+            self.goals[i] = p.goal
+            self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
+            for o in obs.obstacles:
+                obstacles.setdefault(o.id, (o.x, o.y, o.radius))
+            for b in obs.neighbors:
+                if b.id not in self.index:
+                    neighbours.setdefault(b.id, (b.pose.x, b.pose.y, b.radius))
+        own = np.column_stack([self.poses[:, :2], self.radii])
+        others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
+        out = self.batch.step(
+            group[0].stamp,
+            self.poses,
+            self.goals,
+            circles,
+            others,
+            np.arange(n),
+            goal_velocity=self.goal_velocity,
+            active=active,
+        )
+        for obs in group:
+            i = self.index[obs.robot.id]
+            io.answer(self.specs[i], obs, out.decision(i))
+
+
+def run(args: argparse.Namespace) -> int:
+    world = keys.check_chunk(args.world, "world name")
+    host = keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-")
+    log = Rejections(f"pursuit agents {host}", quiet=args.quiet)
+    wanted = None if args.all else _robot_ids(args.robots)
+    config = config_from_args(args, mode="client")
+    slots: LatestByKey[Received] = LatestByKey()
+    with stop_on_signals() as stop, open_session(config) as session:
+        world_map = fetch_map(session, world, stop, log)
+        if world_map is None:
+            return exit_status(stop)
+        ids = wanted if wanted is not None else [r.id for r in world_map.robots]
+        specs, params = resolve_specs(world_map, ids, args.scenario)
+        decider = HostDecider(specs, BatchPursuer(specs, params))
+        with AgentHostIO(session, world, specs, host, slots) as io:
+            log.say(f"steering {len(specs)} robots")
+            n = len(specs)
+            while not stop:
+                if not slots.wait_any(0.2):
+                    continue
+                slots.wait_for(lambda items: len(items) >= n, GATHER_S)
+                fresh = []
+                for _rid, sample in slots.take_all(0.0).items():
+                    obs = io.accept(sample, log)
+                    if obs is None:
+                        continue
+                    if io.is_repeat(obs):
+                        io.repeat(obs.robot.id)
+                    else:
+                        fresh.append(obs)
+                if fresh:
+                    decider.decide(fresh, io)
+    log.say("stopped")
+    print(log.summary(), file=sys.stderr)
+    return exit_status(stop)
+
+
+def _into(slots: LatestByKey[Received], robot_id: str) -> Callable[[zenoh.Sample], None]:
+    def push(sample: zenoh.Sample) -> None:
+        slots.push(robot_id, received(sample))
+
+    return push
+
+
+class AgentHostIO(AgentIO):
+    """AgentIO plus one observation subscription per robot, declared before the tokens."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        specs: list[RobotSpec],
+        host: str,
+        slots: LatestByKey[Received],
+    ) -> None:
+        self._subs = [
+            session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
+        ]
+        super().__init__(session, world, specs, host=host)
+
+    def close(self) -> None:
+        super().close()
+        for sub in self._subs:
+            sub.undeclare()

@@ -1,0 +1,272 @@
+"""Wire messages (pursuit_msgs.models) <-> the core's types (sim_world, services.guidance).
+
+The headless simulator and the networked processes build what a robot senses with the same two
+functions, `observation_for` (world -> Observation) and `perception_from_observation`
+(Observation -> guidance Perception), so guidance gets identical inputs on both paths: floats
+survive the JSON round trip exactly (pydantic writes the shortest repr that parses back to the
+same double).
+
+What a robot observes (SPEC section 4): its own state; the goal's position (`observed_goals()`,
+noisy when the scenario says so) and its velocity (heading in `pose.theta`, speed in
+`twist.v`); the enclosing circles of the obstacles and the robots inside its sensing range
+(`World.sense`). Its size does not grow with the number of robots far away.
+
+The Map carries, beyond SPEC section 3's fields, the resolved robot specs and the guidance
+parameters (`WorldMap`), so that an agent started with nothing but `--robot ID` steers exactly
+as the scenario says.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, get_args
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from pursuit_msgs.models import (
+    AgentStatus,
+    BodyState,
+    CircleObstacle,
+    Event,
+    EventKind,
+    Map,
+    Observation,
+    PolygonObstacle,
+    Pose2D,
+    Twist2D,
+    VelocityCommand,
+    WorldState,
+)
+from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
+
+if TYPE_CHECKING:
+    from sim_world.world import World, WorldEvent
+
+GOAL_ID = "goal"
+EVENT_KINDS: frozenset[str] = frozenset(get_args(EventKind))
+
+
+class RobotInfo(BaseModel):
+    """A robot's resolved spec, as the world runs it (units as in RobotSpec)."""
+
+    model_config = ConfigDict(frozen=True, extra="ignore")
+    id: str
+    law: str
+    alpha: float = Field(0.0, allow_inf_nan=False, description="DPGL deviation, rad")
+    speed: float = Field(allow_inf_nan=False, ge=0.0, description="m/s")
+    max_turn_rate: float = Field(allow_inf_nan=False, gt=0.0, description="rad/s")
+    radius: float = Field(allow_inf_nan=False, ge=0.0, description="m")
+
+
+class WorldMap(Map):
+    """The Map the world publishes: SPEC's fields plus robot specs and guidance parameters.
+    A reader that knows only `Map` ignores the extra fields."""
+
+    robots: list[RobotInfo] = Field([], description="resolved robot specs")
+    guidance: dict[str, float] = Field({}, description="GuidanceParams fields")
+
+
+# -- world -> wire -------------------------------------------------------------------------
+
+
+def _body(ident: str, pose: Sequence[float], v: float, w: float, radius: float) -> BodyState:
+    return BodyState(
+        id=ident,
+        pose=Pose2D(x=float(pose[0]), y=float(pose[1]), theta=float(pose[2])),
+        twist=Twist2D(v=float(v), w=float(w)),
+        radius=float(radius),
+    )
+
+
+def _goal_body(world: World, goal_xy: Sequence[float]) -> BodyState:
+    vx, vy = (float(c) for c in world.goal_velocity())
+    speed = math.hypot(vx, vy)
+    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    return _body(GOAL_ID, (goal_xy[0], goal_xy[1], heading), speed, 0.0, 0.0)
+
+
+def _robot_body(world: World, j: int, poses: np.ndarray, radii: np.ndarray) -> BodyState:
+    twist = world.robot_velocities()[j]
+    return _body(world.robot_ids[j], poses[j], twist[0], twist[1], radii[j])
+
+
+def observation_for(
+    world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
+) -> Observation:
+    """What robot `i` senses at `tick` (sim time `stamp`), with the goal seen at `goal_xy`
+    (a row of `world.observed_goals()`, drawn once per tick)."""
+    poses = world.robot_poses()
+    radii = world.robot_radii()
+    obstacle_idx, neighbor_idx = world.sense(i)
+    circles = world.obstacle_circles()
+    records = world.obstacles
+    return Observation(
+        tick=tick,
+        stamp=stamp,
+        robot=_robot_body(world, i, poses, radii),
+        goal=_goal_body(world, goal_xy),
+        obstacles=[
+            CircleObstacle(
+                id=str(records[k].id),
+                x=float(circles[k, 0]),
+                y=float(circles[k, 1]),
+                radius=float(circles[k, 2]),
+            )
+            for k in obstacle_idx
+        ],
+        neighbors=[_robot_body(world, int(j), poses, radii) for j in neighbor_idx],
+    )
+
+
+def world_state_from(world: World) -> WorldState:
+    poses = world.robot_poses()
+    radii = world.robot_radii()
+    velocity = world.robot_velocities()
+    goal = world.goal_pose()
+    vx, vy = (float(c) for c in world.goal_velocity())
+    return WorldState(
+        tick=world.tick,
+        stamp=world.time,
+        goal=_body(GOAL_ID, goal, math.hypot(vx, vy), 0.0, 0.0),
+        robots=[
+            _body(rid, poses[j], velocity[j][0], velocity[j][1], radii[j])
+            for j, rid in enumerate(world.robot_ids)
+        ],
+        captured_by=list(world.captured_by),
+    )
+
+
+def map_from(world: World, name: str, params: GuidanceParams) -> WorldMap:
+    """The world's static map, robot specs and guidance parameters."""
+    obstacles: list[CircleObstacle | PolygonObstacle] = []
+    for record in world.obstacles:
+        if record.points is not None and len(record.points) >= 3:
+            obstacles.append(
+                PolygonObstacle(
+                    id=str(record.id),
+                    points=[(float(x), float(y)) for x, y in record.points],
+                    x=float(record.x),
+                    y=float(record.y),
+                    radius=float(record.radius),
+                )
+            )
+        else:
+            obstacles.append(
+                CircleObstacle(
+                    id=str(record.id),
+                    x=float(record.x),
+                    y=float(record.y),
+                    radius=float(record.radius),
+                )
+            )
+    bounds = world.bounds
+    return WorldMap(
+        world=name,
+        bounds=None
+        if bounds is None
+        else (
+            (float(bounds[0][0]), float(bounds[0][1])),
+            (float(bounds[1][0]), float(bounds[1][1])),
+        ),
+        obstacles=obstacles,
+        capture_radius=float(world.capture_radius),
+        sensing_range=float(world.sensing_range),
+        dt=float(world.dt),
+        robots=[robot_info(spec) for spec in world.specs],
+        guidance={k: float(v) for k, v in params._asdict().items()},
+    )
+
+
+def robot_info(spec: Any) -> RobotInfo:
+    """From anything with RobotSpec's fields (a RobotSpec, a scenario robot)."""
+    return RobotInfo(
+        id=str(spec.id),
+        law=str(spec.law),
+        alpha=float(spec.alpha or 0.0),
+        speed=float(spec.speed),
+        max_turn_rate=float(spec.max_turn_rate),
+        radius=float(spec.radius),
+    )
+
+
+def event_from(event: WorldEvent, tick: int, stamp: float) -> Event:
+    kind = str(event.kind)
+    detail = str(event.detail or "")
+    if kind not in EVENT_KINDS:  # keep the wire's vocabulary closed
+        detail, kind = f"{kind}: {detail}", "collision" if "collision" in kind else "started"
+    return Event(tick=tick, stamp=stamp, kind=kind, robot_id=event.robot_id, detail=detail)
+
+
+# -- wire -> guidance ------------------------------------------------------------------------
+
+
+def _circles(bodies: Sequence[CircleObstacle] | Sequence[BodyState]) -> np.ndarray:
+    rows = [
+        (b.pose.x, b.pose.y, b.radius) if isinstance(b, BodyState) else (b.x, b.y, b.radius)
+        for b in bodies
+    ]
+    return np.array(rows, dtype=float).reshape(len(rows), 3)
+
+
+def perception_from_observation(obs: Observation) -> Perception:
+    goal = obs.goal
+    speed = goal.twist.v
+    return Perception(
+        stamp=obs.stamp,
+        pose=(obs.robot.pose.x, obs.robot.pose.y, obs.robot.pose.theta),
+        goal=(goal.pose.x, goal.pose.y),
+        goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
+        obstacles=_circles(obs.obstacles),
+        neighbors=_circles(obs.neighbors),
+    )
+
+
+def spec_from_info(
+    info: RobotInfo, *, law: str | None = None, alpha: float | None = None
+) -> RobotSpec:
+    return RobotSpec(
+        id=info.id,
+        law=law or info.law,
+        alpha=info.alpha if alpha is None else alpha,
+        speed=info.speed,
+        max_turn_rate=info.max_turn_rate,
+        radius=info.radius,
+    )
+
+
+def params_from_map(world_map: WorldMap) -> GuidanceParams:
+    """The map's guidance parameters; fields it lacks take GuidanceParams' defaults, and the
+    sensing range and capture radius always follow the map's own."""
+    known = {k: v for k, v in world_map.guidance.items() if k in GuidanceParams._fields}
+    known["sensing_range"] = world_map.sensing_range
+    known["capture_radius"] = world_map.capture_radius
+    return GuidanceParams(**known)
+
+
+# -- guidance -> wire ------------------------------------------------------------------------
+
+
+def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> VelocityCommand:
+    """The command answering observation `tick`."""
+    return VelocityCommand(robot_id=robot_id, tick=tick, stamp=stamp, v=d.v, w=d.w)
+
+
+def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:
+    mode = d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting"
+    return AgentStatus(
+        robot_id=spec.id,
+        tick=tick,
+        stamp=stamp,
+        mode=mode,
+        law=spec.law,
+        alpha=spec.alpha,
+        detour=d.detour if d.detour in ("left", "right") else None,
+        waypoint=d.waypoint,
+        range=max(0.0, d.range),
+        los=d.los,
+        los_rate=d.los_rate,
+        theta_star=d.theta_star,
+        blocked=list(d.blocked),
+    )

@@ -1,0 +1,163 @@
+"""`pursuit up SCENARIO`: the world, every agent and the recorder as separate processes.
+
+Start order: the world (it is the router; it waits for the others), the recorder when `--record`
+is given, then one agent process per robot (or agent hosts of `--agents-per-process` robots).
+The world starts stepping once every agent (and the recorder) holds its liveliness token. When
+the world ends, the agents are stopped, then the recorder (SIGINT, so it finalizes its file).
+The exit status is the world's.
+
+Every child runs in its own process group and dies with the launcher (services/procs.py).
+Ctrl-C or SIGTERM stops the world first (it still writes its summary), then the others. A child
+that exits with an error while the world runs stops everything: exit status 1. `--port 0`
+picks a free port, so several runs can share a machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import signal
+import sys
+import time
+from pathlib import Path
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
+from services.procs import Child, Children, pursuit_argv
+from services.shutdown import StopFlag, stop_on_signals
+from services.zenoh_config import DEFAULT_ENDPOINT, free_tcp_port, loopback_endpoint
+from sim_world.scenario import load_scenario
+
+POLL_S = 0.05
+RECORDER_GRACE = 15.0
+"""wall s the recorder gets to finish its file"""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario YAML file")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument(
+        "--agents-per-process",
+        type=int,
+        default=1,
+        metavar="K",
+        help="robots per agent process (K > 1: agent hosts)",
+    )
+    parser.add_argument("--record", type=Path, metavar="F.mcap", help="record the run")
+    parser.add_argument("--summary", type=Path, metavar="F.json", help="write the summary")
+    parser.add_argument("--rate", type=float, help="realtime control rate, Hz of sim time")
+    parser.add_argument("--time-scale", type=float, help="realtime: sim s per wall s")
+    parser.add_argument("--command-timeout", type=float, metavar="S")
+    parser.add_argument(
+        "--wait-agents",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="wall s the world waits for every agent to be up",
+    )
+    parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument(
+        "--port",
+        type=int,
+        default=int(DEFAULT_ENDPOINT.rsplit(":", 1)[1]),
+        help="the world's port on 127.0.0.1 (0: a free one)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="children quiet but the world")
+
+
+def _world_argv(args: argparse.Namespace, endpoint: str, recorder: bool) -> list[str]:
+    argv = [
+        "world", str(args.scenario), "--mode", args.mode, "--listen", endpoint,
+        "--world", args.world, "--wait-agents", str(args.wait_agents),
+    ]  # fmt: skip
+    for flag, value in (
+        ("--rate", args.rate),
+        ("--time-scale", args.time_scale),
+        ("--command-timeout", args.command_timeout),
+        ("--seed", args.seed),
+        ("--summary", args.summary),
+    ):
+        if value is not None:
+            argv += [flag, str(value)]
+    if recorder:
+        argv += ["--expect", "recorder"]
+    return pursuit_argv(*argv)
+
+
+def _agent_argvs(args: argparse.Namespace, robot_ids: list[str], endpoint: str) -> list[list[str]]:
+    common = ["--connect", endpoint, "--world", args.world]
+    if args.quiet:
+        common.append("--quiet")
+    k = args.agents_per_process
+    if k == 1:
+        return [pursuit_argv("agent", "--robot", rid, *common) for rid in robot_ids]
+    groups = [robot_ids[i : i + k] for i in range(0, len(robot_ids), k)]
+    return [pursuit_argv("agents", "--robots", ",".join(g), *common) for g in groups]
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.agents_per_process < 1:
+        raise ConfigError("--agents-per-process must be at least 1")
+    keys.check_chunk(args.world, "world name")
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    robot_ids = [r.id for r in scenario.robots]
+    endpoint = loopback_endpoint(args.port or free_tcp_port())
+    record = args.record is not None and importlib.util.find_spec("services.recorder") is not None
+    if args.record is not None and not record:
+        print("pursuit up: no recorder module in this install; not recording", file=sys.stderr)
+    with stop_on_signals() as stop, Children(grace=5.0) as children:
+        world = children.start(
+            "world", _world_argv(args, endpoint, record), stop_signal=signal.SIGINT
+        )
+        others: list[Child] = []
+        if record:
+            argv = pursuit_argv("record", "--out", str(args.record), "--connect", endpoint,
+                                "--world", args.world)  # fmt: skip
+            others.append(children.start("recorder", argv, stop_signal=signal.SIGINT))
+        for i, argv in enumerate(_agent_argvs(args, robot_ids, endpoint)):
+            others.append(children.start(f"agent-{i}", argv))
+        print(
+            f"pursuit up: world on {endpoint}, {len(others) - record} agent processes"
+            f" for {len(robot_ids)} robots{', recorder' if record else ''}",
+            file=sys.stderr,
+            flush=True,
+        )
+        status = _supervise(world, others, stop)
+        agents = [c for c in others if c.name != "recorder"]
+        children.stop(agents)
+        children.stop([world], grace=10.0)
+        children.stop([c for c in others if c.name == "recorder"], grace=RECORDER_GRACE)
+    if args.summary is not None and status == 0:
+        print(f"pursuit up: summary in {args.summary}", file=sys.stderr)
+    return status
+
+
+def _supervise(world: Child, others: list[Child], stop: StopFlag) -> int:
+    """Wait for the world to end; stop it early on a signal or a failed child."""
+    while True:
+        code = world.poll()
+        if code is not None:
+            return code
+        if stop:
+            world.signal_group(signal.SIGINT)
+            _wait(world, 10.0)
+            return 128 + (stop.signal or signal.SIGINT)
+        for child in others:
+            code = child.poll()
+            if code is not None and code != 0:
+                print(
+                    f"pursuit up: {child.name} (pid {child.pid}) exited with status {code};"
+                    " stopping everything",
+                    file=sys.stderr,
+                )
+                world.signal_group(signal.SIGINT)
+                _wait(world, 10.0)
+                return 1
+        time.sleep(POLL_S)
+
+
+def _wait(child: Child, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while child.poll() is None and time.monotonic() < deadline:
+        time.sleep(POLL_S)

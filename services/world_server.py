@@ -1,0 +1,135 @@
+"""`pursuit world SCENARIO`: the physics world as a zenoh process (SPEC sections 3 and 4).
+
+It opens a router session (listening on tcp/127.0.0.1:7447 unless told otherwise), publishes
+the map, the state and one observation per robot each tick, takes the agents' commands, and
+ends on the scenario's end condition with an `end` Event and the summary (SPEC section 6).
+The loop and its timing rules are in services/world_runner.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pursuit_msgs import keys
+from pursuit_msgs.codec import encode
+from pursuit_msgs.errors import ConfigError
+from services.command_gate import CommandGate
+from services.convert import map_from
+from services.perception import guidance_params
+from services.shutdown import exit_status, stop_on_signals
+from services.world_link import WorldLink
+from services.world_runner import RunOptions, WorldRunner
+from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from sim_world.scenario import load_scenario
+from sim_world.world import World
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario YAML file")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument(
+        "--rate", type=float, default=50.0, help="realtime: control rate, Hz of sim time"
+    )
+    parser.add_argument(
+        "--time-scale", type=float, default=1.0, help="realtime: sim seconds per wall second"
+    )
+    parser.add_argument(
+        "--command-timeout",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="wall s: a robot whose newest command is older stops (lockstep: longest wait)",
+    )
+    parser.add_argument(
+        "--wait-agents",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="wall s to wait at start for every robot's agent",
+    )
+    parser.add_argument(
+        "--expect",
+        action="append",
+        default=[],
+        metavar="ROLE",
+        help="also wait at start for a process of this role (e.g. recorder)",
+    )
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument("--seed", type=int, help="override the scenario's seed")
+    parser.add_argument("--summary", type=Path, help="write the summary JSON here")
+    parser.add_argument("--quiet", action="store_true", help="no progress or table")
+    add_zenoh_arguments(parser, listens=True)
+
+
+def options_from(args: argparse.Namespace) -> RunOptions:
+    for name in ("rate", "time_scale", "command_timeout"):
+        value = getattr(args, name)
+        if not (np.isfinite(value) and value > 0):
+            raise ConfigError(f"--{name.replace('_', '-')} must be a positive number, not {value}")
+    if not (np.isfinite(args.wait_agents) and args.wait_agents >= 0):
+        raise ConfigError(f"--wait-agents must be >= 0, not {args.wait_agents}")
+    for role in args.expect:
+        keys.check_chunk(role, "role")
+    return RunOptions(
+        mode=args.mode,
+        rate=args.rate,
+        time_scale=args.time_scale,
+        command_timeout=args.command_timeout,
+        wait_agents=args.wait_agents,
+        expect_roles=tuple(args.expect),
+        progress=not args.quiet,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    options = options_from(args)
+    keys.check_chunk(args.world, "world name")
+    scenario = load_scenario(args.scenario, seed=args.seed)
+    world = World(scenario, seed=args.seed)
+    specs = world.specs
+    gate = CommandGate(
+        robot_ids=list(world.robot_ids),
+        speed=np.array([s.speed for s in specs], dtype=float),
+        max_turn_rate=np.array([s.max_turn_rate for s in specs], dtype=float),
+        command_timeout=options.command_timeout,
+    )
+    map_payload = encode(map_from(world, args.world, guidance_params(scenario)))
+    started = time.perf_counter()
+    config = config_from_args(args, mode="router")
+    with stop_on_signals() as stop, open_session(config) as session:
+        capacity = max(1024, 64 * len(world.robot_ids))
+        with WorldLink(session, args.world, world.robot_ids, inbox_capacity=capacity) as link:
+            runner = WorldRunner(world, link, gate, options, map_payload)
+            if not args.quiet:
+                print(
+                    f"pursuit world: {scenario.name}, {len(world.robot_ids)} robots, "
+                    f"{options.mode}; zenoh {session.zid()}",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            reason = runner.run(stop)
+            runner.event("end", None, reason)
+            time.sleep(0.2)  # let the end Event leave before the session closes
+    summary: dict[str, Any] = world.summary(wall_time=time.perf_counter() - started)
+    summary["end"] = reason
+    summary["network"] = runner.network_summary()
+    if args.summary is not None:
+        args.summary.parent.mkdir(parents=True, exist_ok=True)
+        args.summary.write_text(json.dumps(summary, indent=2) + "\n")
+    if not args.quiet:
+        from services.headless import print_table
+
+        print_table(summary)
+        net = summary["network"]
+        print(
+            f"  network: {net['commands_accepted']} commands, rejected "
+            f"{net['commands_rejected'] or 'none'}; agents lost {net['agents_lost'] or 'none'}"
+        )
+    return exit_status(stop)
