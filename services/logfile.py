@@ -858,3 +858,145 @@ def recover(
         reason=reason,
         source_finalized=summary is not None,
     )
+
+
+# ------------------------------------------------------------------------------ split files
+
+
+def part_path(base: str | os.PathLike[str], index: int) -> Path:
+    """`F.mcap` -> `F-000.mcap`, `F-001.mcap`, ...: the parts of a split log."""
+    path = Path(base)
+    suffix = path.suffix or ".mcap"
+    return path.with_name(f"{path.stem}-{index:03d}{suffix}")
+
+
+class SplitLogWriter:
+    """A LogWriter that moves on to a new file once the current one holds `split_bytes` or has
+    been open for `split_duration_s` (clock seconds). Without either limit it writes `base`
+    itself; with one, the parts are `part_path(base, 0)`, `part_path(base, 1)`, ...
+
+    Each part is a complete log: it gets `metadata` plus `part` (its index), and `on_open(writer)`
+    runs right after it is opened (the recorder writes the latest Map there, so a part can be
+    read alone). Topics registered with `register_topic` keep their schema in every part.
+    """
+
+    def __init__(
+        self,
+        base: str | os.PathLike[str],
+        *,
+        split_bytes: int | None = None,
+        split_duration_s: float | None = None,
+        metadata: Mapping[str, str] | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        max_chunk_age_s: float = 1.0,
+        fsync: bool = False,
+        on_open: Callable[[LogWriter], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if split_bytes is not None and split_bytes <= 0:
+            raise LogError(f"split size must be positive, not {split_bytes} bytes")
+        if split_duration_s is not None and not split_duration_s > 0:
+            raise LogError(f"split duration must be positive, not {split_duration_s} s")
+        self.base = Path(base)
+        self.split = split_bytes is not None or split_duration_s is not None
+        self._split_bytes = split_bytes
+        self._split_duration = split_duration_s
+        self._metadata = dict(metadata or {})
+        self._writer_options: dict[str, Any] = {
+            "chunk_size": chunk_size,
+            "max_chunk_age_s": max_chunk_age_s,
+            "fsync": fsync,
+            "clock": clock,
+        }
+        self.on_open = on_open
+        """Called with each new part's writer; may be set after construction."""
+        self._clock = clock
+        self._schemas: dict[str, TopicSchema | None] = {}
+        self.paths: list[Path] = []
+        self.message_count = 0
+        self.bytes_before = 0
+        """bytes in the parts already finished"""
+        self._counts_before: dict[str, int] = {}
+        self._open()
+
+    def __enter__(self) -> SplitLogWriter:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.finish()
+
+    @property
+    def current(self) -> LogWriter:
+        return self._writer
+
+    @property
+    def bytes_written(self) -> int:
+        return self.bytes_before + self._writer.bytes_written
+
+    @property
+    def channel_counts(self) -> dict[str, int]:
+        """Messages per topic over all parts."""
+        counts = dict(self._counts_before)
+        if self._writer.finished:  # already added by finish_part
+            return counts
+        for topic, count in self._writer.channel_counts.items():
+            counts[topic] = counts.get(topic, 0) + count
+        return counts
+
+    def register_topic(self, topic: str, schema: TopicSchema | None) -> None:
+        self._schemas[topic] = schema
+        if topic not in self._writer.channel_counts:
+            self._writer.register_topic(topic, schema)
+
+    def write(self, topic: str, payload: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        if self.split and self._due():
+            self.finish_part()
+            self._open()
+        writer = self._writer
+        if topic not in writer.channel_counts and topic in self._schemas:
+            writer.register_topic(topic, self._schemas[topic])
+        writer.write(topic, payload, log_time_ns, publish_time_ns)
+        self.message_count += 1
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        self._writer.add_metadata(name, data)
+
+    def flush_due(self) -> bool:
+        return self._writer.flush_due()
+
+    def flush(self) -> None:
+        self._writer.flush()
+
+    def finish_part(self) -> None:
+        """Finish the current part (the next write opens a new one)."""
+        for topic, count in self._writer.channel_counts.items():
+            self._counts_before[topic] = self._counts_before.get(topic, 0) + count
+        self._writer.finish()
+        self.bytes_before += self.paths[-1].stat().st_size
+
+    def finish(self) -> None:
+        if not self._writer.finished:
+            self.finish_part()
+
+    def _due(self) -> bool:
+        writer = self._writer
+        if writer.message_count == 0:
+            return False
+        if self._split_bytes is not None and writer.bytes_written >= self._split_bytes:
+            return True
+        duration = self._split_duration
+        return duration is not None and self._clock() - self._opened_at >= duration
+
+    def _open(self) -> None:
+        index = len(self.paths)
+        path = part_path(self.base, index) if self.split else self.base
+        metadata = dict(self._metadata)
+        if self.split:
+            metadata["part"] = str(index)
+        self._writer = LogWriter(path, metadata=metadata, **self._writer_options)
+        self.paths.append(path)
+        self._opened_at = self._clock()
+        for topic, schema in self._schemas.items():
+            self._writer.register_topic(topic, schema)
+        if self.on_open is not None:
+            self.on_open(self._writer)
