@@ -134,6 +134,11 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
         _insert(config, "connect/endpoints", list(options.connect))
     if options.listen:
         _insert(config, "listen/endpoints", list(options.listen))
+    elif options.mode == "peer" and isinstance(
+        json.loads(config.get_json("listen/endpoints")), dict
+    ):
+        # zenoh's default for a peer is every interface: stay on loopback unless told otherwise.
+        _insert(config, "listen/endpoints", ["tcp/127.0.0.1:0"])
     _insert(config, "scouting/multicast/enabled", False)
     _insert(config, "scouting/gossip/enabled", True)
     _insert(config, "transport/link/tx/lease", LEASE_MS)
