@@ -289,3 +289,26 @@ def test_recover_complete_and_corrupt_files() -> None:
     first_two = third.message_start_time
     assert report.kept_messages == first_two
     assert report.lost_messages == 500 - first_two and report.lost_bytes > 0
+
+
+def test_log_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from services.cli import main
+
+    path = tmp_path / "a.mcap"
+    with LogWriter(path, metadata={"role": "recorder"}) as writer:
+        for topic, message in sample_messages():
+            writer.write_model(topic, message, 1_000_000_000)
+        writer.add_metadata("pursuit.recorder.end", {"dropped": "0"})
+    assert main(["log", "info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "finalized" in out and "pursuit_msgs.AgentStatus (jsonschema)" in out
+    assert "drops      0" in out
+    assert main(["log", "verify", str(path)]) == 0
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[:-40])
+    assert main(["log", "verify", str(cut)]) == 1
+    assert "not finalized" in capsys.readouterr().out
+    assert main(["log", "recover", str(cut), "-o", str(tmp_path / "fixed.mcap")]) == 0
+    assert "kept 6 messages" in capsys.readouterr().out
+    assert main(["log", "verify", str(tmp_path / "fixed.mcap")]) == 0
+    assert main(["log", "info", str(tmp_path / "missing.mcap")]) == 2
