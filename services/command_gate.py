@@ -122,6 +122,12 @@ class CommandGate:
             self._reject(None, "inbox_full", "command inbox full", wall)
         self._inbox_dropped_seen = total_dropped
 
+    def last_tick_of(self, key: str) -> int | None:
+        """The tick of the newest command taken from the cmd key `key`."""
+        rid = keys.robot_id_of(key)
+        index = self._index.get(rid) if rid is not None else None
+        return None if index is None else self.last_tick(index)
+
     def answered(self, index: int, tick: int) -> bool:
         latest = self._latest[index]
         return latest is not None and latest.tick == tick

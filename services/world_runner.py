@@ -28,6 +28,7 @@ from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
 from services.command_gate import CommandGate, Notice
 from services.convert import event_from, observation_for, world_state_from
+from services.latency import latency_figures
 from services.liveness import AliveTracker
 from services.shutdown import StopFlag
 from services.world_link import WorldLink
@@ -37,6 +38,7 @@ RESEND_INTERVAL = 0.1
 """wall s between re-puts of an unanswered observation (lockstep, and while waiting)"""
 MAP_REPEAT = 2.0
 """wall s between re-puts of the map while waiting for agents"""
+MAX_LATENCY_SAMPLES = 1_000_000
 
 
 @dataclass
@@ -50,6 +52,8 @@ class RunOptions:
     wait_agents: float = 10.0
     """wall s to wait at start for every robot's agent (and the expected roles)"""
     expect_roles: tuple[str, ...] = ()
+    duration: float | None = None
+    """wall s after the start after which the run ends (None: the scenario's end only)"""
     progress: bool = True
 
 
@@ -65,6 +69,12 @@ class LinkStats:
     realtime_overruns: int = 0
     agents_joined: Counter[str] = field(default_factory=Counter)
     agents_lost: Counter[str] = field(default_factory=Counter)
+    latencies: list[float] = field(default_factory=list)
+    """wall s from putting a tick's observation to receiving the command that answers it"""
+
+    def add_latency(self, seconds: float) -> None:
+        if len(self.latencies) < MAX_LATENCY_SAMPLES:
+            self.latencies.append(seconds)
 
 
 class WorldRunner:
@@ -86,6 +96,8 @@ class WorldRunner:
         self._map_payload = map_payload
         self._obs_tick = -1
         self._obs_payloads: list[bytes] = []
+        self._obs_wall = 0.0
+        self._ends_at = float("inf")
         self._next_progress = time.monotonic() + 1.0
         self._progress_tick = 0
         if options.mode == "realtime":
@@ -111,6 +123,7 @@ class WorldRunner:
             self._obs_tick = world.tick
             self.link.put_state(encode(world_state_from(world)))
             self.stats.ticks_published += 1
+            self._obs_wall = time.monotonic()
         for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
             self.link.put_obs(rid, payload)
 
@@ -156,7 +169,9 @@ class WorldRunner:
         tick = self.world.tick
         oldest = tick if self.options.mode == "lockstep" else max(0, tick - self._oldest_ticks)
         for sample in self.link.commands.drain(timeout):
-            self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest)
+            taken = self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
+            if taken and self._obs_tick == tick and self.gate.last_tick_of(sample.key) == tick:
+                self.stats.add_latency(sample.wall - self._obs_wall)
         self.gate.note_inbox_drops(self.link.commands.dropped, now)
         self.notices(self.gate.reports(now))
 
@@ -201,6 +216,9 @@ class WorldRunner:
                 self._log(f"waiting for {len(missing)} agents {missing[:5]} and roles {roles}")
                 next_note = now + 2.0
         self.event("started", None, f"mode {opts.mode}; agents {len(self.alive.driven_robots())}")
+        self.stats.latencies.clear()  # tick 0 was answered while agents were still starting
+        if opts.duration is not None:
+            self._ends_at = time.monotonic() + opts.duration
 
     def run(self, stop: StopFlag) -> str:
         """Step until the scenario ends or `stop` is set; the reason it ended."""
@@ -217,7 +235,7 @@ class WorldRunner:
     def _lockstep(self, stop: StopFlag) -> None:
         world = self.world
         timeout = self.options.command_timeout
-        while not world.done and not stop:
+        while not world.done and not stop and time.monotonic() < self._ends_at:
             self.publish_tick()
             start = time.monotonic()
             next_resend = start + RESEND_INTERVAL
@@ -242,7 +260,7 @@ class WorldRunner:
         world = self.world
         self.publish_tick()
         next_tick = time.monotonic() + self.period
-        while not world.done and not stop:
+        while not world.done and not stop and time.monotonic() < self._ends_at:
             now = time.monotonic()
             while now < next_tick and not stop:
                 self.take_inputs(next_tick - now)
@@ -272,6 +290,8 @@ class WorldRunner:
 
     def _end_reason(self) -> str:
         world = self.world
+        if not world.done:
+            return f"duration of {self.options.duration} s over at t = {world.time:.2f} s"
         if world.captured_by:
             return f"captured by {', '.join(world.captured_by)} at t = {world.time:.2f} s"
         return f"max time reached at t = {world.time:.2f} s"
@@ -305,6 +325,7 @@ class WorldRunner:
             "lockstep_waits_timed_out": s.waits_timed_out,
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),
+            "loop_latency_ms": latency_figures(s.latencies),
         }
         if self.options.mode == "realtime":
             out.update(

@@ -61,6 +61,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="ROLE",
         help="also wait at start for a process of this role (e.g. recorder)",
     )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="end after S wall seconds of stepping (benchmarks, demos)",
+    )
     parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument("--summary", type=Path, help="write the summary JSON here")
@@ -69,9 +75,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def options_from(args: argparse.Namespace) -> RunOptions:
-    for name in ("rate", "time_scale", "command_timeout"):
+    for name in ("rate", "time_scale", "command_timeout", "duration"):
         value = getattr(args, name)
-        if not (np.isfinite(value) and value > 0):
+        if value is not None and not (np.isfinite(value) and value > 0):
             raise ConfigError(f"--{name.replace('_', '-')} must be a positive number, not {value}")
     if not (np.isfinite(args.wait_agents) and args.wait_agents >= 0):
         raise ConfigError(f"--wait-agents must be >= 0, not {args.wait_agents}")
@@ -84,6 +90,7 @@ def options_from(args: argparse.Namespace) -> RunOptions:
         command_timeout=args.command_timeout,
         wait_agents=args.wait_agents,
         expect_roles=tuple(args.expect),
+        duration=args.duration,
         progress=not args.quiet,
     )
 
