@@ -1,6 +1,7 @@
 """Pure guidance core (standard library and numpy only): the paper's guidance laws, the polar
 diagram and obstacle avoidance, a scalar `Pursuer` and a numpy `BatchPursuer`."""
 
+from services.guidance.batch import BatchDecision, BatchPursuer
 from services.guidance.errors import (
     GuidanceError,
     InvalidDeviationError,
@@ -23,6 +24,8 @@ from services.guidance.types import (
 __all__ = [
     "LAWS",
     "MODES",
+    "BatchDecision",
+    "BatchPursuer",
     "Decision",
     "GuidanceError",
     "GuidanceParams",

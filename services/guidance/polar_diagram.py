@@ -95,28 +95,31 @@ def escape_sector(los: float) -> tuple[float, float]:
     return (start, wrap_angle(start + PI))
 
 
-def merge_arcs(arcs: Iterable[Arc]) -> tuple[Arc, ...]:
+def merge_arcs(arcs: Iterable[tuple[float, float, int, int]]) -> tuple[Arc, ...]:
     """Union of arcs as disjoint arcs sorted by start in [0, 2π); touching arcs merge.
 
     An arc that overlaps no other comes back unchanged (same floats)."""
     # Sweep over starts unrolled to [0, 2π); the last arc may wrap past 2π onto the first
     # ones. Each entry: [unrolled start, width, first, last, original wrapped start].
-    items = sorted(
-        ([a.start % TWO_PI, a.width, a.first, a.last, a.start] for a in arcs),
-        key=lambda e: (e[0], e[1]),
-    )
+    items: list[list[float]] = [[a[0] % TWO_PI, a[1], a[2], a[3], a[0]] for a in arcs]
     if not items:
         return ()
-    merged: list[list[float]] = []
-    for item in items:
-        s, w = item[0], item[1]
-        if merged and s <= merged[-1][0] + merged[-1][1]:
-            cur = merged[-1]
-            if s + w > cur[0] + cur[1]:
-                cur[1] = s + w - cur[0]
+    items.sort()
+    merged = [items[0]]
+    cur = items[0]
+    cur_end = cur[0] + cur[1]
+    for item in items[1:]:
+        s = item[0]
+        if s <= cur_end:
+            end = s + item[1]
+            if end > cur_end:
+                cur[1] = end - cur[0]
                 cur[3] = item[3]
+                cur_end = end
         else:
             merged.append(item)
+            cur = item
+            cur_end = s + item[1]
     while len(merged) > 1 and merged[-1][0] + merged[-1][1] >= merged[0][0] + TWO_PI:
         head = merged.pop(0)
         tail = merged[-1]
@@ -144,8 +147,17 @@ class PolarDiagram:
     def __init__(self, los: float, beams: Sequence[Beam]) -> None:
         self.los = los
         self.beams = tuple(beams)
-        self.sectors = merge_arcs(beam_arc(b, i) for i, b in enumerate(self.beams))
+        self._sectors: tuple[Arc, ...] | None = None
         self._h_sectors: tuple[Arc, ...] | None = None
+
+    @property
+    def sectors(self) -> tuple[Arc, ...]:
+        """H1's blocked sectors: the beams, merged where they overlap (built on first use)."""
+        if self._sectors is None:
+            self._sectors = merge_arcs(
+                (wrap_angle(b[0] - b[1]), 2.0 * b[1], i, i) for i, b in enumerate(self.beams)
+            )
+        return self._sectors
 
     def h1(self, angle: float) -> int:
         """H1(γ): the number of beams covering direction γ."""

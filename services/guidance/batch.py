@@ -1,0 +1,539 @@
+"""Guidance of N robots at once with numpy; decides exactly as N scalar `Pursuer`s would.
+
+The common path (range, LOS, λ̇, the law, and the test whether θ* may be blocked by any
+circle) runs on arrays. Rows that may be blocked, or that are committed to a detour, go
+through the scalar `avoidance.assess` that `Pursuer` uses, so both decide identically; the
+array test only has to be conservative. Robots as obstacles are paired with the rows through
+a uniform grid (cell = sensing range + the largest enlarged radius) when there are many, so
+the cost grows with the neighbours in range rather than with N × P.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from services.guidance.avoidance import Assessment, Circle, assess, diagram_at
+from services.guidance.errors import InvalidPerceptionError
+from services.guidance.geometry import FloatArray, wrap_angle
+from services.guidance.laws import LawClass, heading_tracking, law_class, make_law, saturate
+from services.guidance.polar_diagram import escape_sector
+from services.guidance.types import (
+    LEFT,
+    MODE_CAPTURED,
+    MODES,
+    RIGHT,
+    Decision,
+    GuidanceParams,
+    RobotSpec,
+    validate_params,
+    validate_spec,
+)
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: `BatchDecision.mode_code` values index `MODES`.
+CODE_PURSUIT, CODE_AVOIDANCE, CODE_CAPTURED, CODE_INACTIVE = range(4)
+_SIDE_CODE = {None: 0, LEFT: 1, RIGHT: -1}
+_SIDE_NAME: dict[int, str | None] = {0: None, 1: LEFT, -1: RIGHT}
+_MODE_NAMES = np.asarray(MODES)
+
+# Slack of the array pre-filter (m): it must keep every circle the exact scalar test could
+# find blocking; rounding differences are ~1e-15 of the coordinates.
+_SLACK = 1e-6
+# Above this many row × circle pairs, pair through the grid instead of a dense matrix.
+_DENSE_LIMIT = 200_000
+
+
+def _circles_array(a: npt.ArrayLike, what: str) -> FloatArray:
+    arr = np.array(a, dtype=np.float64, copy=True)
+    if arr.size == 0:
+        return np.zeros((0, 3), dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InvalidPerceptionError(what, f"expected shape (K, 3), got {arr.shape}")
+    return arr
+
+
+def grid_pairs(
+    px: FloatArray, py: FloatArray, qx: FloatArray, qy: FloatArray, cell: float
+) -> tuple[IntArray, IntArray]:
+    """All (row, col) pairs of points p and q in the same or adjacent grid cells of size
+    `cell`: a superset of the pairs closer than `cell`."""
+    pi = np.floor(px / cell).astype(np.int64)
+    pj = np.floor(py / cell).astype(np.int64)
+    qi = np.floor(qx / cell).astype(np.int64)
+    qj = np.floor(qy / cell).astype(np.int64)
+    i0 = min(int(pi.min()), int(qi.min())) - 1
+    j0 = min(int(pj.min()), int(qj.min())) - 1
+    width = max(int(pj.max()), int(qj.max())) - j0 + 2
+    qkey = (qi - i0) * width + (qj - j0)
+    order = np.argsort(qkey, kind="stable")
+    skey = qkey[order]
+    pkey = (pi - i0) * width + (pj - j0)
+    offsets = np.array([di * width + dj for di in (-1, 0, 1) for dj in (-1, 0, 1)])
+    keys = (pkey[None, :] + offsets[:, None]).ravel()
+    lo = np.searchsorted(skey, keys, "left")
+    counts = np.searchsorted(skey, keys, "right") - lo
+    total = int(counts.sum())
+    rows = np.repeat(np.tile(np.arange(len(px)), len(offsets)), counts)
+    first = np.cumsum(counts) - counts
+    pos = np.arange(total) - np.repeat(first - lo, counts)
+    return rows, order[pos]
+
+
+def dense_pairs(
+    x: FloatArray, y: FloatArray, circles: FloatArray, reach: FloatArray
+) -> tuple[IntArray, IntArray]:
+    """(row, col) pairs with |c_col − p_row| ≤ reach_row, conservatively, without building
+    the (N, K) difference arrays: |c − p|² = |c|² − 2 p·c + |p|² (one matrix product)."""
+    p2 = x * x + y * y
+    c2 = circles[:, 0] * circles[:, 0] + circles[:, 1] * circles[:, 1]
+    g = np.column_stack((x, y)) @ circles[:, :2].T
+    g *= -2.0
+    g += c2[None, :]
+    # The expansion loses ~1e-16 of |p|² + |c|²; the slack keeps the test conservative.
+    bound = reach * reach - p2 + 1e-9 * (p2 + float(c2.max()) + 1.0)
+    rows, cols = np.nonzero(g <= bound[:, None])
+    return rows.astype(np.int64), cols.astype(np.int64)
+
+
+def _may_block(
+    dx: FloatArray,
+    dy: FloatArray,
+    d: FloatArray,
+    cos_t: FloatArray,
+    sin_t: FloatArray,
+    look_ahead: FloatArray,
+) -> tuple[BoolArray, BoolArray]:
+    """(near, hit), conservatively: `near` ⊇ {l_i < L}; `hit` ⊇ near circles whose beam
+    contains θ* or that the robot is inside. dx, dy: circle centre minus robot (m).
+
+    θ* lies in the beam of a circle at range r > d iff the circle's centre projects ahead
+    (dx cos θ* + dy sin θ* > 0) within d of the ray (|dy cos θ* − dx sin θ*| ≤ d): no trig.
+    """
+    r2 = dx * dx + dy * dy
+    reach = look_ahead + d + _SLACK
+    near = r2 <= reach * reach
+    along = dx * cos_t + dy * sin_t
+    across = np.abs(dy * cos_t - dx * sin_t)
+    inside = r2 <= (d + _SLACK) * (d + _SLACK)
+    hit = near & (((along > -_SLACK) & (across <= d + _SLACK)) | inside)
+    return near, hit
+
+
+class BatchDecision:
+    """Outputs of one `BatchPursuer.step` for N rows; `decision(i)` builds row i's full
+    `Decision` (blocked sectors, detour, waypoint), lazily for rows in pursuit mode.
+
+    Arrays (N,): v m/s, w rad/s, mode_code (index into `MODES`), theta_star rad, range m,
+    los rad, los_rate rad/s, detour_code (+1 left, −1 right, 0 none). Inactive rows: v = w = 0,
+    mode 'inactive', los_rate 0.
+    """
+
+    def __init__(
+        self,
+        v: FloatArray,
+        w: FloatArray,
+        mode_code: npt.NDArray[np.int8],
+        theta_star: FloatArray,
+        range_: FloatArray,
+        los: FloatArray,
+        los_rate: FloatArray,
+        detour_code: npt.NDArray[np.int8],
+        assessments: dict[int, Assessment],
+        context: _StepContext,
+    ) -> None:
+        self.v = v
+        self.w = w
+        self.mode_code = mode_code
+        self.theta_star = theta_star
+        self.range = range_
+        self.los = los
+        self.los_rate = los_rate
+        self.detour_code = detour_code
+        self._assessments = assessments
+        self._context = context
+
+    @property
+    def mode(self) -> npt.NDArray[np.str_]:
+        """Mode names (N,): 'pursuit' | 'avoidance' | 'captured' | 'inactive'."""
+        return _MODE_NAMES[self.mode_code]
+
+    def __len__(self) -> int:
+        return len(self.v)
+
+    def decision(self, i: int) -> Decision:
+        """Row i as the `Decision` a scalar `Pursuer` would have returned."""
+        code = int(self.mode_code[i])
+        mode = MODES[code]
+        r = float(self.range[i])
+        los = float(self.los[i])
+        rate = float(self.los_rate[i])
+        v = float(self.v[i])
+        w = float(self.w[i])
+        ts = float(self.theta_star[i])
+        if code in (CODE_CAPTURED, CODE_INACTIVE):
+            return Decision(v, w, mode, ts, None, None, r, los, rate, ())
+        a = self._assessments.get(i)
+        if a is None:
+            circles = self._context.circles(i)
+            if not circles:
+                return Decision(v, w, mode, ts, None, None, r, los, rate, (escape_sector(los),))
+            x, y, look_ahead = self._context.row(i)
+            blocked = diagram_at(x, y, los, look_ahead, circles)[0].blocked()
+            return Decision(v, w, mode, ts, None, None, r, los, rate, blocked)
+        blocked = a.diagram.blocked()
+        if a.plan is None:
+            return Decision(v, w, mode, ts, None, None, r, los, rate, blocked)
+        return Decision(v, w, mode, ts, a.plan.side, a.plan.waypoint, r, los, rate, blocked)
+
+
+class _CircleSet:
+    """One family of circles (static obstacles, or robots) and, for each row, the ones that
+    may be nearer than its look-ahead: a dense (N, K) mask or grid (row, col) pairs."""
+
+    def __init__(
+        self,
+        circles: FloatArray,
+        mask: BoolArray | None,
+        pairs: tuple[IntArray, IntArray] | None,
+    ) -> None:
+        self.circles = circles
+        self.mask = mask
+        self.pairs = pairs
+        self._by_row: dict[int, IntArray] = {}
+
+    def prepare(self, rows: Sequence[int]) -> None:
+        """Group the pairs of `rows` once, before their circles are listed one by one."""
+        if self.pairs is None or not rows:
+            return
+        prow, pcol = self.pairs
+        keep = np.zeros(int(prow.max(initial=0)) + 1, dtype=bool)
+        wanted = np.asarray(rows, dtype=np.int64)
+        keep[wanted[wanted < len(keep)]] = True
+        sel = keep[prow]
+        prow = prow[sel]
+        pcol = pcol[sel]
+        order = np.argsort(prow, kind="stable")
+        prow = prow[order]
+        pcol = pcol[order]
+        uniq, start = np.unique(prow, return_index=True)
+        bounds = [*start.tolist(), len(prow)]
+        for k, u in enumerate(uniq.tolist()):
+            self._by_row[u] = pcol[bounds[k] : bounds[k + 1]]
+        for u in rows:
+            self._by_row.setdefault(u, np.zeros(0, dtype=np.int64))
+
+    def near(self, i: int) -> FloatArray:
+        """The circles that may matter to row i, in their original order."""
+        if self.mask is not None:
+            return self.circles[self.mask[i]]
+        if self.pairs is None:
+            return self.circles[:0]
+        if i not in self._by_row:
+            self.prepare([i])
+        return self.circles[np.sort(self._by_row[i])]
+
+
+def _empty_set(circles: FloatArray) -> _CircleSet:
+    return _CircleSet(circles, None, None)
+
+
+class _StepContext:
+    """What one step saw, kept so that rows' circles can be listed after the step."""
+
+    def __init__(
+        self,
+        x: FloatArray,
+        y: FloatArray,
+        look_ahead: FloatArray,
+        enlarge: FloatArray,
+        sets: tuple[_CircleSet, _CircleSet],
+    ) -> None:
+        self.x = x
+        self.y = y
+        self.look_ahead = look_ahead
+        self.enlarge = enlarge
+        self.sets = sets
+
+    def row(self, i: int) -> tuple[float, float, float]:
+        return float(self.x[i]), float(self.y[i]), float(self.look_ahead[i])
+
+    def prepare(self, rows: Sequence[int]) -> None:
+        for cs in self.sets:
+            cs.prepare(rows)
+
+    def circles(self, i: int) -> list[Circle]:
+        """Row i's enlarged circles [(x, y, d)] that may matter: obstacles, then robots."""
+        e = float(self.enlarge[i])
+        out: list[Circle] = []
+        for cs in self.sets:
+            out.extend((cx, cy, rad + e) for cx, cy, rad in cs.near(i).tolist())
+        return out
+
+
+class BatchPursuer:
+    """Guidance of N robots, row i with `specs[i]`; agrees with N `Pursuer`s (tested)."""
+
+    def __init__(self, specs: Sequence[RobotSpec], params: GuidanceParams) -> None:
+        validate_params(params)
+        for s in specs:
+            validate_spec(s)
+            make_law(s.law, alpha=s.alpha, pn_gain=params.pn_gain)  # checks name and α₀
+        self.specs = tuple(specs)
+        self.params = params
+        n = len(self.specs)
+        self.n = n
+        self._speed = np.array([s.speed for s in specs], dtype=np.float64)
+        self._max_rate = np.array([s.max_turn_rate for s in specs], dtype=np.float64)
+        radius = np.array([s.radius for s in specs], dtype=np.float64)
+        self._enlarge = radius + params.safety_margin
+        self._alpha = np.array(
+            [s.alpha if law_class(s.law).name == "dpgl" else 0.0 for s in specs],
+            dtype=np.float64,
+        )
+        self._pn_gain = np.full(n, params.pn_gain, dtype=np.float64)
+        groups: dict[str, list[int]] = {}
+        for i, s in enumerate(specs):
+            groups.setdefault(s.law, []).append(i)
+        self._groups: list[tuple[LawClass, IntArray | None]] = [
+            (law_class(name), None if len(idx) == n else np.asarray(idx, dtype=np.int64))
+            for name, idx in groups.items()
+        ]
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every row's LOS history and detour commitment."""
+        self._prev_los = np.zeros(self.n, dtype=np.float64)
+        self._prev_stamp = np.full(self.n, np.nan, dtype=np.float64)
+        self._side = np.zeros(self.n, dtype=np.int8)
+
+    def step(
+        self,
+        stamp: float,
+        poses: npt.ArrayLike,
+        goals: npt.ArrayLike,
+        obstacles: npt.ArrayLike,
+        others: npt.ArrayLike,
+        self_index: npt.ArrayLike,
+        goal_velocity: npt.ArrayLike | None = None,
+        active: npt.ArrayLike | None = None,
+    ) -> BatchDecision:
+        """One guidance step of all rows at `stamp` (sim s).
+
+        poses (N, 3) [x, y, θ]; goals (N, 2) each row's observed goal; obstacles (M, 3) raw
+        static circles [x, y, radius]; others (P, 3) [x, y, radius] robots that count as
+        obstacles; self_index (N,) each row's own index in `others` or −1; goal_velocity
+        (N, 2) or None; active (N,) bool or None (all). Inactive rows keep their state.
+        """
+        n = self.n
+        params = self.params
+        pose = np.asarray(poses, dtype=np.float64)
+        goal = np.asarray(goals, dtype=np.float64)
+        if pose.shape != (n, 3) or goal.shape != (n, 2):
+            raise InvalidPerceptionError(
+                "poses/goals", f"expected ({n}, 3) and ({n}, 2), got {pose.shape}, {goal.shape}"
+            )
+        obs = _circles_array(obstacles, "obstacles")
+        oth = _circles_array(others, "others")
+        own = np.asarray(self_index, dtype=np.int64).reshape(-1)
+        if own.shape != (n,):
+            raise InvalidPerceptionError("self_index", f"expected ({n},), got {own.shape}")
+        act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        if act.shape != (n,):
+            raise InvalidPerceptionError("active", f"expected ({n},), got {act.shape}")
+        x = pose[:, 0].copy()
+        y = pose[:, 1].copy()
+        heading = pose[:, 2].copy()
+        finite = np.isfinite(x + y + heading + goal[:, 0] + goal[:, 1])
+        if not np.all(finite | ~act) or not np.isfinite(stamp):
+            raise InvalidPerceptionError("pose/goal/stamp", "non-finite value")
+
+        dx = goal[:, 0] - x
+        dy = goal[:, 1] - y
+        rng = np.hypot(dx, dy)
+        los = np.arctan2(dy, dx)
+
+        # λ̇ by differencing; eq. 11 (or 0) on a row's first step or when stamps do not advance.
+        dt = stamp - self._prev_stamp
+        fresh = dt > 0.0  # NaN (no previous sample) compares False
+        los_rate = np.zeros(n, dtype=np.float64)
+        if fresh.any():
+            los_rate[fresh] = wrap_angle(los[fresh] - self._prev_los[fresh]) / dt[fresh]
+        if goal_velocity is not None:
+            gv = np.asarray(goal_velocity, dtype=np.float64)
+            if gv.shape != (n, 2):
+                raise InvalidPerceptionError("goal_velocity", f"expected ({n}, 2), got {gv.shape}")
+            late = ~fresh & act
+            if late.any():
+                los_rate[late] = self._eq11_rate(
+                    gv[late], rng[late], los[late], heading[late], late
+                )
+        los_rate[~act] = 0.0
+        self._prev_los[act] = los[act]
+        self._prev_stamp[act] = stamp
+
+        theta_star = np.empty(n, dtype=np.float64)
+        w = np.empty(n, dtype=np.float64)
+        k = params.heading_gain
+        for cls, idx in self._groups:
+            if idx is None:
+                theta_star[:], w[:] = cls.compute_array(
+                    los, los_rate, heading, k, self._alpha, self._pn_gain
+                )
+            else:
+                theta_star[idx], w[idx] = cls.compute_array(
+                    los[idx], los_rate[idx], heading[idx], k, self._alpha[idx], self._pn_gain[idx]
+                )
+
+        captured = act & (rng <= params.capture_radius)
+        live = act & ~captured
+        mode = np.full(n, CODE_PURSUIT, dtype=np.int8)
+        mode[captured] = CODE_CAPTURED
+        mode[~act] = CODE_INACTIVE
+        self._side[captured] = 0
+        look_ahead = np.minimum(rng, params.sensing_range)
+
+        flagged, sets = self._prefilter(x, y, theta_star, look_ahead, obs, oth, own, live)
+        context = _StepContext(x, y, look_ahead, self._enlarge, sets)
+        exact = np.flatnonzero(live & (flagged | (self._side != 0))).tolist()
+        assessments: dict[int, Assessment] = {}
+        if exact:
+            context.prepare(exact)
+            self._assess_rows(
+                exact, context, heading, los, los_rate, theta_star, w, mode, assessments
+            )
+
+        np.clip(w, -self._max_rate, self._max_rate, out=w)
+        v = np.where(live, self._speed, 0.0)
+        w[~live] = 0.0
+        detour = np.where(act, self._side, 0).astype(np.int8)
+        return BatchDecision(
+            v, w, mode, theta_star, rng, los, los_rate, detour, assessments, context
+        )
+
+    def _eq11_rate(
+        self, gv: FloatArray, r: FloatArray, los: FloatArray, heading: FloatArray, rows: BoolArray
+    ) -> FloatArray:
+        """Eq. 11's λ̇ for the given rows (the scalar `first_los_rate`, elementwise)."""
+        goal_speed = np.hypot(gv[:, 0], gv[:, 1])
+        goal_heading = np.arctan2(gv[:, 1], gv[:, 0])
+        a_g = goal_heading - los
+        a_r = heading - los
+        num = goal_speed * np.sin(a_g) - self._speed[rows] * np.sin(a_r)
+        safe = np.where(r > 0.0, r, 1.0)
+        return np.where(r > 0.0, num / safe, 0.0)
+
+    def _prefilter(
+        self,
+        x: FloatArray,
+        y: FloatArray,
+        theta_star: FloatArray,
+        look_ahead: FloatArray,
+        obs: FloatArray,
+        oth: FloatArray,
+        own: IntArray,
+        live: BoolArray,
+    ) -> tuple[BoolArray, tuple[_CircleSet, _CircleSet]]:
+        """Rows that may be blocked (or inside a circle), and the circles each row may see."""
+        flagged = np.zeros(self.n, dtype=bool)
+        if not live.any() or (len(obs) == 0 and len(oth) == 0):
+            return flagged, (_empty_set(obs), _empty_set(oth))
+        cos_t = np.cos(theta_star)
+        sin_t = np.sin(theta_star)
+        static = self._scan(obs, None, x, y, cos_t, sin_t, look_ahead, flagged)
+        robots = self._scan(oth, own, x, y, cos_t, sin_t, look_ahead, flagged)
+        return flagged & live, (static, robots)
+
+    def _scan(
+        self,
+        circles: FloatArray,
+        own: IntArray | None,
+        x: FloatArray,
+        y: FloatArray,
+        cos_t: FloatArray,
+        sin_t: FloatArray,
+        look_ahead: FloatArray,
+        flagged: BoolArray,
+    ) -> _CircleSet:
+        """Test one family of circles against every row (dense or through the grid), OR the
+        rows that may be blocked into `flagged`; `own` drops each row's own robot."""
+        k = len(circles)
+        if k == 0:
+            return _empty_set(circles)
+        if self.n * k <= _DENSE_LIMIT:
+            # Rows' reach: the look-ahead plus the largest enlarged radius of the family.
+            reach = look_ahead + self._enlarge + float(circles[:, 2].max()) + _SLACK
+            rows, cols = dense_pairs(x, y, circles, reach)
+        else:
+            cell = grid_cell(self.params, self._enlarge, circles)
+            rows, cols = grid_pairs(x, y, circles[:, 0], circles[:, 1], cell)
+        if own is not None:
+            not_self = cols != own[rows]
+            rows = rows[not_self]
+            cols = cols[not_self]
+        near, hit = _may_block(
+            circles[cols, 0] - x[rows],
+            circles[cols, 1] - y[rows],
+            circles[cols, 2] + self._enlarge[rows],
+            cos_t[rows],
+            sin_t[rows],
+            look_ahead[rows],
+        )
+        flagged[rows[hit]] = True
+        return _CircleSet(circles, None, (rows[near], cols[near]))
+
+    def _assess_rows(
+        self,
+        rows: list[int],
+        context: _StepContext,
+        heading: FloatArray,
+        los: FloatArray,
+        los_rate: FloatArray,
+        theta_star: FloatArray,
+        w: FloatArray,
+        mode: npt.NDArray[np.int8],
+        out: dict[int, Assessment],
+    ) -> None:
+        """The scalar avoidance decision for each row in `rows`, written into the arrays."""
+        params = self.params
+        k = params.heading_gain
+        for i in rows:
+            x, y, look_ahead = context.row(i)
+            side = _SIDE_NAME[int(self._side[i])]
+            a = assess(
+                x,
+                y,
+                float(heading[i]),
+                float(self._speed[i]),
+                float(los[i]),
+                float(los_rate[i]),
+                float(theta_star[i]),
+                look_ahead,
+                context.circles(i),
+                side,
+                params.detour_margin,
+            )
+            out[i] = a
+            plan = a.plan
+            if plan is None:
+                self._side[i] = 0
+                continue
+            self._side[i] = _SIDE_CODE[plan.side]
+            mode[i] = CODE_AVOIDANCE
+            theta_star[i] = plan.heading
+            w[i] = saturate(
+                heading_tracking(plan.heading, float(heading[i]), plan.heading_rate, k),
+                float(self._max_rate[i]),
+            )
+
+
+def grid_cell(params: GuidanceParams, enlarge: FloatArray, circles: FloatArray) -> float:
+    """Grid cell size: no circle farther than this can matter (sensing range + max d_i)."""
+    return float(params.sensing_range + enlarge.max() + circles[:, 2].max()) + 2.0 * _SLACK
+
+
+__all__ = ["MODE_CAPTURED", "BatchDecision", "BatchPursuer", "grid_pairs"]
