@@ -11,7 +11,7 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
-from services.guidance.geometry import fixed_point_los_rate, wrap_angle
+from services.guidance.geometry import HALF_PI, TWO_PI, fixed_point_los_rate, wrap_angle
 from services.guidance.polar_diagram import ESCAPE_EDGE, Arc, Beam, PolarDiagram
 from services.guidance.types import LEFT, RIGHT
 
@@ -123,8 +123,10 @@ def assess(
     Pursuit while θ* is free up to the look-ahead L: no beam with l_i < L contains it.
     Otherwise detour around the merged sector [ρ1, ρ2] containing θ*, on the side chosen by
     eq. 45 unless `committed` already names one (hysteresis), towards point A: at the edge
-    obstacle's tangent distance, `margin` rad past the sector edge. If that direction lies in
-    the escape half, take the free direction of H closest to λ instead.
+    obstacle's tangent distance, `margin` rad past the sector edge (at most half the free gap
+    beyond it). If that direction lies in the escape half, take the free direction of H
+    closest to λ on the committed side (between the edge and the escape half); when the edge
+    itself is in the escape half there is none, and the robot keeps to the edge.
     """
     diagram, inside, inside_range = diagram_at(x, y, los, look_ahead, circles)
     if inside is not None:
@@ -140,10 +142,18 @@ def assess(
     direction = diagram.edge_direction(sector, sign, margin)
     edge: int | None = sector.last if sign > 0 else sector.first
     if diagram.h2(direction):
-        free = diagram.free_direction_closest(los, margin)
-        if free is None:
-            return Assessment(diagram, boxed_plan(x, y, heading, diagram, side))
-        direction, edge, sign = free
+        rho = sector.start + sector.width if sign > 0 else sector.start
+        if not diagram.h2(rho):
+            # The edge is in the pursuit half: the free direction of H closest to λ on this
+            # side lies between the edge and the escape half; stay in the middle of it.
+            room = (sign * (los + sign * HALF_PI - rho)) % TWO_PI
+            before, after = diagram.gaps(sector)
+            gap = after if sign > 0 else before
+            direction = wrap_angle(rho + sign * min(margin, 0.5 * gap, 0.5 * room))
+        # Else the edge itself points away from the goal: there is no free direction of H on
+        # the committed side, and the nearest one across the sector would make the robot turn
+        # through the obstacle it is rounding. Keep following the edge; λ leaves the sector
+        # as the robot gets round.
     if edge is None or edge == ESCAPE_EDGE:
         # Bounded by the escape half (or λ itself is free): it turns with the LOS.
         rate = los_rate
