@@ -320,7 +320,9 @@ def draw_polar(snapshots: Sequence[PolarSnapshot], *, title: str | None = None) 
     centres = (np.arange(n) + 0.5) * (2 * math.pi / n)
     for row, snapshot in zip(axes, snapshots, strict=True):
         for ax, (name, covered) in zip(row, polar_histograms(snapshot).items(), strict=True):
-            ax.bar(centres[covered], 1.0, width=2 * math.pi / n, color="0.45", linewidth=0)
+            ax.bar(
+                centres[covered], 1.0, width=2 * math.pi / n, color="0.45", edgecolor="0.45", lw=0.3
+            )
             ax.plot([snapshot.los, snapshot.los], [0, 1.05], "--", color="tab:red", lw=1.0)
             ax.annotate(
                 "",
