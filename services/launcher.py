@@ -8,8 +8,10 @@ The exit status is the world's.
 
 Every child runs in its own process group and dies with the launcher (services/procs.py).
 Ctrl-C or SIGTERM stops the world first (it still writes its summary), then the others. A child
-that exits with an error while the world runs stops everything: exit status 1. `--port 0`
-picks a free port, so several runs can share a machine.
+that fails while the world runs (exits on its own with an error: a crash, a bad argument)
+stops everything: exit status 1. A child killed by a signal from outside is reported and the
+run goes on: the world's watchdog stops that agent's robots. `--port 0` picks a free port, so
+several runs can share a machine.
 """
 
 from __future__ import annotations
@@ -135,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _supervise(world: Child, others: list[Child], stop: StopFlag) -> int:
     """Wait for the world to end; stop it early on a signal or a failed child."""
+    reported: set[int] = set()
     while True:
         code = world.poll()
         if code is not None:
@@ -145,16 +148,27 @@ def _supervise(world: Child, others: list[Child], stop: StopFlag) -> int:
             return 128 + (stop.signal or signal.SIGINT)
         for child in others:
             code = child.poll()
-            if code is not None and code != 0:
+            if code is None or code == 0 or child.pid in reported:
+                continue
+            if _failed(code):
                 print(
-                    f"pursuit up: {child.name} (pid {child.pid}) exited with status {code};"
+                    f"pursuit up: {child.name} (pid {child.pid}) failed with status {code};"
                     " stopping everything",
                     file=sys.stderr,
                 )
                 world.signal_group(signal.SIGINT)
                 _wait(world, 10.0)
                 return 1
+            # Killed from outside: the world's watchdog stops its robots; the run goes on.
+            print(f"pursuit up: {child.name} (pid {child.pid}) ended by a signal ({code})",
+                  file=sys.stderr)  # fmt: skip
+            reported.add(child.pid)
         time.sleep(POLL_S)
+
+
+def _failed(code: int) -> bool:
+    """A child's own error exit (an exception, a bad argument), not a signal's doing."""
+    return 0 < code < 128
 
 
 def _wait(child: Child, timeout: float) -> None:
