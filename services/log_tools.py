@@ -5,8 +5,11 @@
   summary; `--scan` (or a file without a summary) reads every record.
 - `recover F.mcap -o G.mcap`: copy every complete chunk of a damaged or unfinalized log into a
   new finalized one, and say what was lost.
-- `verify F.mcap`: every message on a SPEC key decodes as its model, world ticks never go
-  backwards, the recorder dropped nothing; exit status 1 if any check fails.
+- `verify F.mcap [--scenario S.yaml]`: every message on a SPEC key decodes as its model, world
+  ticks never go backwards, the recorder dropped nothing; with a scenario, the recorded world
+  states also match a headless run of it (`services.headless.simulate`, same seed) to within
+  `--tolerance` metres at every recorded tick: a lockstep run over zenoh is deterministic, so
+  it must agree with the in-process one. Exit status 1 if any check fails.
 """
 
 from __future__ import annotations
@@ -37,6 +40,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     rec.add_argument("-o", "--out", type=Path, required=True)
     verify = sub.add_parser("verify", help="check that a log is complete and well-formed")
     verify.add_argument("file", type=Path)
+    verify.add_argument("--scenario", type=Path, help="compare with a headless run of it")
+    verify.add_argument("--seed", type=int, default=None, help="the run's seed override")
+    verify.add_argument("--world", default=None, help="world to compare (default: the first)")
+    verify.add_argument("--tolerance", type=float, default=1e-6, metavar="M")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,6 +65,10 @@ def run(args: argparse.Namespace) -> int:
             )
             return 0
         problems = verify(args.file)
+        if args.scenario is not None:
+            problems += compare_with_headless(
+                args.file, args.scenario, seed=args.seed, world=args.world, tol=args.tolerance
+            )
         for problem in problems:
             print(f"{args.file}: {problem}")
         if not problems:
@@ -156,3 +167,68 @@ def _check_messages(reader: LogReader) -> Iterable[str]:
             last_tick[message.topic] = value.tick
     for topic, count in sorted(bad.items()):
         yield f"{topic}: {count} messages do not decode (first: {first_error[topic]})"
+
+
+def recorded_poses(
+    path: Path, world: str | None = None
+) -> dict[int, dict[str, tuple[float, float]]]:
+    """Per world tick: {"goal" and each robot id: (x, y)} from the log's WorldStates."""
+    out: dict[int, dict[str, tuple[float, float]]] = {}
+    with LogReader(path) as reader:
+        for message in reader.messages(lambda t: keys.topic_kind(t) == "state"):
+            name = message.topic.split("/")[1]
+            if world is None:
+                world = name
+            if name != world:
+                continue
+            state = codec.decode(WorldState, message.data)
+            poses = {"goal": (state.goal.pose.x, state.goal.pose.y)}
+            poses.update({r.id: (r.pose.x, r.pose.y) for r in state.robots})
+            out[state.tick] = poses
+    return out
+
+
+def compare_with_headless(
+    path: Path, scenario_path: Path, *, seed: int | None, world: str | None, tol: float
+) -> list[str]:
+    """Problems where the log's world states differ from a headless run of the scenario."""
+    try:
+        from services.headless import simulate
+        from sim_world.scenario import load_scenario
+    except ImportError as exc:
+        return [f"cannot compare: the headless simulator is not available ({exc})"]
+    scenario = load_scenario(scenario_path, seed=seed)
+    recorded = recorded_poses(path, world)
+    if not recorded:
+        return ["no world states to compare"]
+    result = simulate(scenario, seed=seed, trace_every=1)
+    ids = [robot.id for robot in scenario.robots]
+    worst = (0.0, -1, "")
+    compared = 0
+    for t, robots, goal in zip(
+        result.trace.times, result.trace.robots, result.trace.goal, strict=True
+    ):
+        tick = round(t / scenario.dt)
+        poses = recorded.get(tick)
+        if poses is None:
+            continue
+        compared += 1
+        expected = {"goal": (float(goal[0]), float(goal[1]))}
+        expected.update(
+            {rid: (float(p[0]), float(p[1])) for rid, p in zip(ids, robots, strict=True)}
+        )
+        for name, (x, y) in expected.items():
+            if name not in poses:
+                return [f"tick {tick}: {name} is in the headless run but not in the log"]
+            error = ((poses[name][0] - x) ** 2 + (poses[name][1] - y) ** 2) ** 0.5
+            if error > worst[0]:
+                worst = (error, tick, name)
+    problems = []
+    if compared == 0:
+        problems.append("no recorded tick matches the headless run")
+    if worst[0] > tol:
+        problems.append(
+            f"{worst[2]} at tick {worst[1]} is {worst[0]:.3g} m from the headless run "
+            f"(tolerance {tol} m, {compared} ticks compared)"
+        )
+    return problems

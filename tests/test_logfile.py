@@ -312,3 +312,54 @@ def test_log_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert "kept 6 messages" in capsys.readouterr().out
     assert main(["log", "verify", str(tmp_path / "fixed.mcap")]) == 0
     assert main(["log", "info", str(tmp_path / "missing.mcap")]) == 2
+
+
+SCENARIO = """
+name: verify-check
+dt: 0.05
+capture_radius: 1.0
+end: {on: first_capture, max_time: 20}
+goal:
+  start: [0, 0]
+  motion: {kind: straight, speed: 1.0, heading: 1.5707963}
+robots:
+  - {id: r0, start: [5, 5], speed: 1.25, law: vpgl}
+"""
+
+
+def test_verify_against_a_headless_run(tmp_path: Path) -> None:
+    headless = pytest.importorskip("services.headless")
+    scenario_module = pytest.importorskip("sim_world.scenario")
+    from services.log_tools import compare_with_headless
+
+    scenario_path = tmp_path / "s.yaml"
+    scenario_path.write_text(SCENARIO)
+    scenario = scenario_module.load_scenario(scenario_path)
+    result = headless.simulate(scenario, trace_every=1)
+
+    def write(path: Path, nudge: float) -> None:
+        with LogWriter(path) as writer:
+            for k, (t, robots, goal) in enumerate(
+                zip(result.trace.times, result.trace.robots, result.trace.goal, strict=True)
+            ):
+                x = float(robots[0][0]) + (nudge if k == 10 else 0.0)
+                state = WorldState(
+                    tick=round(t / scenario.dt),
+                    stamp=t,
+                    goal=body("goal", float(goal[0]), float(goal[1])),
+                    robots=[body("r0", x, float(robots[0][1]))],
+                )
+                writer.write_model(keys.state_key(), state, k)
+
+    write(tmp_path / "same.mcap", 0.0)
+    assert (
+        compare_with_headless(
+            tmp_path / "same.mcap", scenario_path, seed=None, world=None, tol=1e-9
+        )
+        == []
+    )
+    write(tmp_path / "off.mcap", 0.5)
+    (problem,) = compare_with_headless(
+        tmp_path / "off.mcap", scenario_path, seed=None, world=None, tol=1e-6
+    )
+    assert "r0 at tick 10 is 0.5 m" in problem
