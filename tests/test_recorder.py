@@ -108,6 +108,17 @@ def test_split_by_size_rewrites_the_map_in_every_part(tmp_path: Path) -> None:
     assert total == 3000 == out.channel_counts[keys.cmd_key("default", "r0")]
 
 
+def test_split_by_duration(tmp_path: Path) -> None:
+    now = [0.0]
+    out = SplitLogWriter(tmp_path / "d.mcap", split_duration_s=1.0, clock=lambda: now[0])
+    for i in range(30):
+        now[0] = i * 0.1  # 3 s of wall time: parts of 1 s
+        out.write(keys.cmd_key("default", "r0"), command(i), i, i)
+    out.finish()
+    counts = [LogReader(p).info().message_count for p in out.paths]
+    assert counts == [10, 10, 10]
+
+
 def test_scene_channel_from_state_and_map(tmp_path: Path) -> None:
     out = SplitLogWriter(tmp_path / "s.mcap")
     rec = Recording(out, world="default", scene_rate_hz=10.0)
@@ -175,7 +186,12 @@ def test_sigterm_finishes_the_file_with_every_message(
     procs: Procs, router: str, session: zenoh.Session, tmp_path: Path
 ) -> None:
     out = tmp_path / "rec.mcap"
-    child = start_recorder(procs, router, out)
+    # the world's map queryable: a recorder that starts late still gets the map
+    queryable = session.declare_queryable(
+        keys.map_key(), lambda q: q.reply(keys.map_key(), MAP, encoding=codec.ENCODING)
+    )
+    child = start_recorder(procs, router, out, "--split-duration", "60")
+    out = part_path(out, 0)
     topic = keys.cmd_key("default", "r0")
     publisher = session.declare_publisher(
         topic, encoding=codec.ENCODING, congestion_control=zenoh.CongestionControl.BLOCK
@@ -186,14 +202,17 @@ def test_sigterm_finishes_the_file_with_every_message(
         publisher.put(command(i))
     time.sleep(1.0)
     procs.stop(child)  # SIGTERM
+    queryable.undeclare()
     assert child.poll() == 128 + signal.SIGTERM, procs.log("recorder")
     reader = LogReader(out)
     info = reader.info()
     assert info.finalized, info.stop_reason
     assert info.channels[topic].count == n
     assert [m.json()["tick"] for m in reader.messages({topic})] == list(range(n))
+    first = next(iter(reader.messages()))
+    assert first.topic == keys.map_key() and first.data == MAP
     end = info.metadata_named("pursuit.recorder.end")
-    assert end["messages"] == str(n) and end["dropped"] == "0"
+    assert end["messages"] == str(n + 1) and end["dropped"] == "0"
     assert "record" in info.metadata_named("pursuit")["command"]
     assert "messages" in procs.log("recorder")
 
