@@ -5,13 +5,17 @@ Units: metres, seconds, radians, m/s, rad/s. Every float must be finite. `load_s
 
 `Scenario.robots` is the resolved list: the explicit `robots:` entries followed by the robots
 that the `swarm:` block(s) generate, placed deterministically from `seed` (see `swarm.py`).
-A robot's start heading may be left out (None): the world then starts it on its law's
-initial desired heading θ* (λ + α for vpgl/dpgl, λ for pn).
+`independent_robots: true` makes the robots invisible and intangible to each other, so that
+several single-robot runs (the paper's experiments, one per law) share one world and one goal;
+by default robots are obstacles to each other. A robot's start heading may be left out
+(None): the world then starts it on its law's initial desired heading θ* (λ + α for
+vpgl/dpgl, λ for pn).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -303,6 +307,11 @@ class Scenario(_Model):
     sensing: Sensing = Sensing()
     bounds: Bounds | None = Field(None, description="[[xmin, ymin], [xmax, ymax]], m")
     guidance: GuidanceOverrides = GuidanceOverrides()
+    independent_robots: bool = Field(
+        False,
+        description="robots neither sense nor touch each other: side-by-side single-robot "
+        "runs (the paper's experiments) in one world",
+    )
 
     _resolved: tuple[Robot, ...] = PrivateAttr(default=())
 
@@ -386,6 +395,22 @@ def _inside(p: tuple[float, float], bounds: Bounds) -> bool:
 # -- loading ----------------------------------------------------------------------------------
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.2 booleans: only true/false. YAML 1.1 (PyYAML's default) also reads on/off and
+    yes/no as booleans, which would turn the `on:` key of `end:` into True."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool",
+    re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+    list("tTfF"),
+)
+
+
 def _field_path(loc: tuple[int | str, ...]) -> str:
     return ".".join(str(part) for part in loc)
 
@@ -435,7 +460,7 @@ def load_scenario(path: str | Path, seed: int | None = None) -> Scenario:
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(source, "", f"cannot read: {exc}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: no arbitrary objects
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"

@@ -10,6 +10,9 @@ saturated per robot: v to [0, speed], w to [−max_turn_rate, max_turn_rate]. A 
 stays stopped (v = w = 0). Non-finite commands raise `CommandError`: callers filter input
 first, and nothing non-finite reaches pymunk.
 
+Robots are obstacles to each other (sensed and collided with) unless the scenario sets
+`independent_robots`.
+
 Physics. Robots are kinematic pymunk bodies with sensor circles; obstacles are static pymunk
 shapes of their real shape (circle or convex polygon). Sensors report contacts without any
 collision response, so pymunk detects collisions and never alters the exact kinematics: the
@@ -111,6 +114,8 @@ class World:
         self.sensing_range = float(scenario.sensing.range)
         self.noise_std = float(scenario.sensing.noise_std)
         self.bounds: Bounds | None = scenario.bounds
+        self.independent_robots = bool(scenario.independent_robots)
+        """True: robots neither sense (`sense`) nor collide with each other."""
         self.end_on = scenario.end.on
         self.max_time = float(scenario.end.max_time)
         self.max_ticks = max(1, math.ceil(self.max_time / self.dt - 1e-9))
@@ -190,6 +195,8 @@ class World:
             shape = pymunk.Circle(body, float(self._radius[i]))
             shape.sensor = True
             shape.collision_type = ROBOT_TYPE
+            if self.independent_robots:
+                shape.filter = pymunk.ShapeFilter(group=1)  # one group: no robot-robot pairs
             space.add(body, shape)
             self._bodies.append(body)
             self._robot_of[shape] = i
@@ -323,14 +330,15 @@ class World:
 
     def sense(self, i: int) -> tuple[IntArray, IntArray]:
         """(obstacle indices, robot indices) within sensing range of robot `i`: obstacles whose
-        real surface and other robots whose disc lies within `sensing_range` of its centre."""
+        real surface and other robots whose disc lies within `sensing_range` of its centre
+        (no robots when `independent_robots`)."""
         x, y = float(self._pm[i, 1]), float(self._pm[i, 2])
         if self._geometry.count:
             d = self._geometry.surface_distance(np.array([[x, y]]))[0]
             obstacles = np.flatnonzero(d <= self.sensing_range)
         else:
             obstacles = np.zeros(0, dtype=np.intp)
-        if self.n > 1:
+        if self.n > 1 and not self.independent_robots:
             dr = np.hypot(self._pm[:, 1] - x, self._pm[:, 2] - y) - self._radius
             dr[i] = np.inf
             neighbors = np.flatnonzero(dr <= self.sensing_range)
