@@ -200,16 +200,34 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--world", default=None, help="record only this world")
     parser.add_argument("--id", default=None, help="recorder id in its liveliness key")
-    parser.add_argument("--split-size", type=float, default=None, metavar="MB")
-    parser.add_argument("--split-duration", type=float, default=None, metavar="S")
+    parser.add_argument(
+        "--split-size",
+        type=float,
+        default=None,
+        metavar="MB",
+        help="start a new part after MB megabytes (10^6 bytes): F-000.mcap, F-001.mcap, ...",
+    )
+    parser.add_argument(
+        "--split-duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="start a new part every S seconds of wall time",
+    )
     parser.add_argument(
         "--scene",
         action="store_true",
         help="also write a Foxglove SceneUpdate channel pursuit/WORLD/scene",
     )
-    parser.add_argument("--scene-rate", type=float, default=20.0, metavar="HZ")
-    parser.add_argument("--chunk-age", type=float, default=0.5, metavar="S")
-    parser.add_argument("--queue", type=int, default=QUEUE_CAPACITY, metavar="N")
+    parser.add_argument(
+        "--scene-rate", type=float, default=20.0, metavar="HZ", help="scene messages per second"
+    )
+    parser.add_argument(
+        "--chunk-age", type=float, default=0.5, metavar="S", help="close chunks this old (s)"
+    )
+    parser.add_argument(
+        "--queue", type=int, default=QUEUE_CAPACITY, metavar="N", help="FIFO capacity (messages)"
+    )
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
     parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
     add_zenoh_arguments(parser)
@@ -255,7 +273,12 @@ def run(args: argparse.Namespace) -> int:
     world = args.world or keys.DEFAULT_WORLD
     ident = args.id or process_ident("rec-")
     token_key = keys.alive_key(world, "recorder", ident)
-    exprs = [str(zenoh.KeyExpr.autocanonize(e)) for e in _exprs(args)]
+    try:
+        exprs = [str(zenoh.KeyExpr.autocanonize(e)) for e in _exprs(args)]
+    except zenoh.ZError as exc:
+        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
+        raise ConfigError(f"--keys: not a key expression: {reason}") from None
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     config = config_from_args(args, mode="client")
     out = SplitLogWriter(
         args.out,

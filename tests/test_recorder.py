@@ -244,6 +244,8 @@ def test_sigkill_loses_at_most_about_a_second(
     assert reader.stop_reason is not None  # not finalized
     assert ticks == list(range(len(ticks)))
     older = sum(1 for t in sent_at if t < killed_at - 1.0)
+    lost_s = killed_at - sent_at[len(ticks) - 1] if ticks else float("inf")
+    print(f"SIGKILL: kept {len(ticks)} of {len(sent_at)}, lost the last {lost_s:.2f} s")
     assert len(ticks) >= older, (len(ticks), older, len(sent_at))
     report = recover(out, tmp_path / "recovered.mcap")
     assert report.kept_messages == len(list(reader.messages()))
