@@ -11,7 +11,13 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
-from services.guidance.geometry import HALF_PI, TWO_PI, fixed_point_los_rate, wrap_angle
+from services.guidance.geometry import (
+    HALF_PI,
+    TWO_PI,
+    angle_in_arc,
+    fixed_point_los_rate,
+    wrap_angle,
+)
 from services.guidance.polar_diagram import ESCAPE_EDGE, Arc, Beam, PolarDiagram
 from services.guidance.types import LEFT, RIGHT
 
@@ -126,7 +132,8 @@ def assess(
     obstacle's tangent distance, `margin` rad past the sector edge (at most half the free gap
     beyond it). If that direction lies in the escape half, take the free direction of H
     closest to λ on the committed side (between the edge and the escape half); when the edge
-    itself is in the escape half there is none, and the robot keeps to the edge.
+    itself is in the escape half there is none there: take the free direction of H closest to
+    λ unless the turn to it sweeps across the sector, else keep to the edge.
     """
     diagram, inside, inside_range = diagram_at(x, y, los, look_ahead, circles)
     if inside is not None:
@@ -150,10 +157,14 @@ def assess(
             before, after = diagram.gaps(sector)
             gap = after if sign > 0 else before
             direction = wrap_angle(rho + sign * min(margin, 0.5 * gap, 0.5 * room))
-        # Else the edge itself points away from the goal: there is no free direction of H on
-        # the committed side, and the nearest one across the sector would make the robot turn
-        # through the obstacle it is rounding. Keep following the edge; λ leaves the sector
-        # as the robot gets round.
+        else:
+            # The edge itself points away from the goal: no free direction of H on this side.
+            # Take the free direction closest to λ, unless turning to it would sweep the
+            # heading across the sector (through the obstacle being rounded): then keep to
+            # the edge, and λ leaves the sector as the robot gets round.
+            free = diagram.free_direction_closest(los, margin)
+            if free is not None and not _turn_crosses(heading, free.direction, sector):
+                direction, edge, sign = free
     if edge is None or edge == ESCAPE_EDGE:
         # Bounded by the escape half (or λ itself is free): it turns with the LOS.
         rate = los_rate
@@ -164,6 +175,15 @@ def assess(
         distance = b.tangent_distance
     waypoint = (x + distance * math.cos(direction), y + distance * math.sin(direction))
     return Assessment(diagram, AvoidancePlan(direction, rate, side, waypoint))
+
+
+def _turn_crosses(heading: float, target: float, sector: Arc) -> bool:
+    """Whether turning the shorter way from `heading` to `target` sweeps across `sector`."""
+    e = wrap_angle(target - heading)
+    start, width = (heading, e) if e >= 0.0 else (target, -e)
+    return angle_in_arc(start, sector.start, sector.width) or angle_in_arc(
+        sector.start, start, width
+    )
 
 
 def boxed_plan(
