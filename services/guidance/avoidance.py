@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 from services.guidance.geometry import (
     HALF_PI,
+    PI,
     TWO_PI,
     angle_in_arc,
     fixed_point_los_rate,
@@ -22,6 +23,9 @@ from services.guidance.polar_diagram import ESCAPE_EDGE, Arc, Beam, PolarDiagram
 from services.guidance.types import LEFT, RIGHT
 
 Circle = tuple[float, float, float]  # enlarged obstacle (x, y, d): m
+
+
+_new_beam = tuple.__new__  # Beam(...) without the generated __new__'s extra call
 
 
 class AvoidancePlan(NamedTuple):
@@ -68,11 +72,14 @@ def edge_rate(b: Beam, sign: int, speed: float, heading: float) -> float:
 def blocking_beam(diagram: PolarDiagram, theta_star: float) -> int | None:
     """Index of the nearest beam that contains θ* (θ* is blocked), or None (θ* is free)."""
     best: int | None = None
-    for i, b in enumerate(diagram.beams):
-        if b.contains(theta_star) and (
-            best is None or b.free_distance < diagram.beams[best].free_distance
-        ):
+    nearest = math.inf
+    for i, (direction, half_width, free_distance, _, _) in enumerate(diagram.beams):
+        off = theta_star - direction
+        if not -PI < off <= PI:
+            off = wrap_angle(off)
+        if abs(off) <= half_width and free_distance < nearest:
             best = i
+            nearest = free_distance
     return best
 
 
@@ -97,7 +104,7 @@ def diagram_at(
                 inside = (cx, cy, d)
                 inside_range = r
             continue
-        beams.append(Beam(math.atan2(dy, dx), math.asin(d / r), r - d, r, d))
+        beams.append(_new_beam(Beam, (math.atan2(dy, dx), math.asin(d / r), r - d, r, d)))
     return PolarDiagram(los, beams), inside, inside_range
 
 

@@ -179,7 +179,7 @@ class BatchDecision:
             return Decision(v, w, mode, ts, None, None, r, los, rate, ())
         a = self._assessments.get(i)
         if a is None:
-            circles = self._context.circles(i)
+            circles = self._context.circles([i]).get(i, [])
             if not circles:
                 return Decision(v, w, mode, ts, None, None, r, los, rate, (escape_sector(los),))
             x, y, look_ahead = self._context.row(i)
@@ -192,54 +192,43 @@ class BatchDecision:
 
 
 class _CircleSet:
-    """One family of circles (static obstacles, or robots) and, for each row, the ones that
-    may be nearer than its look-ahead: a dense (N, K) mask or grid (row, col) pairs."""
+    """One family of circles (static obstacles, or robots) and the (row, col) pairs of rows
+    and the circles that may be nearer than the row's look-ahead."""
 
-    def __init__(
-        self,
-        circles: FloatArray,
-        mask: BoolArray | None,
-        pairs: tuple[IntArray, IntArray] | None,
-    ) -> None:
+    def __init__(self, circles: FloatArray, pairs: tuple[IntArray, IntArray] | None) -> None:
         self.circles = circles
-        self.mask = mask
-        self.pairs = pairs
-        self._by_row: dict[int, IntArray] = {}
+        self._pairs = pairs
+        self._sorted = False
 
-    def prepare(self, rows: Sequence[int]) -> None:
-        """Group the pairs of `rows` once, before their circles are listed one by one."""
-        if self.pairs is None or not rows:
-            return
-        prow, pcol = self.pairs
-        keep = np.zeros(int(prow.max(initial=0)) + 1, dtype=bool)
-        wanted = np.asarray(rows, dtype=np.int64)
-        keep[wanted[wanted < len(keep)]] = True
-        sel = keep[prow]
-        prow = prow[sel]
-        pcol = pcol[sel]
-        order = np.argsort(prow, kind="stable")
-        prow = prow[order]
-        pcol = pcol[order]
-        uniq, start = np.unique(prow, return_index=True)
-        bounds = [*start.tolist(), len(prow)]
-        for k, u in enumerate(uniq.tolist()):
-            self._by_row[u] = pcol[bounds[k] : bounds[k + 1]]
-        for u in rows:
-            self._by_row.setdefault(u, np.zeros(0, dtype=np.int64))
+    def _by_row(self) -> tuple[IntArray, IntArray]:
+        if self._pairs is None:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty
+        if not self._sorted:
+            rows, cols = self._pairs
+            order = np.lexsort((cols, rows))
+            self._pairs = (rows[order], cols[order])
+            self._sorted = True
+        return self._pairs
 
-    def near(self, i: int) -> FloatArray:
-        """The circles that may matter to row i, in their original order."""
-        if self.mask is not None:
-            return self.circles[self.mask[i]]
-        if self.pairs is None:
-            return self.circles[:0]
-        if i not in self._by_row:
-            self.prepare([i])
-        return self.circles[np.sort(self._by_row[i])]
-
-
-def _empty_set(circles: FloatArray) -> _CircleSet:
-    return _CircleSet(circles, None, None)
+    def lists(self, rows: IntArray, enlarge: FloatArray) -> dict[int, list[Circle]]:
+        """For each row in `rows` (sorted, unique): its enlarged circles [(x, y, d)] in the
+        family's order, d = radius + the row's enlargement (as `Pursuer` computes it)."""
+        prow, pcol = self._by_row()
+        if len(prow) == 0:
+            return {}
+        wanted = np.zeros(len(enlarge), dtype=bool)
+        wanted[rows] = True
+        keep = wanted[prow]
+        sel_rows = prow[keep]
+        data = self.circles[pcol[keep]]
+        d = data[:, 2] + enlarge[sel_rows]
+        flat = list(zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True))
+        starts = np.searchsorted(sel_rows, rows, "left").tolist()
+        ends = np.searchsorted(sel_rows, rows, "right").tolist()
+        return {
+            r: flat[lo:hi] for r, lo, hi in zip(rows.tolist(), starts, ends, strict=True) if hi > lo
+        }
 
 
 class _StepContext:
@@ -262,16 +251,13 @@ class _StepContext:
     def row(self, i: int) -> tuple[float, float, float]:
         return float(self.x[i]), float(self.y[i]), float(self.look_ahead[i])
 
-    def prepare(self, rows: Sequence[int]) -> None:
-        for cs in self.sets:
-            cs.prepare(rows)
-
-    def circles(self, i: int) -> list[Circle]:
-        """Row i's enlarged circles [(x, y, d)] that may matter: obstacles, then robots."""
-        e = float(self.enlarge[i])
-        out: list[Circle] = []
-        for cs in self.sets:
-            out.extend((cx, cy, rad + e) for cx, cy, rad in cs.near(i).tolist())
+    def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
+        """Each row's enlarged circles that may matter: static obstacles, then robots."""
+        idx = np.unique(np.asarray(rows, dtype=np.int64))
+        static, robots = (cs.lists(idx, self.enlarge) for cs in self.sets)
+        out = static
+        for r, extra in robots.items():
+            out[r] = out[r] + extra if r in out else extra
         return out
 
 
@@ -402,7 +388,6 @@ class BatchPursuer:
         exact = np.flatnonzero(live & (flagged | (self._side != 0))).tolist()
         assessments: dict[int, Assessment] = {}
         if exact:
-            context.prepare(exact)
             self._assess_rows(
                 exact, context, heading, los, los_rate, theta_star, w, mode, assessments
             )
@@ -441,7 +426,7 @@ class BatchPursuer:
         """Rows that may be blocked (or inside a circle), and the circles each row may see."""
         flagged = np.zeros(self.n, dtype=bool)
         if not live.any() or (len(obs) == 0 and len(oth) == 0):
-            return flagged, (_empty_set(obs), _empty_set(oth))
+            return flagged, (_CircleSet(obs, None), _CircleSet(oth, None))
         cos_t = np.cos(theta_star)
         sin_t = np.sin(theta_star)
         static = self._scan(obs, None, x, y, cos_t, sin_t, look_ahead, flagged)
@@ -463,7 +448,7 @@ class BatchPursuer:
         rows that may be blocked into `flagged`; `own` drops each row's own robot."""
         k = len(circles)
         if k == 0:
-            return _empty_set(circles)
+            return _CircleSet(circles, None)
         if self.n * k <= _DENSE_LIMIT:
             # Rows' reach: the look-ahead plus the largest enlarged radius of the family.
             reach = look_ahead + self._enlarge + float(circles[:, 2].max()) + _SLACK
@@ -484,7 +469,7 @@ class BatchPursuer:
             look_ahead[rows],
         )
         flagged[rows[hit]] = True
-        return _CircleSet(circles, None, (rows[near], cols[near]))
+        return _CircleSet(circles, (rows[near], cols[near]))
 
     def _assess_rows(
         self,
@@ -501,20 +486,34 @@ class BatchPursuer:
         """The scalar avoidance decision for each row in `rows`, written into the arrays."""
         params = self.params
         k = params.heading_gain
-        for i in rows:
-            x, y, look_ahead = context.row(i)
-            side = _SIDE_NAME[int(self._side[i])]
+        idx = np.asarray(rows, dtype=np.int64)
+        circles = context.circles(rows)
+        columns = zip(
+            rows,
+            context.x[idx].tolist(),
+            context.y[idx].tolist(),
+            heading[idx].tolist(),
+            self._speed[idx].tolist(),
+            los[idx].tolist(),
+            los_rate[idx].tolist(),
+            theta_star[idx].tolist(),
+            context.look_ahead[idx].tolist(),
+            self._side[idx].tolist(),
+            self._max_rate[idx].tolist(),
+            strict=True,
+        )
+        for i, x, y, th, v, lam, lam_rate, ts, look_ahead, side, w_max in columns:
             a = assess(
                 x,
                 y,
-                float(heading[i]),
-                float(self._speed[i]),
-                float(los[i]),
-                float(los_rate[i]),
-                float(theta_star[i]),
+                th,
+                v,
+                lam,
+                lam_rate,
+                ts,
                 look_ahead,
-                context.circles(i),
-                side,
+                circles.get(i, []),
+                _SIDE_NAME[side],
                 params.detour_margin,
             )
             out[i] = a
@@ -525,10 +524,7 @@ class BatchPursuer:
             self._side[i] = _SIDE_CODE[plan.side]
             mode[i] = CODE_AVOIDANCE
             theta_star[i] = plan.heading
-            w[i] = saturate(
-                heading_tracking(plan.heading, float(heading[i]), plan.heading_rate, k),
-                float(self._max_rate[i]),
-            )
+            w[i] = saturate(heading_tracking(plan.heading, th, plan.heading_rate, k), w_max)
 
 
 def grid_cell(params: GuidanceParams, enlarge: FloatArray, circles: FloatArray) -> float:

@@ -99,36 +99,41 @@ def merge_arcs(arcs: Iterable[tuple[float, float, int, int]]) -> tuple[Arc, ...]
     """Union of arcs as disjoint arcs sorted by start in [0, 2π); touching arcs merge.
 
     An arc that overlaps no other comes back unchanged (same floats)."""
-    # Sweep over starts unrolled to [0, 2π); the last arc may wrap past 2π onto the first
-    # ones. Each entry: [unrolled start, width, first, last, original wrapped start].
-    items: list[list[float]] = [[a[0] % TWO_PI, a[1], a[2], a[3], a[0]] for a in arcs]
-    if not items:
+    # Sweep over starts unrolled to [0, 2π); the last arc may wrap past 2π onto the first.
+    keyed = [(a[0] % TWO_PI, a) for a in arcs]
+    if not keyed:
         return ()
-    items.sort()
-    merged = [items[0]]
-    cur = items[0]
-    cur_end = cur[0] + cur[1]
-    for item in items[1:]:
-        s = item[0]
-        if s <= cur_end:
-            end = s + item[1]
-            if end > cur_end:
-                cur[1] = end - cur[0]
-                cur[3] = item[3]
-                cur_end = end
+    keyed.sort(key=_first)
+    # Entries: (unrolled start, unrolled end, first, last, original wrapped start).
+    merged: list[tuple[float, float, int, int, float]] = []
+    s, a = keyed[0]
+    cs, ce, cf, cl, c0 = s, s + a[1], a[2], a[3], a[0]
+    for s, a in keyed[1:]:
+        if s <= ce:
+            e = s + a[1]
+            if e > ce:
+                ce = e
+                cl = a[3]
         else:
-            merged.append(item)
-            cur = item
-            cur_end = s + item[1]
-    while len(merged) > 1 and merged[-1][0] + merged[-1][1] >= merged[0][0] + TWO_PI:
+            merged.append((cs, ce, cf, cl, c0))
+            cs, ce, cf, cl, c0 = s, s + a[1], a[2], a[3], a[0]
+    merged.append((cs, ce, cf, cl, c0))
+    while len(merged) > 1 and merged[-1][1] >= merged[0][0] + TWO_PI:
         head = merged.pop(0)
         tail = merged[-1]
-        if head[0] + head[1] + TWO_PI > tail[0] + tail[1]:
-            tail[1] = head[0] + head[1] + TWO_PI - tail[0]
-            tail[3] = head[3]
-    if merged[-1][1] >= TWO_PI:
-        return (Arc(-PI, TWO_PI, int(merged[-1][2]), int(merged[-1][3])),)
-    return tuple(Arc(e[4], e[1], int(e[2]), int(e[3])) for e in merged)
+        if head[1] + TWO_PI > tail[1]:
+            merged[-1] = (tail[0], head[1] + TWO_PI, tail[2], head[3], tail[4])
+    last = merged[-1]
+    if last[1] - last[0] >= TWO_PI:
+        return (Arc(-PI, TWO_PI, last[2], last[3]),)
+    return tuple(_new_arc(Arc, (m[4], m[1] - m[0], m[2], m[3])) for m in merged)
+
+
+def _first(item: tuple[float, object]) -> float:
+    return item[0]
+
+
+_new_arc = tuple.__new__
 
 
 class FreeDirection(NamedTuple):
@@ -154,9 +159,13 @@ class PolarDiagram:
     def sectors(self) -> tuple[Arc, ...]:
         """H1's blocked sectors: the beams, merged where they overlap (built on first use)."""
         if self._sectors is None:
-            self._sectors = merge_arcs(
-                (wrap_angle(b[0] - b[1]), 2.0 * b[1], i, i) for i, b in enumerate(self.beams)
-            )
+            arcs = []
+            for i, b in enumerate(self.beams):
+                start = b[0] - b[1]
+                if start <= -PI:  # b[0] ∈ (−π, π] and b[1] ≤ π/2, so one turn suffices
+                    start += TWO_PI
+                arcs.append((start, 2.0 * b[1], i, i))
+            self._sectors = merge_arcs(arcs)
         return self._sectors
 
     def h1(self, angle: float) -> int:
