@@ -26,6 +26,7 @@ from services.convert import (
     WorldMap,
     decision_to_command,
     decision_to_status,
+    guidance_params,
     params_from_map,
     perception_from_observation,
     robot_info,
@@ -103,7 +104,6 @@ def resolve_specs(
     """Specs of `robot_ids` (from the scenario file if given, else the map) and the guidance
     parameters; `law`/`alpha` override every robot's."""
     if scenario_path is not None:
-        from services.perception import guidance_params
         from sim_world.scenario import load_scenario
 
         scenario = load_scenario(scenario_path)

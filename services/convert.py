@@ -42,6 +42,7 @@ from pursuit_msgs.models import (
 from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
 
 if TYPE_CHECKING:
+    from sim_world.scenario import Scenario
     from sim_world.world import World, WorldEvent
 
 GOAL_ID = "goal"
@@ -71,7 +72,9 @@ class WorldMap(Map):
 # -- world -> wire -------------------------------------------------------------------------
 
 
-def _body(ident: str, pose: Sequence[float], v: float, w: float, radius: float) -> BodyState:
+def _body(
+    ident: str, pose: Sequence[float] | np.ndarray, v: float, w: float, radius: float
+) -> BodyState:
     return BodyState(
         id=ident,
         pose=Pose2D(x=float(pose[0]), y=float(pose[1]), theta=float(pose[2])),
@@ -191,12 +194,56 @@ def robot_info(spec: Any) -> RobotInfo:
     )
 
 
-def event_from(event: WorldEvent, tick: int, stamp: float) -> Event:
-    kind = str(event.kind)
-    detail = str(event.detail or "")
-    if kind not in EVENT_KINDS:  # keep the wire's vocabulary closed
-        detail, kind = f"{kind}: {detail}", "collision" if "collision" in kind else "started"
-    return Event(tick=tick, stamp=stamp, kind=kind, robot_id=event.robot_id, detail=detail)
+def event_from(event: WorldEvent, tick: int, stamp: float) -> Event | None:
+    """The wire Event of a world event; None for a kind the wire does not know."""
+    if event.kind not in EVENT_KINDS:
+        return None
+    return Event(
+        tick=tick, stamp=stamp, kind=event.kind, robot_id=event.robot_id, detail=event.detail
+    )
+
+
+def robot_specs(world: World) -> list[RobotSpec]:
+    """The guidance specs of the world's robots, in robot order."""
+    return [
+        RobotSpec(s.id, s.law, s.alpha, s.speed, s.max_turn_rate, s.radius) for s in world.specs
+    ]
+
+
+def guidance_params(scenario: Scenario) -> GuidanceParams:
+    """The scenario's guidance parameters: its sensing range and capture radius, its
+    `guidance:` overrides, the guidance core's defaults for the rest."""
+    overrides = {k: v for k, v in scenario.guidance.model_dump().items() if v is not None}
+    return GuidanceParams(
+        **{
+            **overrides,
+            "sensing_range": float(scenario.sensing.range),
+            "capture_radius": float(scenario.capture_radius),
+        }
+    )
+
+
+def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception:
+    """`perception_from_observation(observation_for(world, i, goal_xy, ...))` without building
+    the message: the headless simulator's fast path. Same floats, same order (tested)."""
+    poses = world.robot_poses()
+    obstacle_idx, neighbor_idx = world.sense(i)
+    vx, vy = (float(c) for c in world.goal_velocity())
+    speed = math.hypot(vx, vy)
+    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    if len(neighbor_idx):
+        radii = world.robot_radii()
+        neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
+    else:
+        neighbors = np.zeros((0, 3))
+    return Perception(
+        stamp=world.time,
+        pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
+        goal=(float(goal_xy[0]), float(goal_xy[1])),
+        goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
+        obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
+        neighbors=neighbors,
+    )
 
 
 # -- wire -> guidance ------------------------------------------------------------------------

@@ -121,9 +121,13 @@ class WorldRunner:
                 for i in range(len(self.ids))
             ]
             self._obs_tick = world.tick
+            self._obs_wall = time.monotonic()
+            for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
+                self.link.put_obs(rid, payload)
+            # After the observations: the state is for the record, not for the loop.
             self.link.put_state(encode(world_state_from(world)))
             self.stats.ticks_published += 1
-            self._obs_wall = time.monotonic()
+            return
         for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
             self.link.put_obs(rid, payload)
 
@@ -283,7 +287,9 @@ class WorldRunner:
     def _step(self, v: Any, w: Any) -> None:
         world = self.world
         for event in world.step(v, w):
-            self.link.put_event(encode(event_from(event, world.tick, world.time)))
+            message = event_from(event, world.tick, world.time)
+            if message is not None and message.kind != "end":  # the runner sends the end
+                self.link.put_event(encode(message))
         self._show_progress()
 
     # -- reporting ---------------------------------------------------------------------------
@@ -292,9 +298,7 @@ class WorldRunner:
         world = self.world
         if not world.done:
             return f"duration of {self.options.duration} s over at t = {world.time:.2f} s"
-        if world.captured_by:
-            return f"captured by {', '.join(world.captured_by)} at t = {world.time:.2f} s"
-        return f"max time reached at t = {world.time:.2f} s"
+        return f"{world.end_reason} (t = {world.time:.2f} s)"
 
     def _show_progress(self) -> None:
         now = time.monotonic()

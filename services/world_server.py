@@ -21,8 +21,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.errors import ConfigError
 from services.command_gate import CommandGate
-from services.convert import map_from
-from services.perception import guidance_params
+from services.convert import guidance_params, map_from
 from services.shutdown import exit_status, stop_on_signals
 from services.world_link import WorldLink
 from services.world_runner import RunOptions, WorldRunner
@@ -131,12 +130,32 @@ def run(args: argparse.Namespace) -> int:
         args.summary.parent.mkdir(parents=True, exist_ok=True)
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
     if not args.quiet:
-        from services.headless import print_table
-
-        print_table(summary)
-        net = summary["network"]
-        print(
-            f"  network: {net['commands_accepted']} commands, rejected "
-            f"{net['commands_rejected'] or 'none'}; agents lost {net['agents_lost'] or 'none'}"
-        )
+        print_summary(summary)
     return exit_status(stop)
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    """The summary as a short table on stdout."""
+    ct = summary["capture_time"]
+    print(
+        f"{summary['scenario']}: {summary['end']}; captured by "
+        f"{', '.join(summary['captured_by']) or 'nobody'}"
+        f"{'' if ct is None else f' at {ct:.2f} s'}; {summary['ticks']} ticks, "
+        f"wall {summary['wall_time']:.2f} s"
+    )
+    print(f"  {'robot':<10} {'law':<5} {'alpha':>8} {'t_capture':>10} {'path':>9} "
+          f"{'clearance':>9} {'coll':>4} {'r_final':>8}")  # fmt: skip
+    for r in summary["robots"]:
+        t = "-" if r["capture_time"] is None else f"{r['capture_time']:.2f}"
+        c = "-" if r["min_clearance"] is None else f"{r['min_clearance']:.2f}"
+        print(
+            f"  {r['id']:<10} {r['law']:<5} {r['alpha']:>8.4f} {t:>10} {r['path_length']:>9.2f} "
+            f"{c:>9} {r['collisions']:>4} {r['final_range']:>8.2f}"
+        )
+    net = summary["network"]
+    latency = net["loop_latency_ms"]
+    print(
+        f"  network: {net['commands_accepted']} commands taken, rejected "
+        f"{net['commands_rejected'] or 'none'}; agents lost {net['agents_lost'] or 'none'}; "
+        f"obs->cmd p50 {latency['p50']} ms, p99 {latency['p99']} ms"
+    )
