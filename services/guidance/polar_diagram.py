@@ -104,29 +104,32 @@ def merge_arcs(arcs: Iterable[tuple[float, float, int, int]]) -> tuple[Arc, ...]
     if not keyed:
         return ()
     keyed.sort(key=_first)
-    # Entries: (unrolled start, unrolled end, first, last, original wrapped start).
-    merged: list[tuple[float, float, int, int, float]] = []
+    # Entries: (unrolled start, unrolled end, width, first, last, original wrapped start);
+    # the width is kept apart so that an arc nothing overlaps keeps its exact float.
+    merged: list[tuple[float, float, float, int, int, float]] = []
     s, a = keyed[0]
-    cs, ce, cf, cl, c0 = s, s + a[1], a[2], a[3], a[0]
+    cs, ce, cw, cf, cl, c0 = s, s + a[1], a[1], a[2], a[3], a[0]
     for s, a in keyed[1:]:
         if s <= ce:
             e = s + a[1]
             if e > ce:
                 ce = e
+                cw = e - cs
                 cl = a[3]
         else:
-            merged.append((cs, ce, cf, cl, c0))
-            cs, ce, cf, cl, c0 = s, s + a[1], a[2], a[3], a[0]
-    merged.append((cs, ce, cf, cl, c0))
+            merged.append((cs, ce, cw, cf, cl, c0))
+            cs, ce, cw, cf, cl, c0 = s, s + a[1], a[1], a[2], a[3], a[0]
+    merged.append((cs, ce, cw, cf, cl, c0))
     while len(merged) > 1 and merged[-1][1] >= merged[0][0] + TWO_PI:
         head = merged.pop(0)
         tail = merged[-1]
         if head[1] + TWO_PI > tail[1]:
-            merged[-1] = (tail[0], head[1] + TWO_PI, tail[2], head[3], tail[4])
+            end = head[1] + TWO_PI
+            merged[-1] = (tail[0], end, end - tail[0], tail[3], head[4], tail[5])
     last = merged[-1]
-    if last[1] - last[0] >= TWO_PI:
-        return (Arc(-PI, TWO_PI, last[2], last[3]),)
-    return tuple(_new_arc(Arc, (m[4], m[1] - m[0], m[2], m[3])) for m in merged)
+    if last[2] >= TWO_PI:
+        return (Arc(-PI, TWO_PI, last[3], last[4]),)
+    return tuple(_new_arc(Arc, (m[5], m[2], m[3], m[4])) for m in merged)
 
 
 def _first(item: tuple[float, object]) -> float:
