@@ -411,8 +411,12 @@ _Loader.add_implicit_resolver(
 )
 
 
+_UNION_MEMBERS = frozenset({"Swarm", "list[Swarm]"})
+"""Names pydantic puts in an error's location for the members of a plain union."""
+
+
 def _field_path(loc: tuple[int | str, ...]) -> str:
-    return ".".join(str(part) for part in loc)
+    return ".".join(str(part) for part in loc if part not in _UNION_MEMBERS)
 
 
 def _format_error(error: Any) -> tuple[str, str]:
