@@ -70,6 +70,8 @@ class SimResult:
     trace: Trace
     decisions_at: dict[float, list[Decision]]
     """Full decisions (polar diagrams) at the requested snapshot times."""
+    world: World
+    """The world as the run left it (obstacles, bounds, capture times)."""
 
 
 def simulate(
@@ -137,7 +139,7 @@ def simulate(
     summary = world.summary(wall_time=time.perf_counter() - started)
     if sink is not None:
         sink.on_end(world, summary)
-    return SimResult(summary=summary, trace=trace, decisions_at=decisions_at)
+    return SimResult(summary=summary, trace=trace, decisions_at=decisions_at, world=world)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -204,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         from services.plot import draw_trace
 
-        draw_trace(result.trace, scenario, args.plot)
+        draw_trace(result.trace, result.world, scenario.name, args.plot)
     if not args.quiet:
         print_table(summary)
     if stopped():

@@ -348,44 +348,41 @@ class _SimTrace(Protocol):
     goal: list[np.ndarray]
 
 
-def trace_from_sim(sim_trace: _SimTrace, scenario: Any) -> Trace:
+def trace_from_sim(sim_trace: _SimTrace, world: Any) -> Trace:
     """A `Trace` from the headless simulator's trace (poses (T, N, 3) and goal (T, 3)) and
-    its scenario (robot ids, obstacles, capture radius)."""
+    the world the run left (robot ids, obstacles, bounds, capture radius and times)."""
     times = np.asarray(sim_trace.times, dtype=float)
     robots_xy = np.asarray(sim_trace.robots, dtype=float)
     goal_xy = np.asarray(sim_trace.goal, dtype=float)[:, :2]
-    ids = [robot.id for robot in scenario.robots]
     obstacles: list[Obstacle] = []
-    for i, spec in enumerate(scenario.obstacles):
-        ident = spec.id or f"o{i}"
-        if spec.kind == "circle":
-            obstacles.append(
-                CircleObstacle(id=ident, x=spec.center[0], y=spec.center[1], radius=spec.radius)
-            )
-        else:
-            points = np.asarray(spec.points, dtype=float)
-            centre = points.mean(axis=0)
-            radius = float(np.linalg.norm(points - centre, axis=1).max())
+    for record in world.obstacles:
+        if record.points is not None:
             obstacles.append(
                 PolygonObstacle(
-                    id=ident,
-                    points=[(float(x), float(y)) for x, y in points],
-                    x=float(centre[0]),
-                    y=float(centre[1]),
-                    radius=radius,
+                    id=record.id,
+                    points=list(record.points),
+                    x=record.x,
+                    y=record.y,
+                    radius=record.radius,
                 )
+            )
+        else:
+            obstacles.append(
+                CircleObstacle(id=record.id, x=record.x, y=record.y, radius=record.radius)
             )
     return Trace(
         goal=Path2D(times, goal_xy),
-        robots={rid: Path2D(times, robots_xy[:, k, :2]) for k, rid in enumerate(ids)},
+        robots={rid: Path2D(times, robots_xy[:, k, :2]) for k, rid in enumerate(world.robot_ids)},
         obstacles=obstacles,
-        capture_radius=float(scenario.capture_radius),
+        bounds=world.bounds,
+        capture_radius=float(world.capture_radius),
+        captures=[(rid, float(world.capture_times[rid])) for rid in world.captured_by],
     )
 
 
-def draw_trace(sim_trace: _SimTrace, scenario: Any, out: Path) -> None:
+def draw_trace(sim_trace: _SimTrace, world: Any, title: str, out: Path) -> None:
     """Trajectories of a headless run, saved as an image at `out`."""
-    fig = draw_trajectories(trace_from_sim(sim_trace, scenario), title=str(scenario.name))
+    fig = draw_trajectories(trace_from_sim(sim_trace, world), title=title)
     save(fig, out)
 
 

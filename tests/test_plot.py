@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -142,33 +141,28 @@ def test_plot_command(tmp_path: Path) -> None:
 
 
 def test_draw_trace_from_a_headless_run(tmp_path: Path) -> None:
-    @dataclass
-    class SimTrace:
-        times: list[float]
-        robots: list[np.ndarray]
-        goal: list[np.ndarray]
+    from services.headless import simulate
+    from sim_world.scenario import parse_scenario
 
-    sim = SimTrace(
-        [0.0, 1.0, 2.0],
-        [np.array([[0.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]), np.array([[2.0, 0, 0]])],
-        [np.array([5.0, 0.0, 0.0])] * 3,
+    scenario = parse_scenario(
+        {
+            "name": "s",
+            "capture_radius": 0.5,
+            "goal": {"start": [10, 0], "motion": {"kind": "straight", "speed": 0.0, "heading": 0}},
+            "robots": [{"id": "r0", "start": [0, 0], "speed": 1.25, "law": "vpgl"}],
+            "obstacles": [
+                {"kind": "circle", "center": [4, 3], "radius": 0.5},
+                {"kind": "polygon", "points": [[0, 2], [1, 2], [1, 3]], "id": "p"},
+            ],
+        }
     )
-
-    class Spec:
-        def __init__(self, **kw: object) -> None:
-            self.__dict__.update(kw)
-
-    scenario = Spec(
-        name="s",
-        capture_radius=1.0,
-        robots=[Spec(id="r0")],
-        obstacles=[
-            Spec(kind="circle", center=(3.0, 1.0), radius=0.5, id=None),
-            Spec(kind="polygon", points=[(0, 2), (1, 2), (1, 3)], id="p"),
-        ],
-    )
-    trace = plot.trace_from_sim(sim, scenario)
-    assert trace.robots["r0"].xy[:, 0].tolist() == [0.0, 1.0, 2.0]
+    result = simulate(scenario, trace_every=1)
+    trace = plot.trace_from_sim(result.trace, result.world)
+    assert trace.robots["r0"].xy[0].tolist() == [0.0, 0.0]
     assert [o.id for o in trace.obstacles] == ["o0", "p"]
-    plot.draw_trace(sim, scenario, tmp_path / "t.png")
+    assert [rid for rid, _ in trace.captures] == ["r0"]
+    fig = plot.draw_trajectories(trace)
+    ax = fig.axes[0]
+    assert len(ax.patches) >= 3  # two obstacles and the capture circle
+    plot.draw_trace(result.trace, result.world, "s", tmp_path / "t.png")
     assert (tmp_path / "t.png").stat().st_size > 1000
