@@ -90,7 +90,8 @@ def run(
 def robot_capture(result: SimResult, robot_id: str) -> float | None:
     for robot in result.summary["robots"]:
         if robot["id"] == robot_id:
-            return robot["capture_time"]  # type: ignore[no-any-return]
+            capture: float | None = robot["capture_time"]
+            return capture
     raise KeyError(robot_id)
 
 
@@ -113,8 +114,7 @@ def make(out: Path) -> list[str]:
         scenario, result = run(name)
         draw(result, f"Figure 3: fixed goal {goal_label}, DPGL ±π/10", out / f"{name}.png")
         robot = scenario.robots[0]
-        goal = scenario.goal.start
-        r0 = math.dist(robot.xy, goal)
+        r0 = math.dist(robot.xy, scenario.goal.start)
         analytic = (r0 - scenario.capture_radius) / (robot.speed * math.cos(robot.alpha))
         for r in scenario.robots:
             rows.append(
@@ -151,11 +151,11 @@ def make(out: Path) -> list[str]:
             paper = paper_s2.get(r.id) if name == "paper-s2" else None
             extra = ""
             if r.law == "vpgl":
-                goal = scenario.goal
-                r0 = math.dist(r.xy, goal.start)
-                lam = math.atan2(goal.start[1] - r.xy[1], goal.start[0] - r.xy[0])
-                v_g = goal.motion.speed  # type: ignore[union-attr]
-                alpha_g = goal.motion.heading - lam  # type: ignore[union-attr]
+                start, motion = scenario.goal.start, scenario.goal.motion
+                r0 = math.dist(r.xy, start)
+                lam = math.atan2(start[1] - r.xy[1], start[0] - r.xy[0])
+                v_g = float(getattr(motion, "speed", 0.0))
+                alpha_g = float(getattr(motion, "heading", 0.0)) - lam
                 closed = vpgl_closed_form(r0, alpha_g, r.speed, v_g, scenario.capture_radius)
                 extra = f"; closed form {closed:.2f}"
             rows.append(
