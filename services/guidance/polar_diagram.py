@@ -162,14 +162,17 @@ class PolarDiagram:
     def sectors(self) -> tuple[Arc, ...]:
         """H1's blocked sectors: the beams, merged where they overlap (built on first use)."""
         if self._sectors is None:
-            arcs = []
-            for i, b in enumerate(self.beams):
-                start = b[0] - b[1]
-                if start <= -PI:  # b[0] ∈ (−π, π] and b[1] ≤ π/2, so one turn suffices
-                    start += TWO_PI
-                arcs.append((start, 2.0 * b[1], i, i))
-            self._sectors = merge_arcs(arcs)
+            self._sectors = merge_arcs(self._beam_arcs())
         return self._sectors
+
+    def _beam_arcs(self) -> list[tuple[float, float, int, int]]:
+        arcs = []
+        for i, b in enumerate(self.beams):
+            start = b[0] - b[1]
+            if start <= -PI:  # b[0] ∈ (−π, π] and b[1] ≤ π/2, so one turn suffices
+                start += TWO_PI
+            arcs.append((start, 2.0 * b[1], i, i))
+        return arcs
 
     def h1(self, angle: float) -> int:
         """H1(γ): the number of beams covering direction γ."""
@@ -189,7 +192,10 @@ class PolarDiagram:
     def h_sectors(self) -> tuple[Arc, ...]:
         """The blocked sectors of H: H1's sectors merged with the escape half."""
         if self._h_sectors is None:
-            self._h_sectors = merge_arcs((*self.sectors, escape_arc(self.los)))
+            # One merge of the raw beams when H1's sectors were not needed.
+            arcs = self._beam_arcs() if self._sectors is None else list(self._sectors)
+            arcs.append(escape_arc(self.los))
+            self._h_sectors = merge_arcs(arcs)
         return self._h_sectors
 
     def blocked(self) -> tuple[tuple[float, float], ...]:
