@@ -21,7 +21,7 @@ import zenoh
 
 from pursuit_msgs import keys
 from services.agent_core import AgentIO, Rejections, fetch_map, resolve_specs
-from services.guidance import Pursuer
+from services.guidance import GuidanceError, Pursuer
 from services.mailbox import LatestSlot, Received, received
 from services.shutdown import exit_status, stop_on_signals
 from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
@@ -71,8 +71,13 @@ def run(args: argparse.Namespace) -> int:
                     if io.restarted(obs):
                         log.say(f"tick went back to {obs.tick}: a new run, guidance reset")
                         pursuer.reset()
-                    decision = pursuer.step(io.perception(obs))
+                    try:
+                        decision = pursuer.step(io.perception(obs))
+                    except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
+                        io.reject(log, spec.id, "unusable", str(exc))
+                        continue
                     io.answer(spec, obs, decision)
     log.say("stopped")
-    print(log.summary(), file=sys.stderr)
+    if log.counts or not args.quiet:
+        print(log.summary(), file=sys.stderr)
     return exit_status(stop)

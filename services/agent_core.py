@@ -148,6 +148,7 @@ class AgentIO:
         }
         self._events = enter(session.declare_publisher(keys.events_key(world), encoding=ENCODING))
         self.last_tick: dict[str, int] = {}
+        self.last_stamp: dict[str, float] = {}
         self._last_cmd: dict[str, bytes] = {}
         liveliness = session.liveliness()
         if host is not None:
@@ -162,21 +163,23 @@ class AgentIO:
             obs = decode(Observation, sample.payload)
         except DecodeError as exc:
             reason = "non_finite" if "finite" in exc.reason else "invalid"
-            self._report(log, rid, reason, exc.reason)
+            self.reject(log, rid, reason, exc.reason)
             return None
         if obs.robot.id != rid or rid not in self._cmd:
-            self._report(
-                log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}"
-            )
+            self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")
             return None
         return obs
 
-    def _report(self, log: Rejections, rid: str | None, reason: str, detail: str) -> None:
+    def reject(self, log: Rejections, rid: str | None, reason: str, detail: str) -> None:
+        """Count a dropped observation; report it when a report is due."""
         line = log.count(reason, detail)
         if line is None:
             return
         tick = self.last_tick.get(rid or "", 0)
-        event = Event(tick=tick, stamp=0.0, kind="observation_rejected", robot_id=rid, detail=line)
+        stamp = self.last_stamp.get(rid or "", 0.0)
+        event = Event(
+            tick=tick, stamp=stamp, kind="observation_rejected", robot_id=rid, detail=line
+        )
         self._events.put(encode(event))
 
     def is_repeat(self, obs: Observation) -> bool:
@@ -199,6 +202,7 @@ class AgentIO:
         self._cmd[spec.id].put(payload)
         self._last_cmd[spec.id] = payload
         self.last_tick[spec.id] = obs.tick
+        self.last_stamp[spec.id] = obs.stamp
         self._status[spec.id].put(encode(decision_to_status(spec, obs.tick, obs.stamp, decision)))
 
     def close(self) -> None:

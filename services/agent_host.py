@@ -1,11 +1,12 @@
 """`pursuit agents --robots ID,ID... | --all`: an agent host, many pursuers in one process.
 
-One session, one observation subscription per robot (newest per robot kept), one
-`BatchPursuer` (numpy over the host's robots) instead of a Python loop of scalar pursuers.
-Observations that arrive together are decided together: the host waits a moment
-(`GATHER_S`) after the first one of a round for the others, then steps once per tick number
-present. Each robot sees the union of what the host's robots sense (obstacles and neighbours);
-guidance's active-region filter keeps each one to its own sensing range.
+One session, one observation subscription per robot (newest per robot kept). Observations
+that arrive together are decided together: the host waits a moment (`GATHER_S`) after the
+first one of a round for the others. Below `BATCH_FROM` robots each has its scalar `Pursuer`
+(the same inputs and code as a single agent, so a run is the same as with one process per
+robot); from it on one `BatchPursuer` (numpy over the host's robots) steps once per tick
+number present, each robot seeing the union of what the host's robots sense (obstacles and
+neighbours): guidance's active-region filter keeps each one to its own sensing range.
 
 It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives.
 """
@@ -25,7 +26,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
 from pursuit_msgs.models import Observation
 from services.agent_core import AgentIO, Rejections, fetch_map, resolve_specs
-from services.guidance import BatchPursuer, RobotSpec
+from services.guidance import BatchPursuer, GuidanceError, GuidanceParams, Pursuer, RobotSpec
 from services.liveness import process_ident
 from services.mailbox import LatestByKey, Received, received
 from services.shutdown import exit_status, stop_on_signals
@@ -33,6 +34,8 @@ from services.zenoh_config import add_zenoh_arguments, config_from_args, open_se
 
 GATHER_S = 0.002
 """wall s to wait after the first observation of a round for the other robots' ones"""
+BATCH_FROM = 64
+"""with --guidance auto, this many robots or more go through BatchPursuer"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -42,6 +45,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
     parser.add_argument("--scenario", type=Path, help="take the robots' specs from this file")
     parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
+    parser.add_argument(
+        "--guidance",
+        choices=("auto", "scalar", "batch"),
+        default="auto",
+        help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_zenoh_arguments(parser)
 
@@ -54,33 +63,49 @@ def _robot_ids(text: str) -> list[str]:
 
 
 class HostDecider:
-    """Turns a round of observations into BatchPursuer calls, one per tick number."""
+    """Turns a round of observations into guidance steps: one scalar `Pursuer` per robot
+    below `BATCH_FROM` robots (numpy's per-call cost outweighs its gain on a few rows, the
+    rule `pursuit sim --guidance auto` follows too), else one `BatchPursuer` call per tick
+    number present in the round."""
 
-    def __init__(self, specs: list[RobotSpec], batch: BatchPursuer) -> None:
+    def __init__(self, specs: list[RobotSpec], params: GuidanceParams, *, batch: bool) -> None:
         self.specs = specs
-        self.batch = batch
         self.index = {s.id: i for i, s in enumerate(specs)}
+        self.scalar = [] if batch else [Pursuer(s, params) for s in specs]
+        self.batch = BatchPursuer(specs, params) if batch else None
         n = len(specs)
         self.poses = np.zeros((n, 3))
         self.goals = np.zeros((n, 2))
         self.goal_velocity = np.zeros((n, 2))
+        self.seen = np.zeros(n, dtype=bool)
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
-    def decide(self, observations: list[Observation], io: AgentIO) -> None:
+    def decide(self, observations: list[Observation], io: AgentIO, log: Rejections) -> None:
+        if any(io.restarted(obs) for obs in observations):
+            log.say("tick went back: a new run, guidance reset")
+            for pursuer in self.scalar:
+                pursuer.reset()
+            if self.batch is not None:
+                self.batch.reset()
+        if self.batch is None:
+            for obs in observations:
+                i = self.index[obs.robot.id]
+                io.answer(self.specs[i], obs, self.scalar[i].step(io.perception(obs)))
+            return
         by_tick: dict[int, list[Observation]] = defaultdict(list)
         for obs in observations:
             by_tick[obs.tick].append(obs)
         for tick in sorted(by_tick):
-            self._step(by_tick[tick], io)
+            self._batch_step(self.batch, by_tick[tick], io)
 
-    def _step(self, group: list[Observation], io: AgentIO) -> None:
+    def _batch_step(self, batch: BatchPursuer, group: list[Observation], io: AgentIO) -> None:
         n = len(self.specs)
         active = np.zeros(n, dtype=bool)
         obstacles: dict[str, tuple[float, float, float]] = {}
         neighbours: dict[str, tuple[float, float, float]] = {}
         for obs in group:
             i = self.index[obs.robot.id]
-            active[i] = True
+            active[i] = self.seen[i] = True
             p = io.perception(obs)
             self.poses[i] = p.pose
             self.goals[i] = p.goal
@@ -90,16 +115,20 @@ class HostDecider:
             for b in obs.neighbors:
                 if b.id not in self.index:
                     neighbours.setdefault(b.id, (b.pose.x, b.pose.y, b.radius))
-        own = np.column_stack([self.poses[:, :2], self.radii])
+        # The host's own robots (those it has seen) and the others its robots sense.
+        rows = np.flatnonzero(self.seen)
+        self_index = np.full(n, -1)
+        self_index[rows] = np.arange(len(rows))
+        own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
         others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
         circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
-        out = self.batch.step(
+        out = batch.step(
             group[0].stamp,
             self.poses,
             self.goals,
             circles,
             others,
-            np.arange(n),
+            self_index,
             goal_velocity=self.goal_velocity,
             active=active,
         )
@@ -121,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
             return exit_status(stop)
         ids = wanted if wanted is not None else [r.id for r in world_map.robots]
         specs, params = resolve_specs(world_map, ids, args.scenario)
-        decider = HostDecider(specs, BatchPursuer(specs, params))
+        batch = args.guidance == "batch" or (args.guidance == "auto" and len(specs) >= BATCH_FROM)
+        decider = HostDecider(specs, params, batch=batch)
         with AgentHostIO(session, world, specs, host, slots) as io:
             log.say(f"steering {len(specs)} robots")
             n = len(specs)
@@ -139,9 +169,13 @@ def run(args: argparse.Namespace) -> int:
                     else:
                         fresh.append(obs)
                 if fresh:
-                    decider.decide(fresh, io)
+                    try:
+                        decider.decide(fresh, io, log)
+                    except GuidanceError as exc:  # finite but unusable: drop the round
+                        io.reject(log, None, "unusable", str(exc))
     log.say("stopped")
-    print(log.summary(), file=sys.stderr)
+    if log.counts or not args.quiet:
+        print(log.summary(), file=sys.stderr)
     return exit_status(stop)
 
 

@@ -86,6 +86,7 @@ class CommandGate:
     def __post_init__(self) -> None:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
         self._latest: list[_Latest | None] = [None] * len(self.robot_ids)
+        self.accepted_by_robot = [0] * len(self.robot_ids)
         self._stopped: list[bool | None] = [None] * len(self.robot_ids)  # None: not yet known
         self._logs: dict[tuple[str | None, str], _RejectLog] = {}
         self._inbox_dropped_seen = 0
@@ -114,6 +115,7 @@ class CommandGate:
         w = float(np.clip(cmd.w, -self.max_turn_rate[index], self.max_turn_rate[index]))
         self._latest[index] = _Latest(cmd.tick, v, w, sample.wall)
         self.accepted += 1
+        self.accepted_by_robot[index] += 1
         return None
 
     def note_inbox_drops(self, total_dropped: int, wall: float) -> None:

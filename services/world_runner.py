@@ -112,7 +112,7 @@ class WorldRunner:
     # -- publication -------------------------------------------------------------------------
 
     def publish_tick(self) -> None:
-        """State and observations of the current tick (observations built once per tick)."""
+        """Observations and state of the current tick, once per tick (`resend` repeats)."""
         world = self.world
         if self._obs_tick != world.tick:
             goals = world.observed_goals()  # draws the goal noise: once per tick
@@ -127,9 +127,6 @@ class WorldRunner:
             # After the observations: the state is for the record, not for the loop.
             self.link.put_state(encode(world_state_from(world)))
             self.stats.ticks_published += 1
-            return
-        for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
-            self.link.put_obs(rid, payload)
 
     def resend(self, indices: list[int]) -> None:
         for i in indices:
@@ -211,7 +208,8 @@ class WorldRunner:
                 self._log(f"started without agents for {missing or 'none'}, roles {roles or 'ok'}")
                 break
             if now >= next_resend:
-                self.resend(list(range(len(self.ids))))
+                tick = self.world.tick
+                self.resend([i for i in range(len(self.ids)) if not self.gate.answered(i, tick)])
                 next_resend = now + RESEND_INTERVAL
             if now >= next_map:
                 self.link.put_map(self._map_payload)
@@ -324,6 +322,7 @@ class WorldRunner:
             "mode": self.options.mode,
             "ticks_published": s.ticks_published,
             "commands_accepted": self.gate.accepted,
+            "commands_by_robot": dict(zip(self.ids, self.gate.accepted_by_robot, strict=True)),
             "commands_rejected": dict(self.gate.rejected),
             "observation_resends": s.resends,
             "lockstep_waits_timed_out": s.waits_timed_out,
