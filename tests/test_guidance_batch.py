@@ -149,3 +149,18 @@ def test_pairings_cover_every_close_pair(seed: int, cell: float) -> None:
     circles = np.column_stack([q, np.zeros(len(q))])
     rows, cols = dense_pairs(p[:, 0], p[:, 1], circles, np.full(len(p), cell))
     assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
+
+
+def test_inactive_rows_may_carry_nan(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+    specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "vpgl")]
+    b = BatchPursuer(specs, GuidanceParams())
+    poses = np.array([[0.0, 0.0, 0.0], [np.nan, np.nan, np.nan]])
+    goals = np.array([[10.0, 0.0], [np.nan, 0.0]])
+    obstacles = np.array([[5.0, 0.1, 1.0]])
+    others = np.array([[0.0, 0.0, 0.3], [20.0, 20.0, 0.3]])
+    out = b.step(0.0, poses, goals, obstacles, others, [0, 1], active=[True, False])
+    assert list(out.mode) == ["avoidance", "inactive"]
+    assert (out.v[1], out.w[1]) == (0.0, 0.0)
+    with pytest.raises(InvalidPerceptionError, match="non-finite circle"):
+        b.step(0.1, poses, goals, np.array([[np.inf, 0.0, 1.0]]), others, [0, 1], active=[1, 0])

@@ -10,6 +10,7 @@ the cost grows with the neighbours in range rather than with N × P.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -54,6 +55,8 @@ def _circles_array(a: npt.ArrayLike, what: str) -> FloatArray:
         return np.zeros((0, 3), dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InvalidPerceptionError(what, f"expected shape (K, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidPerceptionError(what, "non-finite circle")
     return arr
 
 
@@ -335,8 +338,13 @@ class BatchPursuer:
         y = pose[:, 1].copy()
         heading = pose[:, 2].copy()
         finite = np.isfinite(x + y + heading + goal[:, 0] + goal[:, 1])
-        if not np.all(finite | ~act) or not np.isfinite(stamp):
+        if not np.all(finite | ~act) or not math.isfinite(stamp):
             raise InvalidPerceptionError("pose/goal/stamp", "non-finite value")
+        if not finite.all():
+            # Inactive rows may carry anything; keep it out of the arithmetic (and the grid).
+            goal = goal.copy()
+            for a in (x, y, heading, goal[:, 0], goal[:, 1]):
+                a[~finite] = 0.0
 
         dx = goal[:, 0] - x
         dy = goal[:, 1] - y

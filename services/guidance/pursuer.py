@@ -54,6 +54,8 @@ def near_circles(
     if raw.ndim != 2 or raw.shape[1] != 3:
         raise InvalidPerceptionError("circles", f"expected shape (K, 3), got {raw.shape}")
     for cx, cy, rad in raw.tolist():
+        if not math.isfinite(cx + cy + rad):
+            raise InvalidPerceptionError("circles", f"non-finite circle {(cx, cy, rad)}")
         d = rad + enlarge
         dx = cx - x
         dy = cy - y
