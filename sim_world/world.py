@@ -139,6 +139,7 @@ class World:
 
         self._speed: FloatArray = np.array([s.speed for s in self.specs])
         self._wmax: FloatArray = np.array([s.max_turn_rate for s in self.specs])
+        self._wmin: FloatArray = -self._wmax
         self._radius: FloatArray = np.array([s.radius for s in self.specs])
         self._active: npt.NDArray[np.bool_] = np.ones(self.n, dtype=bool)
         self._vw: FloatArray = np.zeros((self.n, 2))
@@ -211,6 +212,10 @@ class World:
             space.add(static)
             self._obstacle_of[static] = k
         self._contacts = [0] * self.n  # current obstacle contacts per robot
+        # Contacts with polygons: only there is the clearance tracker's distance unsigned.
+        self._polygon_contacts = [0] * self.n
+        self._n_polygon_contacts = 0
+        self._is_polygon = [s.points is not None for s in self._geometry.shapes]
         self._pending: list[WorldEvent] = []
         self._priming = True
         space.on_collision(
@@ -257,18 +262,28 @@ class World:
     def _begin_obstacle(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         robot_shape, obstacle_shape = arbiter.shapes
         i = self._robot_of[robot_shape]
+        k = self._obstacle_of[obstacle_shape]
         self._contacts[i] += 1
+        if self._is_polygon[k]:
+            self._polygon_contacts[i] += 1
+            self._n_polygon_contacts += 1
         if not self._priming:
             self.collisions[i] += 1
-            oid = self.obstacles[self._obstacle_of[obstacle_shape]].id
+            oid = self.obstacles[k].id
             self._pending.append(
                 WorldEvent("collision", self.robot_ids[i], f"collision with obstacle {oid}")
             )
 
     def _end_obstacle(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        i = self._robot_of.get(arbiter.shapes[0])
-        if i is not None and self._contacts[i] > 0:
-            self._contacts[i] -= 1
+        robot_shape, obstacle_shape = arbiter.shapes
+        i = self._robot_of.get(robot_shape)
+        k = self._obstacle_of.get(obstacle_shape)
+        if i is None or k is None or self._contacts[i] == 0:
+            return  # the space is being torn down
+        self._contacts[i] -= 1
+        if self._is_polygon[k] and self._polygon_contacts[i] > 0:
+            self._polygon_contacts[i] -= 1
+            self._n_polygon_contacts -= 1
 
     def _begin_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         if self._priming:
@@ -426,7 +441,7 @@ class World:
             body.position = (x, y)
             body.angle = th
             self._space.step(dt)
-            if self._contacts[0]:
+            if self._polygon_contacts[0]:
                 self._exact_clearance(np.zeros(1, dtype=np.intp))
 
     def _step_many(self, v_in: npt.ArrayLike, w_in: npt.ArrayLike) -> None:
@@ -442,8 +457,11 @@ class World:
                 f"non-finite command for robot {self.robot_ids[bad]}: v={v[bad]}, w={w[bad]}"
             )
         active = self._active
-        v = np.clip(v, 0.0, self._speed)
-        w = np.clip(w, -self._wmax, self._wmax)
+        # np.minimum/np.maximum: np.clip's Python wrapper costs more than the work here.
+        v = np.minimum(v, self._speed)
+        np.maximum(v, 0.0, out=v)
+        w = np.minimum(w, self._wmax)
+        np.maximum(w, self._wmin, out=w)
         if not active.all():
             v *= active
             w *= active
@@ -473,8 +491,8 @@ class World:
         if self._tracker is not None:
             d = self._tracker.update(pm[:, 1:3], step)
             self._clear = d
-            if any(self._contacts):
-                touching = np.flatnonzero(np.array(self._contacts))
+            if self._n_polygon_contacts:
+                touching = np.flatnonzero(np.array(self._polygon_contacts))
                 self._exact_clearance(touching)
             self._record_clearance(self._clear)
 
@@ -504,8 +522,9 @@ class World:
         dx = gx - self._pm[:, 1]
         dy = gy - self._pm[:, 2]
         r_all = np.sqrt(dx * dx + dy * dy)
-        hit = np.flatnonzero((r_all <= eps) & self._active)
-        if len(hit):
+        near = r_all <= eps
+        if near.any():
+            hit = np.flatnonzero(near & self._active)
             for i in hit[np.argsort(r_all[hit], kind="stable")]:
                 self._capture(int(i), float(r_all[i]), events)
 
