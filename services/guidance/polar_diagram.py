@@ -222,7 +222,7 @@ class PolarDiagram:
         if len(arcs) <= 1:
             g = TWO_PI - sector.width
             return g, g
-        i = arcs.index(sector)
+        i = next(k for k, a in enumerate(arcs) if a is sector or a == sector)
         prev = arcs[i - 1]
         nxt = arcs[(i + 1) % len(arcs)]
         before = (sector.start - (prev.start + prev.width)) % TWO_PI
