@@ -507,8 +507,10 @@ class World:
 
     def _check_captures(self, events: list[WorldEvent]) -> None:
         dt = self.dt
+        # Captured robots are out of the chase: an evasive goal ignores them.
+        pursuers = self._xy if not self.captured_by else self._xy[self._active]
         gx, gy, _ = self._goal = self.goal_maneuver.step(
-            (self.tick - 1) * dt, dt, self._goal, self._xy
+            (self.tick - 1) * dt, dt, self._goal, pursuers
         )
         eps = self.capture_radius
         if self._one:

@@ -347,3 +347,20 @@ def test_paper_s2_vpgl_closed_form() -> None:
     t_f = (r0 * (v_r + v_g * cos0) - eps * (v_r + v_g)) / (v_r**2 - v_g**2)
     assert w.capture_times["vpgl"] == pytest.approx(t_f, abs=0.3)
     assert t_f == pytest.approx(242.0, abs=0.5)
+
+
+def test_evasive_goal_ignores_captured_robots() -> None:
+    w = world(
+        [robot("near", 0.0, 0.0, 0.0), robot("far", 0.0, 8.0, 0.0)],
+        goal={
+            "start": [0.9, 0.0],
+            "motion": {"kind": "evasive", "speed": 0.1, "flee_range": 20.0},
+        },
+        capture_radius=1.0,
+        end={"on": "all_captured", "max_time": 10},
+    )
+    w.step(np.zeros(2), np.zeros(2))
+    assert w.captured_by == ["near"]
+    w.step(np.zeros(2), np.zeros(2))
+    vx, vy = w.goal_velocity()
+    assert vy < 0.0 and abs(vx) < abs(vy)  # flees "far" (north of it), not "near"
