@@ -114,6 +114,9 @@ class World:
         self.sensing_range = float(scenario.sensing.range)
         self.noise_std = float(scenario.sensing.noise_std)
         self.bounds: Bounds | None = scenario.bounds
+        margin = scenario.guidance.safety_margin
+        self.sense_slack = float(margin) if margin is not None else 1.0
+        """Extra reach (m) of `sense` beyond the sensing range and the robot's radius."""
         self.independent_robots = bool(scenario.independent_robots)
         """True: robots neither sense (`sense`) nor collide with each other."""
         self.end_on = scenario.end.on
@@ -344,19 +347,33 @@ class World:
         return out
 
     def sense(self, i: int) -> tuple[IntArray, IntArray]:
-        """(obstacle indices, robot indices) within sensing range of robot `i`: obstacles whose
-        real surface and other robots whose disc lies within `sensing_range` of its centre
-        (no robots when `independent_robots`)."""
-        x, y = float(self._pm[i, 1]), float(self._pm[i, 2])
-        if self._geometry.count:
-            d = self._geometry.surface_distance(np.array([[x, y]]))[0]
-            obstacles = np.flatnonzero(d <= self.sensing_range)
+        """(obstacle indices, robot indices) that robot `i` senses: the obstacles and other
+        robots (none when `independent_robots`) that guidance's active region could hold.
+
+        Guidance sees an obstacle as its enclosing circle enlarged by d_R + safety margin and
+        keeps it while that enlarged surface is within the sensing range. The world keeps
+        every circle (enclosing circle of an obstacle, disc of a robot) whose surface lies
+        within `sensing_range + d_R + sense_slack` of robot i's centre: a superset, so an
+        observation never hides what guidance would use, and its size does not grow with
+        bodies far away. `sense_slack` (m) is the scenario's guidance safety margin if set,
+        else 1.0 (guidance's own default margin is smaller).
+        """
+        x = float(self._pm[i, 1])
+        y = float(self._pm[i, 2])
+        reach = self.sensing_range + float(self._radius[i]) + self.sense_slack
+        c = self._geometry.circles
+        if len(c):
+            dx = c[:, 0] - x
+            dy = c[:, 1] - y
+            obstacles = np.flatnonzero(np.sqrt(dx * dx + dy * dy) - c[:, 2] <= reach)
         else:
             obstacles = np.zeros(0, dtype=np.intp)
         if self.n > 1 and not self.independent_robots:
-            dr = np.hypot(self._pm[:, 1] - x, self._pm[:, 2] - y) - self._radius
+            dx = self._pm[:, 1] - x
+            dy = self._pm[:, 2] - y
+            dr = np.sqrt(dx * dx + dy * dy) - self._radius
             dr[i] = np.inf
-            neighbors = np.flatnonzero(dr <= self.sensing_range)
+            neighbors = np.flatnonzero(dr <= reach)
         else:
             neighbors = np.zeros(0, dtype=np.intp)
         return obstacles, neighbors
@@ -385,6 +402,8 @@ class World:
         self.tick += 1
         events = self._pending
         self._pending = []
+        if len(events) > 1:  # pymunk's callback order follows memory addresses: fix it
+            events.sort(key=lambda e: (self.index_of[e.robot_id or ""], e.detail))
         self._check_captures(events)
         self._check_end(events)
         return events

@@ -182,6 +182,15 @@ def test_sense() -> None:
     obstacle_idx, neighbor_idx = w.sense(0)
     assert obstacle_idx.tolist() == [0, 2]  # the polygon's surface is 14 m away
     assert neighbor_idx.tolist() == [1]
+    # A superset of guidance's active region: enclosing circles enlarged by d_R + margin.
+    reach = 14.5 + 0.3 + w.sense_slack
+    edge = world(
+        [robot("a", 0, 0), robot("b", reach + 0.3 - 0.01, 0), robot("c", 0, -(reach + 0.31))],
+        obstacles=[{"kind": "circle", "center": [0.0, reach + 0.99], "radius": 1.0}],
+        sensing={"range": 14.5},
+    )
+    assert edge.sense(0)[0].tolist() == [0]
+    assert edge.sense(0)[1].tolist() == [1]
     assert w.obstacle_circles().shape == (3, 3)
     assert w.obstacles[2].kind == "polygon" and w.obstacles[2].points is not None
     assert w.obstacles[0].points is None and w.obstacles[0].id == "o0"
