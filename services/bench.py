@@ -39,11 +39,13 @@ def bench_sim(args: argparse.Namespace) -> int:
     from services.convert import guidance_params, perception_for, robot_specs
     from services.guidance import BatchPursuer, Pursuer
     from services.headless import simulate
-    from sim_world.scenario import load_scenario
+    from sim_world.scenario import Scenario, load_scenario
     from sim_world.world import World
 
     s2 = load_scenario(args.scenarios / "paper-s2.yaml")
-    one = s2.model_copy(update={"robots": s2.robots[:1], "swarm": None})
+    data = s2.model_dump(by_alias=True)
+    data["robots"] = data["robots"][:1]
+    one = Scenario.model_validate(data)
     t0 = time.perf_counter()
     result = simulate(one, trace_every=10**9)
     wall = time.perf_counter() - t0

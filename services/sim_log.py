@@ -56,7 +56,7 @@ class SimLogSink:
             metadata={
                 "source": "pursuit sim",
                 "scenario": scenario.name,
-                "scenario_json": json.dumps(scenario.model_dump(mode="json")),
+                "scenario_json": json.dumps(scenario.model_dump(mode="json", by_alias=True)),
                 "command_line": " ".join(command_line),
                 "python": platform.python_version(),
                 "started_unix_s": f"{time.time():.3f}",
