@@ -11,7 +11,8 @@ stays stopped (v = w = 0). Non-finite commands raise `CommandError`: callers fil
 first, and nothing non-finite reaches pymunk.
 
 Robots are obstacles to each other (sensed and collided with) unless the scenario sets
-`independent_robots`.
+`independent_robots`. The workspace bounds confine the goal (and swarm placement), not the
+robots: there are no walls to collide with.
 
 Physics. Robots are kinematic pymunk bodies with sensor circles; obstacles are static pymunk
 shapes of their real shape (circle or convex polygon). Sensors report contacts without any
