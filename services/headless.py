@@ -114,7 +114,10 @@ def simulate(
             modes = [d.mode for d in decisions]
         else:
             poses = world.robot_poses()
-            others = np.column_stack([poses[:, :2], world.robot_radii()])
+            if world.independent_robots:
+                others, self_index = np.empty((0, 3)), np.full(len(specs), -1)
+            else:
+                others = np.column_stack([poses[:, :2], world.robot_radii()])
             out = group.step(world.time, poses, goals, obstacles, others, self_index)
             v, w = out.v, out.w
             if sink is not None:
