@@ -15,7 +15,8 @@ reported (rate-limited) when it
 An accepted command is saturated to the robot's limits (|v| <= speed, |w| <= max_turn_rate).
 
 Watchdog: a robot whose newest accepted command was received more than `command_timeout` wall
-seconds ago, or that never got one, gets v = w = 0; `robot_stopped` and `robot_resumed` mark
+seconds ago (lockstep: that does not answer the tick being stepped), or that never got one,
+gets v = w = 0; `robot_stopped` and `robot_resumed` mark
 the transitions (a robot that never had a command is reported stopped once).
 """
 
@@ -87,6 +88,8 @@ class CommandGate:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
         self._latest: list[_Latest | None] = [None] * len(self.robot_ids)
         self.accepted_by_robot = [0] * len(self.robot_ids)
+        self._speed: list[float] = np.asarray(self.speed, dtype=float).tolist()
+        self._turn: list[float] = np.asarray(self.max_turn_rate, dtype=float).tolist()
         self._stopped: list[bool | None] = [None] * len(self.robot_ids)  # None: not yet known
         self._logs: dict[tuple[str | None, str], _RejectLog] = {}
         self._inbox_dropped_seen = 0
@@ -111,8 +114,10 @@ class CommandGate:
         floor = max(oldest_tick, latest.tick if latest is not None else 0)
         if cmd.tick < floor:
             return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", sample.wall)
-        v = float(np.clip(cmd.v, -self.speed[index], self.speed[index]))
-        w = float(np.clip(cmd.w, -self.max_turn_rate[index], self.max_turn_rate[index]))
+        v_max = self._speed[index]
+        w_max = self._turn[index]
+        v = min(max(cmd.v, -v_max), v_max)
+        w = min(max(cmd.w, -w_max), w_max)
         self._latest[index] = _Latest(cmd.tick, v, w, sample.wall)
         self.accepted += 1
         self.accepted_by_robot[index] += 1
@@ -142,18 +147,19 @@ class CommandGate:
         self, now: float, *, require_tick: int | None = None
     ) -> tuple[np.ndarray, np.ndarray, list[Notice]]:
         """(v, w) per robot for the next step at wall time `now`, watchdog applied, and the
-        stop/resume transitions. With `require_tick` (lockstep) only a command answering that
-        tick counts as fresh."""
+        stop/resume transitions. With `require_tick` (lockstep) a command is fresh if and only
+        if it answers that tick, however long ago it came (the world waited for it)."""
         n = len(self.robot_ids)
         v = np.zeros(n)
         w = np.zeros(n)
         notices: list[Notice] = []
         for i, latest in enumerate(self._latest):
-            fresh = (
-                latest is not None
-                and now - latest.wall <= self.command_timeout
-                and (require_tick is None or latest.tick == require_tick)
-            )
+            if latest is None:
+                fresh = False
+            elif require_tick is None:
+                fresh = now - latest.wall <= self.command_timeout
+            else:  # lockstep: the wait for this tick's commands already bounded their age
+                fresh = latest.tick == require_tick
             if fresh and latest is not None:
                 v[i], w[i] = latest.v, latest.w
                 if self._stopped[i]:

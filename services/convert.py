@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from pydantic_core import to_json
 
 from pursuit_msgs.models import (
     AgentStatus,
@@ -34,8 +35,6 @@ from pursuit_msgs.models import (
     Map,
     Observation,
     PolygonObstacle,
-    Pose2D,
-    Twist2D,
     VelocityCommand,
     WorldState,
 )
@@ -73,26 +72,58 @@ class WorldMap(Map):
 
 
 def _body(
-    ident: str, pose: Sequence[float] | np.ndarray, v: float, w: float, radius: float
-) -> BodyState:
-    return BodyState(
-        id=ident,
-        pose=Pose2D(x=float(pose[0]), y=float(pose[1]), theta=float(pose[2])),
-        twist=Twist2D(v=float(v), w=float(w)),
-        radius=float(radius),
-    )
+    ident: str, x: float, y: float, theta: float, v: float, w: float, r: float
+) -> dict[str, Any]:
+    """A BodyState as the plain data it serializes to."""
+    return {
+        "id": ident,
+        "pose": {"x": x, "y": y, "theta": theta},
+        "twist": {"v": v, "w": w},
+        "radius": r,
+    }
 
 
-def _goal_body(world: World, goal_xy: Sequence[float]) -> BodyState:
+def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
     vx, vy = (float(c) for c in world.goal_velocity())
     speed = math.hypot(vx, vy)
     heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
-    return _body(GOAL_ID, (goal_xy[0], goal_xy[1], heading), speed, 0.0, 0.0)
+    return _body(GOAL_ID, float(goal_xy[0]), float(goal_xy[1]), heading, speed, 0.0, 0.0)
 
 
-def _robot_body(world: World, j: int, poses: np.ndarray, radii: np.ndarray) -> BodyState:
-    twist = world.robot_velocities()[j]
-    return _body(world.robot_ids[j], poses[j], twist[0], twist[1], radii[j])
+class _Bodies:
+    """The robots' rows as Python floats, read from the world once per message."""
+
+    def __init__(self, world: World) -> None:
+        self.ids = world.robot_ids
+        self.poses: list[list[float]] = world.robot_poses().tolist()
+        self.twists: list[list[float]] = world.robot_velocities().tolist()
+        self.radii: list[float] = world.robot_radii().tolist()
+
+    def body(self, j: int) -> dict[str, Any]:
+        x, y, theta = self.poses[j]
+        v, w = self.twists[j]
+        return _body(self.ids[j], x, y, theta, v, w, self.radii[j])
+
+
+def _observation_data(
+    world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
+) -> dict[str, Any]:
+    bodies = _Bodies(world)
+    obstacle_idx, neighbor_idx = world.sense(i)
+    circles = world.obstacle_circles()
+    records = world.obstacles
+    obstacles = []
+    for k in obstacle_idx.tolist():
+        x, y, r = circles[k].tolist()
+        obstacles.append({"kind": "circle", "id": str(records[k].id), "x": x, "y": y, "radius": r})
+    return {
+        "tick": int(tick),
+        "stamp": float(stamp),
+        "robot": bodies.body(i),
+        "goal": _goal_body(world, goal_xy),
+        "obstacles": obstacles,
+        "neighbors": [bodies.body(j) for j in neighbor_idx.tolist()],
+    }
 
 
 def observation_for(
@@ -100,45 +131,37 @@ def observation_for(
 ) -> Observation:
     """What robot `i` senses at `tick` (sim time `stamp`), with the goal seen at `goal_xy`
     (a row of `world.observed_goals()`, drawn once per tick)."""
-    poses = world.robot_poses()
-    radii = world.robot_radii()
-    obstacle_idx, neighbor_idx = world.sense(i)
-    circles = world.obstacle_circles()
-    records = world.obstacles
-    return Observation(
-        tick=tick,
-        stamp=stamp,
-        robot=_robot_body(world, i, poses, radii),
-        goal=_goal_body(world, goal_xy),
-        obstacles=[
-            CircleObstacle(
-                id=str(records[k].id),
-                x=float(circles[k, 0]),
-                y=float(circles[k, 1]),
-                radius=float(circles[k, 2]),
-            )
-            for k in obstacle_idx
-        ],
-        neighbors=[_robot_body(world, int(j), poses, radii) for j in neighbor_idx],
-    )
+    return Observation.model_validate(_observation_data(world, i, goal_xy, tick, stamp))
+
+
+def observation_payload(
+    world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
+) -> bytes:
+    """`encode(observation_for(...))`, built straight from the world's (finite) numbers: the
+    world's hot path, N of them every tick. Same bytes (tested)."""
+    return to_json(_observation_data(world, i, goal_xy, tick, stamp))
+
+
+def _state_data(world: World) -> dict[str, Any]:
+    bodies = _Bodies(world)
+    gx, gy, gtheta = world.goal_pose().tolist()
+    vx, vy = world.goal_velocity().tolist()
+    return {
+        "tick": world.tick,
+        "stamp": world.time,
+        "goal": _body(GOAL_ID, gx, gy, gtheta, math.hypot(vx, vy), 0.0, 0.0),
+        "robots": [bodies.body(j) for j in range(len(bodies.ids))],
+        "captured_by": list(world.captured_by),
+    }
 
 
 def world_state_from(world: World) -> WorldState:
-    poses = world.robot_poses()
-    radii = world.robot_radii()
-    velocity = world.robot_velocities()
-    goal = world.goal_pose()
-    vx, vy = (float(c) for c in world.goal_velocity())
-    return WorldState(
-        tick=world.tick,
-        stamp=world.time,
-        goal=_body(GOAL_ID, goal, math.hypot(vx, vy), 0.0, 0.0),
-        robots=[
-            _body(rid, poses[j], velocity[j][0], velocity[j][1], radii[j])
-            for j, rid in enumerate(world.robot_ids)
-        ],
-        captured_by=list(world.captured_by),
-    )
+    return WorldState.model_validate(_state_data(world))
+
+
+def world_state_payload(world: World) -> bytes:
+    """`encode(world_state_from(world))` without building the model (tested)."""
+    return to_json(_state_data(world))
 
 
 def map_from(world: World, name: str, params: GuidanceParams) -> WorldMap:

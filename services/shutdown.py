@@ -4,6 +4,7 @@ session (SPEC section 3: a session left open can hang the interpreter at exit)."
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -36,7 +37,9 @@ class StopFlag:
 
 @contextmanager
 def stop_on_signals() -> Iterator[StopFlag]:
-    """Within the block, SIGINT and SIGTERM set the returned flag instead of raising."""
+    """Within the block, SIGINT and SIGTERM set the returned flag instead of raising (and the
+    GIL changes hands quickly: `quick_thread_handover`)."""
+    quick_thread_handover()
     flag = StopFlag()
 
     def handler(signum: int, frame: FrameType | None) -> None:
@@ -49,6 +52,19 @@ def stop_on_signals() -> Iterator[StopFlag]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+SWITCH_INTERVAL_S = 2e-4
+"""The GIL hand-over interval of the zenoh processes (Python's default is 5 ms)."""
+
+
+def quick_thread_handover() -> None:
+    """zenoh runs each subscriber's callback on its own Python thread. While the main thread
+    computes, a callback waits up to the interpreter's switch interval for the GIL, and with
+    many subscribers those waits queue up (20 subscribers at 5 ms: 100 ms before the last
+    observation is handed over). A 0.2 ms interval keeps the hand-over near the network's own
+    latency."""
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
 
 
 def exit_status(flag: StopFlag, normal: int = 0) -> int:

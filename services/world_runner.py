@@ -27,7 +27,7 @@ from typing import Any
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
 from services.command_gate import CommandGate, Notice
-from services.convert import event_from, observation_for, world_state_from
+from services.convert import event_from, observation_payload, world_state_payload
 from services.latency import latency_figures
 from services.liveness import AliveTracker
 from services.shutdown import StopFlag
@@ -117,7 +117,7 @@ class WorldRunner:
         if self._obs_tick != world.tick:
             goals = world.observed_goals()  # draws the goal noise: once per tick
             self._obs_payloads = [
-                encode(observation_for(world, i, goals[i], world.tick, world.time))
+                observation_payload(world, i, goals[i], world.tick, world.time)
                 for i in range(len(self.ids))
             ]
             self._obs_tick = world.tick
@@ -125,7 +125,7 @@ class WorldRunner:
             for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
                 self.link.put_obs(rid, payload)
             # After the observations: the state is for the record, not for the loop.
-            self.link.put_state(encode(world_state_from(world)))
+            self.link.put_state(world_state_payload(world))
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:

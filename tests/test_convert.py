@@ -20,12 +20,14 @@ from services.convert import (
     guidance_params,
     map_from,
     observation_for,
+    observation_payload,
     params_from_map,
     perception_for,
     perception_from_observation,
     robot_specs,
     spec_from_info,
     world_state_from,
+    world_state_payload,
 )
 from services.guidance import Perception, Pursuer
 from sim_world.scenario import load_scenario
@@ -60,7 +62,9 @@ def test_the_wire_path_gives_guidance_the_headless_inputs_exactly(seed: int, tic
     goals = world.observed_goals()
     for i in range(world.n):
         obs = observation_for(world, i, goals[i], world.tick, world.time)
-        wire = decode(Observation, encode(obs))
+        payload = observation_payload(world, i, goals[i], world.tick, world.time)
+        assert payload == encode(obs)
+        wire = decode(Observation, payload)
         assert wire == obs
         same(perception_from_observation(wire), perception_for(world, i, goals[i]))
 
@@ -91,7 +95,8 @@ def test_goal_velocity_is_observed_through_heading_and_speed() -> None:
 
 def test_world_state_and_map_are_valid_messages() -> None:
     world = swarm_world(2)
-    state = decode(WorldState, encode(world_state_from(world)))
+    assert world_state_payload(world) == encode(world_state_from(world))
+    state = decode(WorldState, world_state_payload(world))
     assert [b.id for b in state.robots] == world.robot_ids
     params = guidance_params(world.scenario)
     world_map = decode(WorldMap, encode(map_from(world, "w1", params)))
