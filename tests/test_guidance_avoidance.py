@@ -14,9 +14,9 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
-from services.guidance.avoidance import detour_side
+from services.guidance.avoidance import AvoidancePlan, detour_side, plan_turn_rate, turn_sense
 from services.guidance.geometry import FloatArray
-from services.guidance.polar_diagram import Arc
+from services.guidance.polar_diagram import Arc, Beam, PolarDiagram
 from tests.test_guidance_support import (
     DT,
     NO_CIRCLES,
@@ -55,6 +55,19 @@ def test_detour_side_eq45() -> None:
     wrapped = Arc(3.0, 0.5, 0, 0)  # [3.0, −2.78]: ε measured with wrapping
     assert detour_side(-2.9, wrapped) == "left"
     assert detour_side(3.1, wrapped) == "right"
+
+
+def test_turns_the_long_way_rather_than_across_a_near_obstacle() -> None:
+    # Heading 0, target 2.0 rad: the short (ccw) sweep crosses a beam 0.4 m away at 1.0 rad.
+    near = PolarDiagram(0.0, [Beam(1.0, 0.3, 0.4, 1.2, 0.8)])
+    assert turn_sense(0.0, 2.0, near, 2.5) == -1
+    plan = AvoidancePlan(2.0, 0.0, "left", None, -1)
+    assert plan_turn_rate(plan, 0.0, 5.0, 3.0) == -3.0  # clockwise, the long way
+    # Far obstacles, or ones also in the long sweep at a nearer range, leave the short way.
+    assert turn_sense(0.0, 2.0, PolarDiagram(0.0, [Beam(1.0, 0.3, 4.0, 5.0, 1.0)]), 2.5) == 0
+    both = PolarDiagram(0.0, [Beam(1.0, 0.3, 0.4, 1.2, 0.8), Beam(-2.0, 0.3, 0.2, 1.0, 0.8)])
+    assert turn_sense(0.0, 2.0, both, 2.5) == 0
+    assert plan_turn_rate(AvoidancePlan(2.0, 0.0, "left", None), 0.0, 5.0, 3.0) == 3.0
 
 
 def test_pursuit_until_blocked_then_avoidance() -> None:
@@ -157,7 +170,7 @@ def test_inside_an_obstacle_steers_straight_out() -> None:
 
 def _random_field(seed: int) -> tuple[tuple[float, float], FloatArray, float, float]:
     """Circles scattered along the way, none on the goal or the start, with passages of at
-    least 1 m between enlarged circles (a reactive method cannot promise to thread narrower
+    least 0.3 m between enlarged circles (a reactive method cannot promise to thread narrower
     ones at full speed); returns (start, circles, goal speed, goal heading)."""
     rng = np.random.default_rng(seed)
     bearing = rng.uniform(-math.pi, math.pi)
@@ -174,7 +187,7 @@ def _random_field(seed: int) -> tuple[tuple[float, float], FloatArray, float, fl
         grown = rad + D_R + MARGIN
         if math.hypot(*c) < grown + 1.5 or math.dist(c, start) < grown + 0.5:
             continue
-        if any(math.dist(c, o[:2]) < grown + o[2] + D_R + MARGIN + 1.0 for o in circles):
+        if any(math.dist(c, o[:2]) < grown + o[2] + D_R + MARGIN + 0.3 for o in circles):
             continue
         circles.append((c[0], c[1], rad))
     vg = 0.4 if seed % 2 else 0.0

@@ -25,11 +25,13 @@ Choices where SPEC section 1 leaves room:
   committed side if there is one; else the free direction of H closest to λ, unless turning
   to it would sweep the heading across the blocked sector (through the obstacle being
   rounded), in which case the robot keeps to the edge until λ leaves the sector.
+- A large turn goes the longer way round when the shorter one would sweep the heading
+  across a nearer obstacle (within twice the distance run during a half turn at w_max).
 - Inside an enlarged circle: steer straight away from the centre of the deepest one. When H1
   covers every direction: back away from the nearest obstacle.
 - `Decision.blocked` holds the sectors of H, escape half included, as ccw (start, end) pairs.
-- The method is reactive: passages much narrower than about 1 m between enlarged circles,
-  or a goal inside an enlarged circle, are outside what it promises.
+- The method is reactive: very narrow passages between enlarged circles, or a goal inside an
+  enlarged circle, are outside what it promises.
 """
 
 from services.guidance.batch import BatchDecision, BatchPursuer

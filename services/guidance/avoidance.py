@@ -19,6 +19,7 @@ from services.guidance.geometry import (
     fixed_point_los_rate,
     wrap_angle,
 )
+from services.guidance.laws import saturate
 from services.guidance.polar_diagram import ESCAPE_EDGE, Arc, Beam, PolarDiagram
 from services.guidance.types import LEFT, RIGHT
 
@@ -41,6 +42,50 @@ class AvoidancePlan(NamedTuple):
     heading_rate: float
     side: str | None
     waypoint: tuple[float, float] | None
+    turn: int = 0  # +1 / −1: turn ccw / cw to `heading` even if it is the longer way; 0: shorter
+
+
+def turn_room(speed: float, max_turn_rate: float) -> float:
+    """How near (m) an obstacle must be for the turning direction to matter: twice the
+    distance covered during a half turn at full rate."""
+    return 2.0 * speed * math.pi / max_turn_rate
+
+
+def plan_turn_rate(plan: AvoidancePlan, heading: float, gain: float, max_rate: float) -> float:
+    """w towards the plan's heading: its feed-forward rate plus k_θ times the heading error
+    (taken the long way round when the plan says so), saturated."""
+    error = wrap_angle(plan.heading - heading)
+    if plan.turn > 0 and error < 0.0:
+        error += TWO_PI
+    elif plan.turn < 0 and error > 0.0:
+        error -= TWO_PI
+    return saturate(plan.heading_rate + gain * error, max_rate)
+
+
+def turn_sense(heading: float, target: float, diagram: PolarDiagram, near: float) -> int:
+    """0 to turn the shorter way to `target`; ±1 to go the longer way round when the shorter
+    sweep would point the robot at a nearer obstacle (within `near` m) than the longer."""
+    e = wrap_angle(target - heading)
+    short = _nearest_swept(heading, e, diagram, near)
+    if short < near:
+        longer = e - math.copysign(TWO_PI, e)
+        if _nearest_swept(heading, longer, diagram, near) > short:
+            return 1 if longer > 0.0 else -1
+    return 0
+
+
+def _nearest_swept(heading: float, turn: float, diagram: PolarDiagram, near: float) -> float:
+    """Free distance of the nearest beam (within `near`) that turning by `turn` sweeps."""
+    start, width = (heading, turn) if turn >= 0.0 else (heading + turn, -turn)
+    start = wrap_angle(start)
+    nearest = math.inf
+    for b in diagram.beams:
+        if b.free_distance >= min(near, nearest):
+            continue
+        lo = wrap_angle(b.direction - b.half_width)
+        if angle_in_arc(lo, start, width) or angle_in_arc(start, lo, 2.0 * b.half_width):
+            nearest = b.free_distance
+    return nearest
 
 
 class Assessment(NamedTuple):
@@ -130,6 +175,7 @@ def assess(
     circles: Sequence[Circle],
     committed: str | None,
     margin: float,
+    turn_room: float = 0.0,
 ) -> Assessment:
     """Decide pursuit or avoidance at pose (x, y, θ) (SPEC 1.3).
 
@@ -181,7 +227,8 @@ def assess(
         rate = edge_rate(b, sign, speed, heading)
         distance = b.tangent_distance
     waypoint = (x + distance * math.cos(direction), y + distance * math.sin(direction))
-    return Assessment(diagram, AvoidancePlan(direction, rate, side, waypoint))
+    turn = turn_sense(heading, direction, diagram, turn_room)
+    return Assessment(diagram, AvoidancePlan(direction, rate, side, waypoint, turn))
 
 
 def _turn_crosses(heading: float, target: float, sector: Arc) -> bool:

@@ -16,10 +16,17 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from services.guidance.avoidance import Assessment, Circle, assess, diagram_at
+from services.guidance.avoidance import (
+    Assessment,
+    Circle,
+    assess,
+    diagram_at,
+    plan_turn_rate,
+    turn_room,
+)
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray, wrap_angle
-from services.guidance.laws import LawClass, heading_tracking, law_class, make_law, saturate
+from services.guidance.laws import LawClass, law_class, make_law
 from services.guidance.polar_diagram import escape_sector
 from services.guidance.types import (
     LEFT,
@@ -523,6 +530,7 @@ class BatchPursuer:
                 circles.get(i, []),
                 _SIDE_NAME[side],
                 params.detour_margin,
+                turn_room(v, w_max),
             )
             out[i] = a
             plan = a.plan
@@ -532,7 +540,7 @@ class BatchPursuer:
             self._side[i] = _SIDE_CODE[plan.side]
             mode[i] = CODE_AVOIDANCE
             theta_star[i] = plan.heading
-            w[i] = saturate(heading_tracking(plan.heading, th, plan.heading_rate, k), w_max)
+            w[i] = plan_turn_rate(plan, th, k, w_max)
 
 
 def grid_cell(params: GuidanceParams, enlarge: FloatArray, circles: FloatArray) -> float:

@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from services.guidance.avoidance import Circle, assess
+from services.guidance.avoidance import Circle, assess, plan_turn_rate, turn_room
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray, relative_rates, speed_and_heading, wrap_angle
-from services.guidance.laws import heading_tracking, make_law, saturate
+from services.guidance.laws import make_law, saturate
 from services.guidance.polar_diagram import escape_sector
 from services.guidance.types import (
     MODE_AVOIDANCE,
@@ -77,6 +77,7 @@ class Pursuer:
         self.params = params
         self.law = make_law(spec.law, alpha=spec.alpha, pn_gain=params.pn_gain)
         self._enlarge = spec.radius + params.safety_margin
+        self._turn_room = turn_room(spec.speed, spec.max_turn_rate)
         self._prev_los = 0.0
         self._prev_stamp: float | None = None
         self._side: str | None = None
@@ -154,6 +155,7 @@ class Pursuer:
             circles,
             self._side,
             params.detour_margin,
+            self._turn_room,
         )
         blocked = a.diagram.blocked()
         plan = a.plan
@@ -164,8 +166,7 @@ class Pursuer:
                 spec.speed, w, MODE_PURSUIT, theta_star, None, None, r, los, los_rate, blocked
             )
         self._side = plan.side
-        w = heading_tracking(plan.heading, heading, plan.heading_rate, params.heading_gain)
-        w = saturate(w, spec.max_turn_rate)
+        w = plan_turn_rate(plan, heading, params.heading_gain, spec.max_turn_rate)
         return Decision(
             spec.speed,
             w,
