@@ -54,6 +54,8 @@ _MODE_NAMES = np.asarray(MODES)
 _SLACK = 1e-6
 # Above this many row × circle pairs, pair through the grid instead of a dense matrix.
 _DENSE_LIMIT = 200_000
+# Largest grid (cells) indexed through a table rather than by binary search.
+_CELL_TABLE_LIMIT = 1_000_000
 
 
 def _circles_array(a: npt.ArrayLike, what: str) -> FloatArray:
@@ -85,8 +87,16 @@ def grid_pairs(
     pkey = (pi - i0) * width + (pj - j0)
     offsets = np.array([di * width + dj for di in (-1, 0, 1) for dj in (-1, 0, 1)])
     keys = (pkey[None, :] + offsets[:, None]).ravel()
-    lo = np.searchsorted(skey, keys, "left")
-    counts = np.searchsorted(skey, keys, "right") - lo
+    cells = (max(int(pi.max()), int(qi.max())) - i0 + 2) * width
+    if cells <= _CELL_TABLE_LIMIT:
+        # A table of each cell's first point and count: O(1) per look-up.
+        counts_in = np.bincount(skey, minlength=cells)
+        starts_in = np.cumsum(counts_in) - counts_in
+        lo = starts_in[keys]
+        counts = counts_in[keys]
+    else:  # very sparse points over a huge area: binary search instead
+        lo = np.searchsorted(skey, keys, "left")
+        counts = np.searchsorted(skey, keys, "right") - lo
     total = int(counts.sum())
     rows = np.repeat(np.tile(np.arange(len(px)), len(offsets)), counts)
     first = np.cumsum(counts) - counts
