@@ -40,7 +40,7 @@ def _specs(rng: np.random.Generator, n: int) -> list[RobotSpec]:
 
 def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
     """Closed loop driven by the batch; every row also through its own Pursuer. Returns the
-    number of avoidance decisions seen."""
+    number of avoidance decisions seen; checks that the array path decided most of them."""
     rng = np.random.default_rng(seed)
     params = GuidanceParams(sensing_range=8.0)
     specs = _specs(rng, n)
@@ -57,6 +57,7 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
     parked = np.array([[3.0, 3.0, 0.3], [-4.0, 1.0, 0.3]])
     self_index = np.arange(n) + len(parked)
     avoidance = 0
+    by_scalar = 0
     for k in range(steps):
         t = k * DT
         goal = np.array([2.0 * math.cos(0.1 * t), 0.5 * t - 3.0])
@@ -66,6 +67,7 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
         active = rng.random(n) > 0.05
         others = np.vstack([parked, np.column_stack([poses[:, :2], radii])])
         out = batch.step(t, poses, goals, obstacles, others, self_index, gv, active)
+        by_scalar += out.scalar_rows
         for i in range(n):
             if not active[i]:
                 assert (out.v[i], out.w[i], out.mode[i]) == (0.0, 0.0, "inactive")
@@ -105,6 +107,7 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
             straight, v * np.sin(th) * DT, -v / ws * (np.cos(th + w * DT) - np.cos(th))
         )
         poses[:, 2] = wrap_angle(th + w * DT)
+    assert by_scalar < 0.2 * avoidance
     return avoidance
 
 

@@ -1,11 +1,13 @@
-"""Guidance of N robots at once with numpy; decides exactly as N scalar `Pursuer`s would.
+"""Guidance of N robots at once with numpy; decides as N scalar `Pursuer`s would.
 
 The common path (range, LOS, λ̇, the law, and the test whether θ* may be blocked by any
 circle) runs on arrays. Rows that may be blocked, or that are committed to a detour, go
-through the scalar `avoidance.assess` that `Pursuer` uses, so both decide identically; the
-array test only has to be conservative. Robots as obstacles are paired with the rows through
-a uniform grid (cell = sensing range + the largest enlarged radius) when there are many, so
-the cost grows with the neighbours in range rather than with N × P.
+through `avoidance_rows.plan_rows`, the scalar `avoidance.assess` on arrays; the few rows
+it leaves (rare geometric cases) go through `assess` itself. The array test only has to be
+conservative. Robots as obstacles are paired with the rows through a uniform grid (cell =
+sensing range + the largest enlarged radius) when there are many, so the cost grows with
+the neighbours in range rather than with N × P. A row's full `Decision` (polar diagram,
+point A) is built on request by the scalar code from what the step saw.
 """
 
 from __future__ import annotations
@@ -16,14 +18,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from services.guidance.avoidance import (
-    Assessment,
-    Circle,
-    assess,
-    diagram_at,
-    plan_turn_rate,
-    turn_room,
-)
+from services.guidance.avoidance import Assessment, Circle, assess, plan_turn_rate, turn_room
+from services.guidance.avoidance_rows import AVOID, SCALAR, plan_rows, plan_turn_rates
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray, wrap_angle
 from services.guidance.laws import LawClass, law_class, make_law
@@ -124,33 +120,30 @@ def _may_block(
     dx: FloatArray,
     dy: FloatArray,
     d: FloatArray,
+    r2: FloatArray,
     cos_t: FloatArray,
     sin_t: FloatArray,
-    look_ahead: FloatArray,
-) -> tuple[BoolArray, BoolArray]:
-    """(near, hit), conservatively: `near` ⊇ {l_i < L}; `hit` ⊇ near circles whose beam
-    contains θ* or that the robot is inside. dx, dy: circle centre minus robot (m).
+) -> BoolArray:
+    """Conservatively, whether a circle's beam may contain θ* or the robot may be inside it.
+    dx, dy: circle centre minus robot (m); d enlarged radius (m); r2 = dx² + dy².
 
     θ* lies in the beam of a circle at range r > d iff the circle's centre projects ahead
     (dx cos θ* + dy sin θ* > 0) within d of the ray (|dy cos θ* − dx sin θ*| ≤ d): no trig.
     """
-    r2 = dx * dx + dy * dy
-    reach = look_ahead + d + _SLACK
-    near = r2 <= reach * reach
     along = dx * cos_t + dy * sin_t
     across = np.abs(dy * cos_t - dx * sin_t)
-    inside = r2 <= (d + _SLACK) * (d + _SLACK)
-    hit = near & (((along > -_SLACK) & (across <= d + _SLACK)) | inside)
-    return near, hit
+    ds = d + _SLACK
+    hit: BoolArray = ((along > -_SLACK) & (across <= ds)) | (r2 <= ds * ds)
+    return hit
 
 
 class BatchDecision:
     """Outputs of one `BatchPursuer.step` for N rows; `decision(i)` builds row i's full
-    `Decision` (blocked sectors, detour, waypoint), lazily for rows in pursuit mode.
+    `Decision` (blocked sectors, detour, waypoint) on request.
 
     Arrays (N,): v m/s, w rad/s, mode_code (index into `MODES`), theta_star rad, range m,
     los rad, los_rate rad/s, detour_code (+1 left, −1 right, 0 none). Inactive rows: v = w = 0,
-    mode 'inactive', los_rate 0.
+    mode 'inactive', los_rate 0. scalar_rows: how many rows the scalar `assess` decided.
     """
 
     def __init__(
@@ -163,8 +156,8 @@ class BatchDecision:
         los: FloatArray,
         los_rate: FloatArray,
         detour_code: npt.NDArray[np.int8],
-        assessments: dict[int, Assessment],
         context: _StepContext,
+        scalar_rows: int = 0,
     ) -> None:
         self.v = v
         self.w = w
@@ -174,7 +167,7 @@ class BatchDecision:
         self.los = los
         self.los_rate = los_rate
         self.detour_code = detour_code
-        self._assessments = assessments
+        self.scalar_rows = scalar_rows
         self._context = context
 
     @property
@@ -197,88 +190,131 @@ class BatchDecision:
         ts = float(self.theta_star[i])
         if code in (CODE_CAPTURED, CODE_INACTIVE):
             return Decision(v, w, mode, ts, None, None, r, los, rate, ())
-        a = self._assessments.get(i)
-        if a is None:
-            circles = self._context.circles([i]).get(i, [])
-            if not circles:
-                return Decision(v, w, mode, ts, None, None, r, los, rate, (escape_sector(los),))
-            x, y, look_ahead = self._context.row(i)
-            blocked = diagram_at(x, y, los, look_ahead, circles)[0].blocked()
-            return Decision(v, w, mode, ts, None, None, r, los, rate, blocked)
+        ctx = self._context
+        circles = ctx.circles([i]).get(i, [])
+        if not circles and ctx.side[i] == 0:
+            return Decision(v, w, mode, ts, None, None, r, los, rate, (escape_sector(los),))
+        a = ctx.assess(i, circles)
         blocked = a.diagram.blocked()
-        if a.plan is None:
+        if code != CODE_AVOIDANCE or a.plan is None:
             return Decision(v, w, mode, ts, None, None, r, los, rate, blocked)
         return Decision(v, w, mode, ts, a.plan.side, a.plan.waypoint, r, los, rate, blocked)
 
 
 class _CircleSet:
     """One family of circles (static obstacles, or robots) and the (row, col) pairs of rows
-    and the circles that may be nearer than the row's look-ahead."""
+    and the circles that may be nearer than the row's look-ahead, with the circle centre
+    minus the robot (dx, dy, m) and the enlarged radius d (m) of each pair, computed as
+    `Pursuer` computes them."""
 
-    def __init__(self, circles: FloatArray, pairs: tuple[IntArray, IntArray] | None) -> None:
+    def __init__(
+        self,
+        circles: FloatArray,
+        rows: IntArray | None = None,
+        cols: IntArray | None = None,
+        dx: FloatArray | None = None,
+        dy: FloatArray | None = None,
+        d: FloatArray | None = None,
+    ) -> None:
+        empty_i = np.zeros(0, dtype=np.int64)
+        empty_f = np.zeros(0, dtype=np.float64)
         self.circles = circles
-        self._pairs = pairs
-        self._sorted = False
+        self.rows = empty_i if rows is None else rows
+        self.cols = empty_i if cols is None else cols
+        self.dx = empty_f if dx is None else dx
+        self.dy = empty_f if dy is None else dy
+        self.d = empty_f if d is None else d
+        self._by_row: tuple[IntArray, IntArray] | None = None
 
-    def _by_row(self) -> tuple[IntArray, IntArray]:
-        if self._pairs is None:
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, empty
-        if not self._sorted:
-            rows, cols = self._pairs
-            order = np.lexsort((cols, rows))
-            self._pairs = (rows[order], cols[order])
-            self._sorted = True
-        return self._pairs
-
-    def lists(self, rows: IntArray, enlarge: FloatArray) -> dict[int, list[Circle]]:
-        """For each row in `rows` (sorted, unique): its enlarged circles [(x, y, d)] in the
-        family's order, d = radius + the row's enlargement (as `Pursuer` computes it)."""
-        prow, pcol = self._by_row()
-        if len(prow) == 0:
-            return {}
-        wanted = np.zeros(len(enlarge), dtype=bool)
-        wanted[rows] = True
-        keep = wanted[prow]
-        sel_rows = prow[keep]
-        data = self.circles[pcol[keep]]
-        d = data[:, 2] + enlarge[sel_rows]
-        flat = list(zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True))
-        starts = np.searchsorted(sel_rows, rows, "left").tolist()
-        ends = np.searchsorted(sel_rows, rows, "right").tolist()
-        return {
-            r: flat[lo:hi] for r, lo, hi in zip(rows.tolist(), starts, ends, strict=True) if hi > lo
-        }
+    def sorted_pairs(self) -> tuple[IntArray, IntArray]:
+        """(rows, cols) sorted by row, then by the family's order."""
+        if self._by_row is None:
+            order = np.lexsort((self.cols, self.rows))
+            self._by_row = (self.rows[order], self.cols[order])
+        return self._by_row
 
 
 class _StepContext:
-    """What one step saw, kept so that rows' circles can be listed after the step."""
+    """What one step saw, kept so that rows' circles and scalar assessments can be made
+    after the step. `side` is the committed side before the step; `theta_star` the law's."""
 
     def __init__(
         self,
         x: FloatArray,
         y: FloatArray,
+        heading: FloatArray,
+        los: FloatArray,
+        los_rate: FloatArray,
+        theta_star: FloatArray,
         look_ahead: FloatArray,
-        enlarge: FloatArray,
+        side: npt.NDArray[np.int8],
+        pursuer: BatchPursuer,
         sets: tuple[_CircleSet, _CircleSet],
     ) -> None:
         self.x = x
         self.y = y
+        self.heading = heading
+        self.los = los
+        self.los_rate = los_rate
+        self.theta_star = theta_star
         self.look_ahead = look_ahead
-        self.enlarge = enlarge
+        self.side = side
+        self.pursuer = pursuer
         self.sets = sets
 
-    def row(self, i: int) -> tuple[float, float, float]:
-        return float(self.x[i]), float(self.y[i]), float(self.look_ahead[i])
+    def pairs(self, wanted: BoolArray) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:
+        """(row, dx, dy, d) of the wanted rows' pairs, sorted by row, static obstacles before
+        robots, each family in its order: the order `Pursuer` lists a robot's circles."""
+        parts = []
+        for family, cs in enumerate(self.sets):
+            keep = np.flatnonzero(wanted[cs.rows])
+            parts.append((cs.rows[keep], np.full(len(keep), family), cs.cols[keep], keep, cs))
+        rows = np.concatenate([p[0] for p in parts])
+        order = np.lexsort(
+            (np.concatenate([p[2] for p in parts]), np.concatenate([p[1] for p in parts]), rows)
+        )
+        dx = np.concatenate([p[4].dx[p[3]] for p in parts])[order]
+        dy = np.concatenate([p[4].dy[p[3]] for p in parts])[order]
+        d = np.concatenate([p[4].d[p[3]] for p in parts])[order]
+        return rows[order], dx, dy, d
 
     def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
-        """Each row's enlarged circles that may matter: static obstacles, then robots."""
+        """Each row's enlarged circles (x, y, d) that may matter, static obstacles first."""
         idx = np.unique(np.asarray(rows, dtype=np.int64))
-        static, robots = (cs.lists(idx, self.enlarge) for cs in self.sets)
-        out = static
-        for r, extra in robots.items():
-            out[r] = out[r] + extra if r in out else extra
+        enlarge = self.pursuer.enlarge
+        out: dict[int, list[Circle]] = {}
+        for cs in self.sets:
+            prow, pcol = cs.sorted_pairs()
+            if len(prow) == 0:
+                continue
+            starts = np.searchsorted(prow, idx, "left").tolist()
+            ends = np.searchsorted(prow, idx, "right").tolist()
+            for r, lo, hi in zip(idx.tolist(), starts, ends, strict=True):
+                if hi <= lo:
+                    continue
+                data = cs.circles[pcol[lo:hi]]
+                d = data[:, 2] + enlarge[r]
+                found = list(zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True))
+                out[r] = out[r] + found if r in out else found
         return out
+
+    def assess(self, i: int, circles: list[Circle]) -> Assessment:
+        """The scalar `assess` of row i, as `Pursuer` would have run it this step."""
+        p = self.pursuer
+        return assess(
+            float(self.x[i]),
+            float(self.y[i]),
+            float(self.heading[i]),
+            float(p.speed[i]),
+            float(self.los[i]),
+            float(self.los_rate[i]),
+            float(self.theta_star[i]),
+            float(self.look_ahead[i]),
+            circles,
+            _SIDE_NAME[int(self.side[i])],
+            p.params.detour_margin,
+            float(p.turn_room[i]),
+        )
 
 
 class BatchPursuer:
@@ -293,10 +329,15 @@ class BatchPursuer:
         self.params = params
         n = len(self.specs)
         self.n = n
-        self._speed = np.array([s.speed for s in specs], dtype=np.float64)
-        self._max_rate = np.array([s.max_turn_rate for s in specs], dtype=np.float64)
+        #: Per row (N,): speed m/s, max turn rate rad/s, enlargement d_R + margin (m), and
+        #: the turn room (m) of `avoidance.turn_room`.
+        self.speed = np.array([s.speed for s in specs], dtype=np.float64)
+        self.max_rate = np.array([s.max_turn_rate for s in specs], dtype=np.float64)
         radius = np.array([s.radius for s in specs], dtype=np.float64)
-        self._enlarge = radius + params.safety_margin
+        self.enlarge = radius + params.safety_margin
+        self.turn_room = np.array(
+            [turn_room(s.speed, s.max_turn_rate) for s in specs], dtype=np.float64
+        )
         self._alpha = np.array(
             [s.alpha if law_class(s.law).name == "dpgl" else 0.0 for s in specs],
             dtype=np.float64,
@@ -409,21 +450,72 @@ class BatchPursuer:
         look_ahead = np.minimum(rng, params.sensing_range)
 
         flagged, sets = self._prefilter(x, y, theta_star, look_ahead, obs, oth, own, live)
-        context = _StepContext(x, y, look_ahead, self._enlarge, sets)
-        exact = np.flatnonzero(live & (flagged | (self._side != 0))).tolist()
-        assessments: dict[int, Assessment] = {}
-        if exact:
-            self._assess_rows(
-                exact, context, heading, los, los_rate, theta_star, w, mode, assessments
-            )
+        context = _StepContext(
+            x,
+            y,
+            heading,
+            los,
+            los_rate,
+            theta_star.copy(),
+            look_ahead,
+            self._side.copy(),
+            self,
+            sets,
+        )
+        exact = live & (flagged | (self._side != 0))
+        scalar_rows = 0
+        if exact.any():
+            scalar_rows = self._avoid(exact, context, w, theta_star, mode)
 
-        np.clip(w, -self._max_rate, self._max_rate, out=w)
-        v = np.where(live, self._speed, 0.0)
+        np.clip(w, -self.max_rate, self.max_rate, out=w)
+        v = np.where(live, self.speed, 0.0)
         w[~live] = 0.0
         detour = np.where(act, self._side, 0).astype(np.int8)
         return BatchDecision(
-            v, w, mode, theta_star, rng, los, los_rate, detour, assessments, context
+            v, w, mode, theta_star, rng, los, los_rate, detour, context, scalar_rows
         )
+
+    def _avoid(
+        self,
+        exact: BoolArray,
+        context: _StepContext,
+        w: FloatArray,
+        theta_star: FloatArray,
+        mode: npt.NDArray[np.int8],
+    ) -> int:
+        """The avoidance decision of the `exact` rows, written into the arrays and the
+        committed sides; returns how many rows the scalar `assess` decided."""
+        rows = np.flatnonzero(exact)
+        prow, dx, dy, d = context.pairs(exact)
+        rank = np.cumsum(exact) - 1
+        heading = context.heading[rows]
+        plans = plan_rows(
+            rank[prow],
+            dx,
+            dy,
+            d,
+            heading,
+            self.speed[rows],
+            context.los[rows],
+            context.los_rate[rows],
+            context.theta_star[rows],
+            context.look_ahead[rows],
+            context.side[rows],
+            self.params.detour_margin,
+            self.turn_room[rows],
+        )
+        self._side[rows] = plans.side
+        avoid = plans.code == AVOID
+        if avoid.any():
+            rates = plan_turn_rates(plans, heading, self.params.heading_gain, self.max_rate[rows])
+            sel = rows[avoid]
+            mode[sel] = CODE_AVOIDANCE
+            theta_star[sel] = plans.heading[avoid]
+            w[sel] = rates[avoid]
+        scalar = rows[plans.code == SCALAR].tolist()
+        if scalar:
+            self._assess_rows(scalar, context, w, theta_star, mode)
+        return len(scalar)
 
     def _eq11_rate(
         self, gv: FloatArray, r: FloatArray, los: FloatArray, heading: FloatArray, rows: BoolArray
@@ -433,7 +525,7 @@ class BatchPursuer:
         goal_heading = np.arctan2(gv[:, 1], gv[:, 0])
         a_g = goal_heading - los
         a_r = heading - los
-        num = goal_speed * np.sin(a_g) - self._speed[rows] * np.sin(a_r)
+        num = goal_speed * np.sin(a_g) - self.speed[rows] * np.sin(a_r)
         safe = np.where(r > 0.0, r, 1.0)
         return np.where(r > 0.0, num / safe, 0.0)
 
@@ -451,7 +543,7 @@ class BatchPursuer:
         """Rows that may be blocked (or inside a circle), and the circles each row may see."""
         flagged = np.zeros(self.n, dtype=bool)
         if not live.any() or (len(obs) == 0 and len(oth) == 0):
-            return flagged, (_CircleSet(obs, None), _CircleSet(oth, None))
+            return flagged, (_CircleSet(obs), _CircleSet(oth))
         cos_t = np.cos(theta_star)
         sin_t = np.sin(theta_star)
         static = self._scan(obs, None, x, y, cos_t, sin_t, look_ahead, flagged)
@@ -473,84 +565,48 @@ class BatchPursuer:
         rows that may be blocked into `flagged`; `own` drops each row's own robot."""
         k = len(circles)
         if k == 0:
-            return _CircleSet(circles, None)
+            return _CircleSet(circles)
         if self.n * k <= _DENSE_LIMIT:
             # Rows' reach: the look-ahead plus the largest enlarged radius of the family.
-            reach = look_ahead + self._enlarge + float(circles[:, 2].max()) + _SLACK
+            reach = look_ahead + self.enlarge + float(circles[:, 2].max()) + _SLACK
             rows, cols = dense_pairs(x, y, circles, reach)
         else:
-            cell = grid_cell(self.params, self._enlarge, circles)
+            cell = grid_cell(self.params, self.enlarge, circles)
             rows, cols = grid_pairs(x, y, circles[:, 0], circles[:, 1], cell)
+        dx = circles[cols, 0] - x[rows]
+        dy = circles[cols, 1] - y[rows]
+        d = circles[cols, 2] + self.enlarge[rows]
+        r2 = dx * dx + dy * dy
+        reach = look_ahead[rows] + d + _SLACK
+        near = r2 <= reach * reach
         if own is not None:
-            not_self = cols != own[rows]
-            rows = rows[not_self]
-            cols = cols[not_self]
-        near, hit = _may_block(
-            circles[cols, 0] - x[rows],
-            circles[cols, 1] - y[rows],
-            circles[cols, 2] + self._enlarge[rows],
-            cos_t[rows],
-            sin_t[rows],
-            look_ahead[rows],
-        )
+            near &= cols != own[rows]
+        keep = np.flatnonzero(near)
+        rows, cols, dx, dy, d, r2 = rows[keep], cols[keep], dx[keep], dy[keep], d[keep], r2[keep]
+        hit = _may_block(dx, dy, d, r2, cos_t[rows], sin_t[rows])
         flagged[rows[hit]] = True
-        return _CircleSet(circles, (rows[near], cols[near]))
+        return _CircleSet(circles, rows, cols, dx, dy, d)
 
     def _assess_rows(
         self,
         rows: list[int],
         context: _StepContext,
-        heading: FloatArray,
-        los: FloatArray,
-        los_rate: FloatArray,
-        theta_star: FloatArray,
         w: FloatArray,
+        theta_star: FloatArray,
         mode: npt.NDArray[np.int8],
-        out: dict[int, Assessment],
     ) -> None:
         """The scalar avoidance decision for each row in `rows`, written into the arrays."""
-        params = self.params
-        k = params.heading_gain
-        idx = np.asarray(rows, dtype=np.int64)
+        k = self.params.heading_gain
         circles = context.circles(rows)
-        columns = zip(
-            rows,
-            context.x[idx].tolist(),
-            context.y[idx].tolist(),
-            heading[idx].tolist(),
-            self._speed[idx].tolist(),
-            los[idx].tolist(),
-            los_rate[idx].tolist(),
-            theta_star[idx].tolist(),
-            context.look_ahead[idx].tolist(),
-            self._side[idx].tolist(),
-            self._max_rate[idx].tolist(),
-            strict=True,
-        )
-        for i, x, y, th, v, lam, lam_rate, ts, look_ahead, side, w_max in columns:
-            a = assess(
-                x,
-                y,
-                th,
-                v,
-                lam,
-                lam_rate,
-                ts,
-                look_ahead,
-                circles.get(i, []),
-                _SIDE_NAME[side],
-                params.detour_margin,
-                turn_room(v, w_max),
-            )
-            out[i] = a
-            plan = a.plan
+        for i in rows:
+            plan = context.assess(i, circles.get(i, [])).plan
             if plan is None:
                 self._side[i] = 0
                 continue
             self._side[i] = _SIDE_CODE[plan.side]
             mode[i] = CODE_AVOIDANCE
             theta_star[i] = plan.heading
-            w[i] = plan_turn_rate(plan, th, k, w_max)
+            w[i] = plan_turn_rate(plan, float(context.heading[i]), k, float(self.max_rate[i]))
 
 
 def grid_cell(params: GuidanceParams, enlarge: FloatArray, circles: FloatArray) -> float:
