@@ -9,10 +9,10 @@ of the ends, with the wrap-around at 2π), the sector holding θ*, eq. 45 with t
 side, point A's direction and the turning sense.
 
 The arithmetic is the scalar code's, operation for operation, so the results agree to
-rounding (numpy's and `math`'s elementary functions may differ in the last bit). Rare cases
-are left to the scalar `assess` (code `SCALAR`): a robot inside an enlarged circle, blocked
-sectors covering the whole circle, a merged sector wrapping over more than one other, and a
-committed edge that itself lies in the escape half (the free-direction search of H).
+rounding (numpy's and `math`'s elementary functions may differ in the last bit). Two rare
+cases are left to the scalar `assess` (code `SCALAR`): blocked sectors covering the whole
+circle, and a committed edge that itself lies in the escape half (the free-direction search
+of H).
 """
 
 from __future__ import annotations
@@ -126,12 +126,24 @@ def plan_rows(
     if len(seg) == 0:
         return RowPlans(code, plan_heading, plan_rate, side, turn)
 
-    # diagram_at: circles nearer than the look-ahead; inside one (r ≤ d) goes to the scalar.
+    # diagram_at: circles nearer than the look-ahead; inside one (r ≤ d), escape_plan: steer
+    # straight away from the centre of the deepest (the first on a tie), keep the side.
     r = np.hypot(dx, dy)
     keep = r - d < look_ahead[seg]
     inside = keep & (r <= d)
-    scalar = np.zeros(n_rows, dtype=bool)
-    scalar[seg[inside]] = True
+    escaping = np.zeros(n_rows, dtype=bool)
+    if inside.any():
+        depth = np.where(inside, d - r, -1.0)
+        row_depth = np.full(n_rows, -1.0)
+        np.maximum.at(row_depth, seg, depth)
+        deepest = np.flatnonzero(inside & (depth == row_depth[seg]))
+        deepest = deepest[_starts(seg[deepest])]
+        e_rows = seg[deepest]
+        escaping[e_rows] = True
+        away = np.arctan2(-dy[deepest], -dx[deepest])  # y − c_y = −(c_y − y) exactly
+        code[e_rows] = AVOID
+        plan_heading[e_rows] = np.where(r[deepest] > 0.0, away, heading[e_rows])
+        side[e_rows] = committed[e_rows]
     b = np.flatnonzero(keep & ~inside)
     bseg, bdx, bdy, br, bd = seg[b], dx[b], dy[b], r[b], d[b]
     lam = np.arctan2(bdy, bdx)
@@ -143,8 +155,7 @@ def plan_rows(
     masked = np.where(contains, free, np.inf)
     row_min = np.full(n_rows, np.inf)
     np.minimum.at(row_min, bseg, masked)
-    blocked_rows = np.isfinite(row_min) & ~scalar
-    code[scalar] = SCALAR
+    blocked_rows = np.isfinite(row_min) & ~escaping
     if not blocked_rows.any():
         return RowPlans(code, plan_heading, plan_rate, side, turn)
 
@@ -161,7 +172,6 @@ def plan_rows(
         bd[sel],
     )
     contains = contains[sel]
-    n_b = len(rows)
     bstarts = _starts(bseg)
     hit_mask = contains & (free == row_min[rows][bseg])
     hits = np.flatnonzero(hit_mask)
@@ -196,30 +206,30 @@ def plan_rows(
     row_g0 = _starts(g_seg)
     head = row_g0
     tail = np.concatenate((row_g0[1:], [len(g_seg)])) - 1
-    count = tail - head + 1
-    wraps = (count > 1) & (g_ce[tail] >= g_cs[head] + TWO_PI)
-    w_rows = np.flatnonzero(wraps)
-    if len(w_rows):
-        wh, wt = head[w_rows], tail[w_rows]
+    # merge_arcs' wrap-around: while the last group reaches past 2π over the first standing
+    # one, that one joins it.
+    lead = head.copy()
+    absorbed = np.zeros(len(g_seg), dtype=bool)
+    while True:
+        cand = np.flatnonzero((tail > lead) & (g_ce[tail] >= g_cs[lead] + TWO_PI))
+        if len(cand) == 0:
+            break
+        wt, wh = tail[cand], lead[cand]
         longer = g_ce[wh] + TWO_PI > g_ce[wt]
         lw, lh = wt[longer], wh[longer]
         end = g_ce[lh] + TWO_PI
         g_ce[lw] = end
         g_cw[lw] = end - g_cs[lw]
         g_last[lw] = g_last[lh]
-        again = (count[w_rows] > 2) & (g_ce[wt] >= g_cs[np.minimum(wh + 1, wt)] + TWO_PI)
-        scalar_b = np.zeros(n_b, dtype=bool)
-        scalar_b[w_rows[again]] = True
-    else:
-        scalar_b = np.zeros(n_b, dtype=bool)
-    lead = head + wraps  # the first group still standing
-    scalar_b |= g_cw[tail] >= TWO_PI  # H1 covers every direction: boxed in
+        absorbed[wh] = True
+        lead[cand] += 1
+    scalar_b = g_cw[tail] >= TWO_PI  # H1 covers every direction: boxed in
 
     # The sector containing the blocking beam, and the free gaps on either side of it.
     inverse = np.empty_like(order)
     inverse[order] = np.arange(len(order))
     sg = group[inverse[hit]]
-    sg = np.where(wraps & (sg == head), tail, sg)
+    sg = np.where(absorbed[sg], tail, sg)
     sec_start = g_start[sg]
     sec_width = g_cw[sg]
     standing = tail - lead + 1
