@@ -182,7 +182,10 @@ def plan_rows(
     start = np.where(start <= -PI, start + TWO_PI, start)
     width = 2.0 * beta
     key = np.mod(start, TWO_PI)
-    order = np.lexsort((key, bseg))
+    # By start within each row: the second sort is stable, so rows keep the first's order
+    # (exactly equal starts may come in either order; they merge to the same arc).
+    by_key = np.argsort(key)
+    order = by_key[np.argsort(bseg[by_key], kind="stable")]
     s_seg = bseg[order]
     s_key = key[order]
     s_w = width[order]

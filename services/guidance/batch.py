@@ -229,7 +229,7 @@ class _CircleSet:
     def sorted_pairs(self) -> tuple[IntArray, IntArray]:
         """(rows, cols) sorted by row, then by the family's order."""
         if self._by_row is None:
-            order = np.lexsort((self.cols, self.rows))
+            order = np.argsort(self.rows * max(1, len(self.circles)) + self.cols)
             self._by_row = (self.rows[order], self.cols[order])
         return self._by_row
 
@@ -266,16 +266,16 @@ class _StepContext:
         """(row, dx, dy, d) of the wanted rows' pairs, sorted by row, static obstacles before
         robots, each family in its order: the order `Pursuer` lists a robot's circles."""
         parts = []
+        span = max(len(cs.circles) for cs in self.sets)
         for family, cs in enumerate(self.sets):
             keep = np.flatnonzero(wanted[cs.rows])
-            parts.append((cs.rows[keep], np.full(len(keep), family), cs.cols[keep], keep, cs))
+            parts.append((cs.rows[keep], cs.cols[keep] + family * span, keep, cs))
         rows = np.concatenate([p[0] for p in parts])
-        order = np.lexsort(
-            (np.concatenate([p[2] for p in parts]), np.concatenate([p[1] for p in parts]), rows)
-        )
-        dx = np.concatenate([p[4].dx[p[3]] for p in parts])[order]
-        dy = np.concatenate([p[4].dy[p[3]] for p in parts])[order]
-        d = np.concatenate([p[4].d[p[3]] for p in parts])[order]
+        # One integer key (row, family, column): unique, so any sort gives the same order.
+        order = np.argsort(rows * (2 * span) + np.concatenate([p[1] for p in parts]))
+        dx = np.concatenate([p[3].dx[p[2]] for p in parts])[order]
+        dy = np.concatenate([p[3].dy[p[2]] for p in parts])[order]
+        d = np.concatenate([p[3].d[p[2]] for p in parts])[order]
         return rows[order], dx, dy, d
 
     def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
