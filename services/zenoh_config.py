@@ -29,6 +29,11 @@ LEASE_MS = 1000
 KEEP_ALIVE = 4
 """Keep-alive messages per lease period (zenoh's default)."""
 
+RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
+"""A client retries its router every 0.1 s, backing off to 0.5 s (zenoh's default backs off to
+4 s): after a world or router restart it is back within half a second, however long the
+outage was."""
+
 MODES = ("router", "peer", "client")
 
 
@@ -148,6 +153,8 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
     if options.mode == "client":
         _insert(config, "connect/timeout_ms", -1)
         _insert(config, "connect/exit_on_failure", False)
+        if json.loads(config.get_json("connect/retry")) is None:  # a file's own choice stays
+            _insert(config, "connect/retry", RECONNECT_RETRY)
     for key, value in options.extra.items():
         _insert(config, key, value)
     return config
