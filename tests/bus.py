@@ -81,6 +81,22 @@ class Bus:
                 return None
             time.sleep(0.02)
 
+    def wait_state(
+        self, min_tick: int = 0, since: float = 0.0, timeout: float = 5.0
+    ) -> Heard | None:
+        """The first WorldState of tick >= `min_tick` heard at or after `since`."""
+        deadline = time.monotonic() + timeout
+        while True:
+            with self._lock:
+                for h in self.states:
+                    message = h.message
+                    fresh = h.wall >= since and isinstance(message, WorldState)
+                    if fresh and isinstance(message, WorldState) and message.tick >= min_tick:
+                        return h
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.02)
+
     def states_since(self, since: float) -> list[WorldState]:
         with self._lock:
             return [

@@ -69,10 +69,7 @@ def test_agents_and_recorder_survive_a_world_restart(
     for robot in ROBOTS:
         procs.start(f"agent-{robot}", "agent", "--robot", robot, "--connect", endpoint)
     with watching(endpoint) as bus:
-        assert wait_until(lambda: (bus.latest_state() or 0) and bus.running(), 60), procs.log(
-            "world-1"
-        )
-        assert wait_until(lambda: (s := bus.latest_state()) is not None and s.tick > 300, 30)
+        assert bus.wait_state(min_tick=300, timeout=60), procs.log("world-1")
         first.signal_group(signal.SIGKILL)
         first.popen.wait(timeout=5)
         killed = time.monotonic()
@@ -80,12 +77,9 @@ def test_agents_and_recorder_survive_a_world_restart(
         second = procs.start("world-2", *world_argv(endpoint, tmp_path / "w2.json"))
         assert wait_until(lambda: listening(endpoint), 30, interval=0.01), procs.log("world-2")
         up = time.monotonic()
-
-        def new_run_stepping() -> bool:
-            return any(s.tick > 0 for s in bus.states_since(killed))
-
-        assert wait_until(new_run_stepping, 30), procs.log("world-2")
-        stepping = next(h.wall for h in bus.states if h.wall >= killed and h.message.tick > 0)  # type: ignore[union-attr]
+        heard = bus.wait_state(min_tick=1, since=killed, timeout=30)
+        assert heard is not None, procs.log("world-2")
+        stepping = heard.wall
         assert stepping - up <= RESUME_S, f"resumed {stepping - up:.2f} s after the world was up"
         print(f"world restart: stepping again {stepping - up:.2f} s after the world listened")
         assert procs.wait(second, 90) == 0, procs.log("world-2")
@@ -97,7 +91,8 @@ def test_agents_and_recorder_survive_a_world_restart(
         log = procs.log(f"agent-{robot}")
         assert "tick went back to 0" in log, log
         assert "Traceback" not in log
-    # The recorder kept going (the world waited for it: `--expect recorder`): both runs are in its one file, the second from its first ticks.
+    # The recorder kept going (the world waited for it: `--expect recorder`): both runs are in
+    # its one file, the second from its first ticks.
     ticks = [
         json.loads(m.data)["tick"] for m in LogReader(mcap).messages({keys.state_key("default")})
     ]
