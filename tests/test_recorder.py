@@ -18,7 +18,7 @@ from pursuit_msgs.models import BodyState, CircleObstacle, Map, Pose2D, Velocity
 from services import scene
 from services.logfile import LogReader, SplitLogWriter, part_path, recover
 from services.procs import Child
-from services.recorder import Recording, _stamp_of
+from services.recording import Recording, _stamp_of
 from services.zenoh_config import ZenohOptions, build_config
 from tests.conftest import Procs, wait_until
 
