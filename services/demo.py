@@ -12,7 +12,7 @@ from pathlib import Path
 
 from services import cli
 
-SCENARIO = Path("scenarios/swarm-20.yaml")
+SCENARIO = Path("scenarios/swarm-chase.yaml")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -205,10 +205,10 @@ def make(out: Path) -> list[str]:
         f"collisions {sum(r['collisions'] for r in result.summary['robots'])} |"
     )
 
-    scenario, result = run("swarm-20")
-    draw(result, "20 robots chase an evasive goal", out / "swarm-20.png")
+    scenario, result = run("swarm-chase")
+    draw(result, "20 robots chase an evasive goal", out / "swarm-chase.png")
     rows.append(
-        f"| Swarm, 20 robots vs evasive goal | (beyond the paper) | captured by "
+        f"| Swarm chase, 20 robots vs evasive goal | (beyond the paper) | captured by "
         f"{', '.join(result.summary['captured_by'])} at {fmt(result.summary['capture_time'])}, "
         f"collisions {sum(r['collisions'] for r in result.summary['robots'])} |"
     )
