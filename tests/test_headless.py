@@ -142,3 +142,62 @@ def test_a_broken_scenario_exits_2_with_one_line(tmp_path: Path, text: str, fiel
 
 def test_a_missing_scenario_exits_2(tmp_path: Path) -> None:
     assert main(["sim", str(tmp_path / "nope.yaml"), "--quiet"]) == 2
+
+
+class ModeLog:
+    """A TickSink keeping robot 0's mode and detour side at every tick."""
+
+    def __init__(self) -> None:
+        self.modes: list[str] = []
+        self.detours: list[str | None] = []
+
+    def on_start(self, world: object) -> None:
+        pass
+
+    def on_observe(self, world: object, goals: object, decisions: object) -> None:
+        assert isinstance(decisions, list)
+        self.modes.append(decisions[0].mode)
+        self.detours.append(decisions[0].detour)
+
+    def on_events(self, world: object, events: object) -> None:
+        pass
+
+    def on_end(self, world: object, summary: object) -> None:
+        pass
+
+    def avoidance_spells(self) -> list[tuple[int, int]]:
+        spells, start = [], None
+        for k, mode in enumerate([*self.modes, "pursuit"]):
+            if mode == "avoidance" and start is None:
+                start = k
+            elif mode != "avoidance" and start is not None:
+                spells.append((start, k))
+                start = None
+        return spells
+
+
+def test_scenario_3_pursuit_avoidance_pursuit_without_collision() -> None:
+    log = ModeLog()
+    summary = simulate(load_scenario(SCENARIOS / "paper-s3.yaml"), sink=log).summary
+    assert summary["captured"] and summary["robots"][0]["collisions"] == 0
+    assert summary["robots"][0]["min_clearance"] > 0.2  # the safety margin holds
+    spells = log.avoidance_spells()
+    assert spells, "the obstacles must trigger avoidance (point A)"
+    assert log.modes[0] == "pursuit" and log.modes[-1] == "pursuit"
+
+
+def test_scenario_4_left_detour_each_time() -> None:
+    log = ModeLog()
+    summary = simulate(load_scenario(SCENARIOS / "paper-s4.yaml"), sink=log).summary
+    assert summary["captured"] and summary["robots"][0]["collisions"] == 0
+    spells = log.avoidance_spells()
+    assert len(spells) == 2
+    for start, end in spells:
+        assert set(log.detours[start:end]) == {"left"}  # one side, no chattering
+
+
+def test_figure_4_dpgl_clears_the_obstacle_in_pursuit_mode() -> None:
+    log = ModeLog()
+    summary = simulate(load_scenario(SCENARIOS / "fig4.yaml"), sink=log).summary
+    assert summary["captured"] and all(r["collisions"] == 0 for r in summary["robots"])
+    assert set(log.modes) <= {"pursuit", "captured"}
