@@ -35,6 +35,16 @@ class StopFlag:
         return self._event.is_set()
 
 
+_active: list[StopFlag] = []
+"""The flags of the `stop_on_signals` blocks now open, innermost last (signals are
+process-wide: a blocking call deep down can still see that one arrived)."""
+
+
+def current_stop_flag() -> StopFlag | None:
+    """The flag of the innermost `stop_on_signals` block, if any."""
+    return _active[-1] if _active else None
+
+
 @contextmanager
 def stop_on_signals() -> Iterator[StopFlag]:
     """Within the block, SIGINT and SIGTERM set the returned flag instead of raising (and the
@@ -47,9 +57,11 @@ def stop_on_signals() -> Iterator[StopFlag]:
         flag.set()
 
     previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    _active.append(flag)
     try:
         yield flag
     finally:
+        _active.remove(flag)
         for s, h in previous.items():
             signal.signal(s, h)
 

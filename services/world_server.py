@@ -125,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
             time.sleep(0.2)  # let the end Event leave before the session closes
     summary: dict[str, Any] = world.summary(wall_time=time.perf_counter() - started)
     summary["end"] = reason
+    summary["final_poses"] = dict(zip(world.robot_ids, world.robot_poses().tolist(), strict=True))
     summary["network"] = runner.network_summary()
     if args.summary is not None:
         args.summary.parent.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import json
 import socket
+import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +21,7 @@ import json5
 import zenoh
 
 from pursuit_msgs.errors import ConfigError, PursuitError
+from services.shutdown import StopFlag, current_stop_flag
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """The world's embedded router listens here; every other process connects here."""
@@ -29,6 +32,10 @@ LEASE_MS = 1000
 KEEP_ALIVE = 4
 """Keep-alive messages per lease period (zenoh's default)."""
 
+CONNECT_ATTEMPT_MS = 1000
+"""A client's session opening gives up after this long; `open_session` tries again."""
+RETRY_PAUSE_S = 0.2
+
 RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
 """A client retries its router every 0.1 s, backing off to 0.5 s (zenoh's default backs off to
 4 s): after a world or router restart it is back within half a second, however long the
@@ -38,7 +45,11 @@ MODES = ("router", "peer", "client")
 
 
 class SessionError(PursuitError):
-    """zenoh could not open a session (a port in use, an unreachable endpoint, ...)."""
+    """zenoh could not open a session (a port in use, a bad endpoint, ...)."""
+
+
+class SessionInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived while waiting for a router to connect to."""
 
 
 def loopback_endpoint(port: int) -> str:
@@ -148,10 +159,11 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
     _insert(config, "scouting/gossip/enabled", True)
     _insert(config, "transport/link/tx/lease", LEASE_MS)
     _insert(config, "transport/link/tx/keep_alive", KEEP_ALIVE)
-    # A client keeps retrying its router forever instead of failing at open: the world may
-    # start after the agents, or be restarted under them.
+    # A client tries its router for a second at a time (`open_session` retries, watching for
+    # signals: zenoh.open cannot be interrupted) and, once connected, reconnects by itself
+    # when the router goes away and comes back (the world restarted).
     if options.mode == "client":
-        _insert(config, "connect/timeout_ms", -1)
+        _insert(config, "connect/timeout_ms", CONNECT_ATTEMPT_MS)
         _insert(config, "connect/exit_on_failure", False)
         if json.loads(config.get_json("connect/retry")) is None:  # a file's own choice stays
             _insert(config, "connect/retry", RECONNECT_RETRY)
@@ -164,13 +176,29 @@ def config_from_args(args: argparse.Namespace, *, mode: str) -> zenoh.Config:
     return build_config(options_from_args(args, mode=mode))
 
 
-def open_session(config: zenoh.Config) -> zenoh.Session:
-    """`zenoh.open`, with its failure as a one-line SessionError. Use it in a `with` block."""
-    try:
-        return zenoh.open(config)
-    except zenoh.ZError as exc:
-        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source locations
-        raise SessionError(f"cannot open zenoh session: {reason}") from None
+def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Session:
+    """`zenoh.open`, with its failure as a one-line SessionError. Use it in a `with` block.
+
+    A client that finds no router tries again until one answers, so processes may start in
+    any order; SIGINT/SIGTERM (the `stop` flag, by default the innermost `stop_on_signals`
+    flag) ends the wait with SessionInterrupted."""
+    flag = stop if stop is not None else current_stop_flag()
+    waiting = False
+    while True:
+        try:
+            return zenoh.open(config)
+        except zenoh.ZError as exc:
+            reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source locations
+            if "Unable to connect" not in reason:
+                raise SessionError(f"cannot open zenoh session: {reason}") from None
+        if not waiting:
+            where = config.get_json("connect/endpoints")
+            print(f"pursuit: waiting for a zenoh router at {where}", file=sys.stderr, flush=True)
+            waiting = True
+        if flag is None:
+            time.sleep(RETRY_PAUSE_S)
+        elif flag.wait(RETRY_PAUSE_S):
+            raise SessionInterrupted()
 
 
 def _mode_in_file(path: Path) -> str | None:

@@ -1,18 +1,23 @@
 """Shared fixtures: free loopback ports, child processes that are always stopped, a zenoh
-client session that is always closed, and a check for processes left behind."""
+client session that is always closed (`Observer`), and a check for processes left behind."""
 
 from __future__ import annotations
 
+import json
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pytest
+import zenoh
 
+from pursuit_msgs import keys
 from services.procs import Child, Children, pursuit_argv
-from services.zenoh_config import free_tcp_port, loopback_endpoint
+from services.zenoh_config import ZenohOptions, build_config, free_tcp_port, loopback_endpoint
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -94,15 +99,126 @@ class Procs:
 
 
 @pytest.fixture
-def procs(tmp_path: Path) -> Iterator[Procs]:
+def procs(tmp_path: Path, free_port: int) -> Iterator[Procs]:
     """Every process started through this fixture is stopped (process group killed) at the
-    end of the test, whatever happens."""
+    end of the test, whatever happens; then no process may still mention the test's port
+    (`free_port`, which the `endpoint` fixture uses): nothing was left behind."""
     logs = tmp_path / "logs"
     logs.mkdir()
     with Children(grace=3.0) as children:
         yield Procs(children, logs)
+    tag = f"127.0.0.1:{free_port}"
+    assert wait_until(lambda: not processes_matching(tag), 10.0), (
+        f"left behind: {processes_matching(tag)}"
+    )
 
 
 @pytest.fixture
 def endpoint(free_port: int) -> str:
     return loopback_endpoint(free_port)
+
+
+class Observer:
+    """A zenoh client that watches one world: every Event, the newest WorldState, the
+    AgentStatus messages per robot, and liveliness tokens. Thread-safe readers."""
+
+    def __init__(self, session: zenoh.Session, world: str = keys.DEFAULT_WORLD) -> None:
+        self.session = session
+        self._lock = threading.Lock()
+        self.events: list[dict[str, Any]] = []
+        self.state: dict[str, Any] | None = None
+        self.states = 0
+        self.statuses: dict[str, int] = {}
+        self._subs = [
+            session.declare_subscriber(keys.events_key(world), self._on_event),
+            session.declare_subscriber(keys.state_key(world), self._on_state),
+            session.declare_subscriber(keys.all_status_keys(world), self._on_status),
+        ]
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        with self._lock:
+            self.events.append(json.loads(sample.payload.to_bytes()))
+
+    def _on_state(self, sample: zenoh.Sample) -> None:
+        state = json.loads(sample.payload.to_bytes())
+        with self._lock:
+            self.state = state
+            self.states += 1
+
+    def _on_status(self, sample: zenoh.Sample) -> None:
+        rid = keys.robot_id_of(str(sample.key_expr)) or "?"
+        with self._lock:
+            self.statuses[rid] = self.statuses.get(rid, 0) + 1
+
+    def find(self, kind: str, robot_id: str | None = None) -> list[dict[str, Any]]:
+        with self._lock:
+            return [
+                e
+                for e in self.events
+                if e["kind"] == kind and (robot_id is None or e["robot_id"] == robot_id)
+            ]
+
+    def wait_event(self, kind: str, robot_id: str | None = None, timeout: float = 30.0) -> float:
+        """Wall time (time.monotonic) at which such an event was first seen; fails after
+        `timeout` s."""
+        if not wait_until(lambda: bool(self.find(kind, robot_id)), timeout, 0.01):
+            pytest.fail(f"no {kind} event for {robot_id} within {timeout} s: {self.events}")
+        return time.monotonic()
+
+    def wait_ticking(self, timeout: float = 60.0) -> None:
+        """Until the world publishes states past tick 0 (it has started stepping)."""
+        if not wait_until(lambda: self.tick() > 0, timeout, 0.01):
+            pytest.fail(f"the world did not start stepping within {timeout} s")
+
+    def tick(self) -> int:
+        with self._lock:
+            return -1 if self.state is None else int(self.state["tick"])
+
+    def robot(self, robot_id: str) -> dict[str, Any]:
+        with self._lock:
+            if self.state is None:
+                pytest.fail("no WorldState received")
+            return next(r for r in self.state["robots"] if r["id"] == robot_id)
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+
+
+class Observers:
+    """Opens Observers on demand (a client session can only open once a router listens, so
+    a test connects after starting its world) and closes them all at the end."""
+
+    def __init__(self, endpoint: str) -> None:
+        self.endpoint = endpoint
+        self._open: list[tuple[zenoh.Session, Observer]] = []
+
+    def connect(self, world: str = keys.DEFAULT_WORLD) -> Observer:
+        config = build_config(ZenohOptions(mode="client", connect=(self.endpoint,)))
+        deadline = time.monotonic() + 30.0
+        while True:
+            try:
+                session = zenoh.open(config)
+                break
+            except zenoh.ZError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
+        observer = Observer(session, world)
+        self._open.append((session, observer))
+        return observer
+
+    def close(self) -> None:
+        for session, observer in self._open:
+            observer.close()
+            session.close()
+
+
+@pytest.fixture
+def observers(endpoint: str) -> Iterator[Observers]:
+    """`observers.connect()` watches the world at `endpoint`; closed at the end."""
+    opened = Observers(endpoint)
+    try:
+        yield opened
+    finally:
+        opened.close()
