@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -132,10 +133,13 @@ def loop_run(n: int, mode: str, seconds: float, workdir: Path) -> dict[str, Any]
     robot_ids = [r.id for r in load_scenario(scenario).robots]
     started = time.perf_counter()
     with Children(grace=5.0) as children:
-        world = children.start("world", world_argv)
+        quiet = subprocess.DEVNULL
+        world = children.start("world", world_argv, stdout=quiet)
         agents = [
             children.start(
-                rid, pursuit_argv("agent", "--robot", rid, "--connect", endpoint, "--quiet")
+                rid,
+                pursuit_argv("agent", "--robot", rid, "--connect", endpoint, "--quiet"),
+                stderr=quiet,
             )
             for rid in robot_ids
         ]
