@@ -83,6 +83,8 @@ class CommandGate:
     """at most one command_rejected Event per (robot, reason) per this many wall seconds"""
     rejected: Counter[str] = field(default_factory=Counter)
     accepted: int = 0
+    duplicates: int = 0
+    """late repeats of an answer already taken (lockstep re-sends): dropped, not reported"""
 
     def __post_init__(self) -> None:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
@@ -112,6 +114,11 @@ class CommandGate:
             return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", sample.wall)
         latest = self._latest[index]
         floor = max(oldest_tick, latest.tick if latest is not None else 0)
+        if latest is not None and cmd.tick == latest.tick < floor:
+            # The agent answered a re-sent observation of a tick already stepped: not an
+            # input error, just late. Dropped and counted, not reported.
+            self.duplicates += 1
+            return "duplicate"
         if cmd.tick < floor:
             return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", sample.wall)
         v_max = self._speed[index]

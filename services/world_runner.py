@@ -324,6 +324,7 @@ class WorldRunner:
             "commands_accepted": self.gate.accepted,
             "commands_by_robot": dict(zip(self.ids, self.gate.accepted_by_robot, strict=True)),
             "commands_rejected": dict(self.gate.rejected),
+            "commands_duplicate": self.gate.duplicates,
             "observation_resends": s.resends,
             "lockstep_waits_timed_out": s.waits_timed_out,
             "agents_joined": dict(s.agents_joined),

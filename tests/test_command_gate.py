@@ -83,6 +83,15 @@ def test_an_older_tick_than_the_newest_taken_is_stale() -> None:
     assert g.velocities(0.0)[0][0] == 0.5
 
 
+def test_a_late_repeat_of_a_stepped_answer_is_a_duplicate_not_a_rejection() -> None:
+    g = gate()
+    assert g.offer(cmd("r0", 4), newest_tick=4, oldest_tick=4) is None
+    assert g.offer(cmd("r0", 4), newest_tick=5, oldest_tick=5) == "duplicate"
+    assert g.offer(cmd("r0", 3), newest_tick=5, oldest_tick=5) == "stale"
+    assert g.duplicates == 1 and g.rejected == {"stale": 1}
+    assert next(n.detail for n in g.reports(0.0)).startswith("stale")
+
+
 def test_watchdog_stops_and_resumes_with_one_notice_each() -> None:
     g = gate(timeout=0.5)
     g.offer(cmd("r0", 0, wall=0.0), newest_tick=0, oldest_tick=0)
