@@ -4,11 +4,13 @@ Measured in one run, on this machine, all over tcp/127.0.0.1:
 - raw round trip: one process puts a ping, another answers it with a pong; from the first's
   put to its receipt of the pong. Twice: the answer put from the zenoh callback itself, and
   put from the main thread after a hand-over through a slot (the agents' path).
-- loop latency: lockstep world with 1, 10, 100 agent processes; from the world putting a tick's
-  observation to the world receiving the command answering it (every robot, every tick):
-  p50 and p99, and lockstep ticks/s.
+- loop latency: lockstep world with 1, 10, 100 agent processes (and 100 robots in 4 agent
+  hosts); from the world putting a tick's observation to the world receiving the command
+  answering it (every robot, every tick): p50 and p99, and lockstep ticks/s.
 - realtime at 50 Hz: the share of ticks at which every agent's command for the previous
   observation had arrived, with the same agent counts.
+On a machine with fewer cores than processes the figures measure the scheduler as much as the
+code: compare them with the raw round trip of the same run.
 """
 
 from __future__ import annotations
@@ -117,8 +119,11 @@ def round_trip(seconds: float, via_slot: bool) -> dict[str, Any]:
 # -- the control loop -------------------------------------------------------------------------
 
 
-def loop_run(n: int, mode: str, seconds: float, workdir: Path) -> dict[str, Any]:
-    """One world with `n` agent processes for `seconds` of stepping; its summary."""
+def loop_run(
+    n: int, mode: str, seconds: float, workdir: Path, per_process: int = 1
+) -> dict[str, Any]:
+    """One world with `n` robots driven by agent processes of `per_process` robots each, for
+    `seconds` of stepping; the world's summary."""
     scenario = workdir / f"bench-{n}.yaml"
     scenario.write_text(BENCH_SCENARIO.format(n=n))
     summary = workdir / f"summary-{n}-{mode}.json"
@@ -135,14 +140,13 @@ def loop_run(n: int, mode: str, seconds: float, workdir: Path) -> dict[str, Any]
     with Children(grace=5.0) as children:
         quiet = subprocess.DEVNULL
         world = children.start("world", world_argv, stdout=quiet)
-        agents = [
-            children.start(
-                rid,
-                pursuit_argv("agent", "--robot", rid, "--connect", endpoint, "--quiet"),
-                stderr=quiet,
-            )
-            for rid in robot_ids
-        ]
+        common = ("--connect", endpoint, "--quiet")
+        if per_process == 1:
+            argvs = [pursuit_argv("agent", "--robot", rid, *common) for rid in robot_ids]
+        else:
+            groups = [robot_ids[i : i + per_process] for i in range(0, n, per_process)]
+            argvs = [pursuit_argv("agents", "--robots", ",".join(g), *common) for g in groups]
+        agents = [children.start(f"agent-{k}", a, stderr=quiet) for k, a in enumerate(argvs)]
         while world.poll() is None:
             time.sleep(0.1)
             dead = [a for a in agents if a.poll() not in (None, 0)]
@@ -164,24 +168,23 @@ def _ms(figures: dict[str, Any]) -> str:
 
 def bench(args: argparse.Namespace) -> int:
     seconds = float(args.seconds)
-    counts = (1, 10) if args.quick else (1, 10, 100)
+    setups = [(1, 1), (10, 1)] if args.quick else [(1, 1), (10, 1), (100, 1), (100, 25)]
     print(f"zenoh round trip (2 processes, tcp/127.0.0.1, {seconds:.0f} s each)")
     print(f"  echo from the callback:     {_ms(round_trip(seconds, via_slot=False))}")
     print(f"  echo via slot + main loop:  {_ms(round_trip(seconds, via_slot=True))}")
     with tempfile.TemporaryDirectory(prefix="pursuit-bench-") as tmp:
-        for n in counts:
-            lock = loop_run(n, "lockstep", seconds, Path(tmp))
+        for n, k in setups:
+            who = f"{n:3d} agent processes" if k == 1 else f"{n:3d} robots in {n // k} hosts"
+            lock = loop_run(n, "lockstep", seconds, Path(tmp), k)
             net = lock["network"]
             rate = lock["ticks"] / max(1e-9, seconds)
             latency = _ms(net["loop_latency_ms"])
-            print(
-                f"lockstep, {n:3d} agent processes: {rate:8.1f} ticks/s; obs put -> cmd {latency}"
-            )
-            rt = loop_run(n, "realtime", seconds, Path(tmp))
+            print(f"lockstep, {who}: {rate:8.1f} ticks/s; obs put -> cmd {latency}")
+            rt = loop_run(n, "realtime", seconds, Path(tmp), k)
             net = rt["network"]
             share = net["realtime_ticks_all_in_time"] / max(1, net["realtime_ticks"])
             print(
-                f"realtime 50 Hz, {n:3d} agent processes: {100 * share:6.2f} % of "
+                f"realtime 50 Hz, {who}: {100 * share:6.2f} % of "
                 f"{net['realtime_ticks']} ticks with every command in time, "
                 f"{net['realtime_overruns']} overruns; latency {_ms(net['loop_latency_ms'])}"
             )
