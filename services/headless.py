@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -24,6 +22,8 @@ import numpy as np
 
 from services.convert import guidance_params, perception_for, robot_specs
 from services.guidance import BatchPursuer, Decision, Pursuer
+from services.report import robot_table
+from services.shutdown import stop_on_signals
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World, WorldEvent
 
@@ -160,23 +160,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress or table")
 
 
-@contextmanager
-def stop_on_signals() -> Iterator[Callable[[], bool]]:
-    """SIGINT/SIGTERM end the run at the next tick; the summary and log are still written."""
-    stopped = False
-
-    def handler(signum: int, frame: object) -> None:
-        nonlocal stopped
-        stopped = True
-
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield lambda: stopped
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-
-
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, seed=args.seed)
     sink = None
@@ -200,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
             guidance=args.guidance,
             sink=sink,
             progress=show,
-            should_stop=stopped,
+            should_stop=stopped.is_set,
         )
     summary = result.summary
     if args.summary is not None:
@@ -212,7 +195,7 @@ def run(args: argparse.Namespace) -> int:
         draw_trace(result.trace, result.world, scenario.name, args.plot)
     if not args.quiet:
         print_table(summary)
-    if stopped():
+    if stopped.is_set():
         print("pursuit sim: interrupted; summary and log cover the run so far", file=sys.stderr)
         return 130
     return 0
@@ -224,14 +207,4 @@ def print_table(summary: dict[str, Any]) -> None:
         f"capture_time={summary['capture_time']} sim_time={summary['sim_time']:.2f} s "
         f"ticks={summary['ticks']} wall={summary['wall_time']:.2f} s"
     )
-    print(
-        f"  {'robot':<10} {'law':<5} {'alpha':>8} {'t_capture':>10} {'path':>9} "
-        f"{'clearance':>9} {'coll':>4} {'r_final':>8}"
-    )
-    for r in summary["robots"]:
-        ct = "-" if r["capture_time"] is None else f"{r['capture_time']:.2f}"
-        mc = "-" if r["min_clearance"] is None else f"{r['min_clearance']:.2f}"
-        print(
-            f"  {r['id']:<10} {r['law']:<5} {r['alpha']:>8.4f} {ct:>10} {r['path_length']:>9.2f} "
-            f"{mc:>9} {r['collisions']:>4} {r['final_range']:>8.2f}"
-        )
+    print("\n".join(robot_table(summary)))

@@ -22,6 +22,7 @@ from pursuit_msgs.codec import encode
 from pursuit_msgs.errors import ConfigError
 from services.command_gate import CommandGate
 from services.convert import guidance_params, map_from
+from services.report import robot_table
 from services.shutdown import exit_status, stop_on_signals
 from services.world_link import WorldLink
 from services.world_runner import RunOptions, WorldRunner
@@ -144,15 +145,7 @@ def print_summary(summary: dict[str, Any]) -> None:
         f"{'' if ct is None else f' at {ct:.2f} s'}; {summary['ticks']} ticks, "
         f"wall {summary['wall_time']:.2f} s"
     )
-    print(f"  {'robot':<10} {'law':<5} {'alpha':>8} {'t_capture':>10} {'path':>9} "
-          f"{'clearance':>9} {'coll':>4} {'r_final':>8}")  # fmt: skip
-    for r in summary["robots"]:
-        t = "-" if r["capture_time"] is None else f"{r['capture_time']:.2f}"
-        c = "-" if r["min_clearance"] is None else f"{r['min_clearance']:.2f}"
-        print(
-            f"  {r['id']:<10} {r['law']:<5} {r['alpha']:>8.4f} {t:>10} {r['path_length']:>9.2f} "
-            f"{c:>9} {r['collisions']:>4} {r['final_range']:>8.2f}"
-        )
+    print("\n".join(robot_table(summary)))
     net = summary["network"]
     latency = net["loop_latency_ms"]
     print(
