@@ -72,12 +72,10 @@ def run(args: argparse.Namespace) -> int:
                         log.say(f"tick went back to {obs.tick}: a new run, guidance reset")
                         pursuer.reset()
                     try:
-                        decision = pursuer.step(io.perception(obs))
+                        io.answer(spec, obs, pursuer.step(io.perception(obs)))
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
-                        continue
-                    io.answer(spec, obs, decision)
     log.say("stopped")
     if log.counts or not args.quiet:
-        print(log.summary(), file=sys.stderr)
+        print(log.summary(slot.overwritten), file=sys.stderr)
     return exit_status(stop)

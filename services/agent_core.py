@@ -1,14 +1,23 @@
 """What a single agent and an agent host share: getting the map, resolving robot specs,
 checking observations, putting commands and statuses, holding liveliness tokens.
 
-Hostile or broken observations (undecodable, non-finite, for another robot than their key) are
-dropped: the robot keeps its last good state and last command, the drop is counted, logged on
-stderr and reported as an `observation_rejected` Event, at most once a second per reason.
+Hostile or broken observations are dropped: undecodable (`invalid`), non-finite
+(`non_finite`), for another robot than their key (`wrong_robot`), with a magnitude no world
+produces (`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or
+older than the last one answered while the world did not restart (`stale`). The robot keeps its
+last good state and last command, the drop is counted, logged on stderr and reported as an
+`observation_rejected` Event, at most once a second per reason.
+
+A world restart is told by its liveliness token `alive/world/{w}` being declared again: only
+then may the tick go back (a new run, guidance reset). A tick that goes back otherwise is a
+replayed or forged observation.
 """
 
 from __future__ import annotations
 
+import math
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Sequence
@@ -32,7 +41,7 @@ from services.convert import (
     robot_info,
     spec_from_info,
 )
-from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
+from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
 from services.mailbox import Received
 from services.shutdown import StopFlag
 
@@ -40,6 +49,30 @@ MAP_RETRY = 0.5
 """wall s between map queries while no world answers"""
 REPORT_INTERVAL = 1.0
 """wall s between reports of one kind of rejected observation"""
+OBS_LIMIT = 1e6
+"""largest magnitude of an observed coordinate (m), speed (m/s), turn rate (rad/s), angle (rad)
+or radius (m); a stamp may be 1e3 times larger (s)"""
+
+
+class UnusableDecisionError(GuidanceError):
+    """Guidance produced a non-finite command from a finite observation."""
+
+    def __init__(self, robot_id: str, decision: Decision) -> None:
+        super().__init__(f"non-finite decision for {robot_id}: v={decision.v}, w={decision.w}")
+
+
+def _observation_in_range(obs: Observation) -> bool:
+    bodies = [obs.robot, obs.goal, *obs.neighbors]
+    values = [obs.stamp / 1e3]
+    for b in bodies:
+        values += [b.pose.x, b.pose.y, b.pose.theta, b.twist.v, b.twist.w, b.radius]
+    for o in obs.obstacles:
+        values += [o.x, o.y, o.radius]
+    return all(abs(v) <= OBS_LIMIT for v in values)
+
+
+def _decision_finite(d: Decision) -> bool:
+    return all(math.isfinite(x) for x in (d.v, d.w, d.range, d.los, d.los_rate, d.theta_star))
 
 
 class Rejections:
@@ -66,9 +99,10 @@ class Rejections:
         self.say(line)
         return line
 
-    def summary(self) -> str:
+    def summary(self, overwritten: int = 0) -> str:
+        """The exit line; `overwritten`: observations replaced by a newer one before use."""
         counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none"
-        return f"{self.name}: observations rejected: {counts}"
+        return f"{self.name}: observations rejected: {counts}; unread (newer came): {overwritten}"
 
 
 def fetch_map(
@@ -151,6 +185,15 @@ class AgentIO:
         self.last_stamp: dict[str, float] = {}
         self._last_cmd: dict[str, bytes] = {}
         liveliness = session.liveliness()
+        # Each declaration of the world's token is a new epoch: the tick may start again.
+        self._world_epoch = 0
+        self._epoch_lock = threading.Lock()
+        self._epoch_of_answer: dict[str, int] = {}
+        enter(
+            liveliness.declare_subscriber(
+                keys.alive_key(world, "world", world), self._on_world_token, history=True
+            )
+        )
         if host is not None:
             enter(liveliness.declare_token(keys.alive_key(world, "agents", host)))
         for s in specs:
@@ -168,7 +211,24 @@ class AgentIO:
         if obs.robot.id != rid or rid not in self._cmd:
             self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")
             return None
+        if not _observation_in_range(obs):
+            self.reject(log, rid, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {obs.tick}")
+            return None
+        last = self.last_tick.get(rid)
+        if last is not None and obs.tick < last and not self._world_restarted_since(rid):
+            self.reject(log, rid, "stale", f"tick {obs.tick} < {last}, world not restarted")
+            return None
         return obs
+
+    def _on_world_token(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            with self._epoch_lock:
+                self._world_epoch += 1
+
+    def _world_restarted_since(self, robot_id: str) -> bool:
+        """The world's token was declared again since `robot_id`'s last answer."""
+        with self._epoch_lock:
+            return self._world_epoch != self._epoch_of_answer.get(robot_id)
 
     def reject(self, log: Rejections, rid: str | None, reason: str, detail: str) -> None:
         """Count a dropped observation; report it when a report is due."""
@@ -198,11 +258,16 @@ class AgentIO:
         return perception_from_observation(obs)
 
     def answer(self, spec: RobotSpec, obs: Observation, decision: Decision) -> None:
+        """Put the command and status of `decision`; UnusableDecisionError if not finite."""
+        if not _decision_finite(decision):
+            raise UnusableDecisionError(spec.id, decision)
         payload = encode(decision_to_command(spec.id, obs.tick, obs.stamp, decision))
         self._cmd[spec.id].put(payload)
         self._last_cmd[spec.id] = payload
         self.last_tick[spec.id] = obs.tick
         self.last_stamp[spec.id] = obs.stamp
+        with self._epoch_lock:
+            self._epoch_of_answer[spec.id] = self._world_epoch
         self._status[spec.id].put(encode(decision_to_status(spec, obs.tick, obs.stamp, decision)))
 
     def close(self) -> None:

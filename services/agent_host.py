@@ -175,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
                         io.reject(log, None, "unusable", str(exc))
     log.say("stopped")
     if log.counts or not args.quiet:
-        print(log.summary(), file=sys.stderr)
+        print(log.summary(slots.overwritten), file=sys.stderr)
     return exit_status(stop)
 
 
