@@ -14,7 +14,7 @@ import zenoh
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import Event, WorldState
-from services.zenoh_config import ZenohOptions, build_config, open_session
+from services.zenoh_config import ZenohOptions, build_config
 
 
 class Heard(NamedTuple):
@@ -122,15 +122,21 @@ class Bus:
             sub.undeclare()
 
 
+OPEN_TIMEOUT_MS = 30_000
+"""A test's client gives up opening after this long (a test blocked inside zenoh.open cannot be
+interrupted by its timeout); once open, it reconnects after a restart like any client."""
+
+
 def client_config(endpoint: str, **extra: object) -> zenoh.Config:
     """A test client of `endpoint` (multicast off, as everywhere)."""
-    return build_config(ZenohOptions(mode="client", connect=(endpoint,), extra=dict(extra)))
+    extra = {"connect/timeout_ms": OPEN_TIMEOUT_MS, **extra}
+    return build_config(ZenohOptions(mode="client", connect=(endpoint,), extra=extra))
 
 
 @contextmanager
 def watching(endpoint: str, world: str = keys.DEFAULT_WORLD) -> Iterator[Bus]:
     """A Bus on `endpoint`, closed with its session at the end of the block."""
-    with open_session(client_config(endpoint)) as session:
+    with zenoh.open(client_config(endpoint)) as session:  # raises after OPEN_TIMEOUT_MS
         bus = Bus(session, world)
         try:
             yield bus
