@@ -7,8 +7,10 @@ Measured in one run, on this machine, all over tcp/127.0.0.1:
 - loop latency: lockstep world with 1, 10, 100 agent processes (and 100 robots in 4 agent
   hosts); from the world putting a tick's observation to the world receiving the command
   answering it (every robot, every tick): p50 and p99, and lockstep ticks/s.
-- realtime at 50 Hz: the share of ticks at which every agent's command for the previous
-  observation had arrived, with the same agent counts.
+- realtime at 50 Hz: the share of ticks at which every agent's command answering the
+  observation came within one period (20 ms) of the observation's put, with the same agent
+  counts; beside it how late the world's own ticks started, and how late a bare Python loop
+  on a 50 Hz schedule wakes up on this machine (the floor under any real-time figure).
 On a machine with fewer cores than processes the figures measure the scheduler as much as the
 code: compare them with the raw round trip of the same run.
 """
@@ -20,6 +22,7 @@ import json
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -116,6 +119,24 @@ def round_trip(seconds: float, via_slot: bool) -> dict[str, Any]:
     return latency_figures(samples[10:])
 
 
+def timer_lateness(seconds: float, rate: float = 50.0) -> dict[str, Any]:
+    """How late a plain Python loop wakes up for a `rate` Hz schedule on this machine: the
+    floor under the world's own real-time ticks."""
+    cond = threading.Condition()
+    late: list[float] = []
+    due = time.monotonic()
+    end = due + seconds
+    while due < end:
+        due += 1.0 / rate
+        with cond:
+            while (left := due - time.monotonic()) > 0:
+                cond.wait(left)
+        late.append(time.monotonic() - due)
+    figures = latency_figures(late)
+    figures["over_3ms"] = sum(x > 0.003 for x in late) / max(1, len(late))
+    return figures
+
+
 # -- the control loop -------------------------------------------------------------------------
 
 
@@ -172,6 +193,11 @@ def bench(args: argparse.Namespace) -> int:
     print(f"zenoh round trip (2 processes, tcp/127.0.0.1, {seconds:.0f} s each)")
     print(f"  echo from the callback:     {_ms(round_trip(seconds, via_slot=False))}")
     print(f"  echo via slot + main loop:  {_ms(round_trip(seconds, via_slot=True))}")
+    jitter = timer_lateness(seconds)
+    print(
+        f"timer: a bare Python 50 Hz loop wakes late by {_ms(jitter)}; "
+        f"{100 * jitter['over_3ms']:.1f} % of its ticks over 3 ms late"
+    )
     with tempfile.TemporaryDirectory(prefix="pursuit-bench-") as tmp:
         for n, k in setups:
             who = f"{n:3d} agent processes" if k == 1 else f"{n:3d} robots in {n // k} hosts"
@@ -185,8 +211,9 @@ def bench(args: argparse.Namespace) -> int:
             share = net["realtime_ticks_all_in_time"] / max(1, net["realtime_ticks"])
             print(
                 f"realtime 50 Hz, {who}: {100 * share:6.2f} % of "
-                f"{net['realtime_ticks']} ticks with every command in time, "
-                f"{net['realtime_overruns']} overruns; latency {_ms(net['loop_latency_ms'])}"
+                f"{net['realtime_ticks']} ticks with every command within a period, "
+                f"{net['realtime_overruns']} overruns; latency {_ms(net['loop_latency_ms'])}; "
+                f"world wakes late by {_ms(net['realtime_wake_late_ms'])}"
             )
             sys.stdout.flush()
     return 0

@@ -24,6 +24,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
+from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
 from services.command_gate import CommandGate, Notice
@@ -69,6 +70,8 @@ class LinkStats:
     realtime_overruns: int = 0
     agents_joined: Counter[str] = field(default_factory=Counter)
     agents_lost: Counter[str] = field(default_factory=Counter)
+    wake_late: list[float] = field(default_factory=list)
+    """realtime: wall s by which each wall tick started after its due time"""
     latencies: list[float] = field(default_factory=list)
     """wall s from putting a tick's observation to receiving the command that answers it"""
 
@@ -97,6 +100,8 @@ class WorldRunner:
         self._obs_tick = -1
         self._obs_payloads: list[bytes] = []
         self._obs_wall = 0.0
+        self._in_time: set[str] = set()
+        """robots whose answer to the newest observation came within a period (realtime)"""
         self._ends_at = float("inf")
         self._next_progress = time.monotonic() + 1.0
         self._progress_tick = 0
@@ -172,7 +177,11 @@ class WorldRunner:
         for sample in self.link.commands.drain(timeout):
             taken = self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
             if taken and self._obs_tick == tick and self.gate.last_tick_of(sample.key) == tick:
-                self.stats.add_latency(sample.wall - self._obs_wall)
+                latency = sample.wall - self._obs_wall
+                self.stats.add_latency(latency)
+                rid = keys.robot_id_of(sample.key)
+                if rid is not None and latency <= self.period:
+                    self._in_time.add(rid)
         self.gate.note_inbox_drops(self.link.commands.dropped, now)
         self.notices(self.gate.reports(now))
 
@@ -261,14 +270,19 @@ class WorldRunner:
     def _realtime(self, stop: StopFlag) -> None:
         world = self.world
         self.publish_tick()
+        self._in_time = {r for i, r in enumerate(self.ids) if self.gate.answered(i, world.tick)}
         next_tick = time.monotonic() + self.period
         while not world.done and not stop and time.monotonic() < self._ends_at:
             now = time.monotonic()
             while now < next_tick and not stop:
                 self.take_inputs(next_tick - now)
                 now = time.monotonic()
+            self.stats.wake_late.append(now - next_tick)
             self.stats.realtime_ticks += 1
-            if not self.unanswered():
+            # In time: every driven robot answered within one period of the observation
+            # being put (the agents' and the network's share, whatever the world's own
+            # timer did).
+            if self._in_time >= self.alive.driven_robots():
                 self.stats.realtime_ticks_all_in_time += 1
             v, w, notices = self.gate.velocities(now)
             self.notices(notices)
@@ -277,6 +291,7 @@ class WorldRunner:
                 if world.done:
                     break
             self.publish_tick()
+            self._in_time = set()
             next_tick += self.period
             if time.monotonic() > next_tick + self.period:
                 self.stats.realtime_overruns += 1
@@ -339,5 +354,6 @@ class WorldRunner:
                 realtime_ticks=s.realtime_ticks,
                 realtime_ticks_all_in_time=s.realtime_ticks_all_in_time,
                 realtime_overruns=s.realtime_overruns,
+                realtime_wake_late_ms=latency_figures(s.wake_late),
             )
         return out
