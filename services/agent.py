@@ -2,7 +2,8 @@
 
 It asks the world for the Map (retrying until a world answers), keeps only the newest
 observation of its robot (a slot of one), runs the scalar `Pursuer` on it and puts the
-VelocityCommand answering that tick plus an AgentStatus. It holds the liveliness token
+VelocityCommand answering that tick, and an AgentStatus every `--status-period` sim seconds
+(at once when the mode or the detour side changes). It holds the liveliness token
 `alive/agent/{ID}`, declared once it is subscribed, so the world waits for it only when it can
 answer.
 
@@ -20,7 +21,14 @@ from pathlib import Path
 import zenoh
 
 from pursuit_msgs import keys
-from services.agent_core import AgentIO, Rejections, fetch_map, resolve_specs
+from services.agent_core import (
+    STATUS_PERIOD,
+    AgentIO,
+    Rejections,
+    fetch_map,
+    resolve_specs,
+    status_period,
+)
 from services.guidance import GuidanceError, Pursuer
 from services.mailbox import LatestSlot, Received, received
 from services.shutdown import exit_status, stop_on_signals
@@ -33,12 +41,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--alpha", type=float, help="override the DPGL deviation, rad")
     parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
     parser.add_argument("--scenario", type=Path, help="take the robot's spec from this file")
+    parser.add_argument(
+        "--status-period",
+        type=float,
+        default=STATUS_PERIOD,
+        metavar="S",
+        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
+        "a change of mode or detour side is sent at once",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_zenoh_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     robot = keys.check_chunk(args.robot, "robot id")
+    period = status_period(args.status_period)
     world = keys.check_chunk(args.world, "world name")
     log = Rejections(f"pursuit agent {robot}", quiet=args.quiet)
     config = config_from_args(args, mode="client")
@@ -56,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
                 world_map, [robot], args.scenario, law=args.law, alpha=args.alpha
             )
             pursuer = Pursuer(spec, params)
-            with AgentIO(session, world, [spec], host=None) as io:
+            with AgentIO(session, world, [spec], host=None, status_period=period) as io:
                 log.say(f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad)")
                 while not stop:
                     sample = slot.take(0.2)

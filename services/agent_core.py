@@ -49,6 +49,8 @@ MAP_RETRY = 0.5
 """wall s between map queries while no world answers"""
 REPORT_INTERVAL = 1.0
 """wall s between reports of one kind of rejected observation"""
+STATUS_PERIOD = 0.1
+"""default sim s between AgentStatus messages of one robot"""
 OBS_LIMIT = 1e6
 """largest magnitude of an observed coordinate (m), speed (m/s), turn rate (rad/s), angle (rad)
 or radius (m); a stamp may be 1e3 times larger (s)"""
@@ -73,6 +75,13 @@ def _observation_in_range(obs: Observation) -> bool:
 
 def _decision_finite(d: Decision) -> bool:
     return all(math.isfinite(x) for x in (d.v, d.w, d.range, d.los, d.los_rate, d.theta_star))
+
+
+def status_period(value: float) -> float:
+    """A `--status-period` value, checked."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ConfigError(f"--status-period must be >= 0 s, not {value}")
+    return value
 
 
 class Rejections:
@@ -164,8 +173,13 @@ class AgentIO:
         specs: Sequence[RobotSpec],
         *,
         host: str | None,
+        status_period: float = 0.0,
     ) -> None:
         self.world = world
+        self.status_period = status_period
+        """sim s between AgentStatus puts (0: every tick); a mode or detour change is put at
+        once"""
+        self._last_status: dict[str, tuple[float, str, str | None]] = {}
         self._stack = ExitStack()
         enter = self._stack.enter_context
         self._cmd = {
@@ -258,7 +272,8 @@ class AgentIO:
         return perception_from_observation(obs)
 
     def answer(self, spec: RobotSpec, obs: Observation, decision: Decision) -> None:
-        """Put the command and status of `decision`; UnusableDecisionError if not finite."""
+        """Put the command of `decision`, and its status when one is due (`status_period`);
+        UnusableDecisionError if not finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
         payload = encode(decision_to_command(spec.id, obs.tick, obs.stamp, decision))
@@ -268,7 +283,15 @@ class AgentIO:
         self.last_stamp[spec.id] = obs.stamp
         with self._epoch_lock:
             self._epoch_of_answer[spec.id] = self._world_epoch
-        self._status[spec.id].put(encode(decision_to_status(spec, obs.tick, obs.stamp, decision)))
+        last = self._last_status.get(spec.id)
+        if (
+            last is None
+            or (decision.mode, decision.detour) != last[1:]
+            or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
+        ):
+            status = decision_to_status(spec, obs.tick, obs.stamp, decision)
+            self._status[spec.id].put(encode(status))
+            self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
 
     def close(self) -> None:
         self._stack.close()

@@ -25,7 +25,14 @@ import zenoh
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
 from pursuit_msgs.models import Observation
-from services.agent_core import AgentIO, Rejections, fetch_map, resolve_specs
+from services.agent_core import (
+    STATUS_PERIOD,
+    AgentIO,
+    Rejections,
+    fetch_map,
+    resolve_specs,
+    status_period,
+)
 from services.guidance import BatchPursuer, GuidanceError, GuidanceParams, Pursuer, RobotSpec
 from services.liveness import process_ident
 from services.mailbox import LatestByKey, Received, received
@@ -50,6 +57,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=("auto", "scalar", "batch"),
         default="auto",
         help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
+    )
+    parser.add_argument(
+        "--status-period",
+        type=float,
+        default=STATUS_PERIOD,
+        metavar="S",
+        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
+        "a change of mode or detour side is sent at once",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_zenoh_arguments(parser)
@@ -142,6 +157,7 @@ def run(args: argparse.Namespace) -> int:
     host = keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-")
     log = Rejections(f"pursuit agents {host}", quiet=args.quiet)
     wanted = None if args.all else _robot_ids(args.robots)
+    period = status_period(args.status_period)
     config = config_from_args(args, mode="client")
     slots: LatestByKey[Received] = LatestByKey()
     with stop_on_signals() as stop, open_session(config) as session:
@@ -152,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
         specs, params = resolve_specs(world_map, ids, args.scenario)
         batch = args.guidance == "batch" or (args.guidance == "auto" and len(specs) >= BATCH_FROM)
         decider = HostDecider(specs, params, batch=batch)
-        with AgentHostIO(session, world, specs, host, slots) as io:
+        with AgentHostIO(session, world, specs, host, slots, period) as io:
             log.say(f"steering {len(specs)} robots")
             n = len(specs)
             while not stop:
@@ -196,11 +212,12 @@ class AgentHostIO(AgentIO):
         specs: list[RobotSpec],
         host: str,
         slots: LatestByKey[Received],
+        status_period: float,
     ) -> None:
         self._subs = [
             session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
         ]
-        super().__init__(session, world, specs, host=host)
+        super().__init__(session, world, specs, host=host, status_period=status_period)
 
     def close(self) -> None:
         super().close()
