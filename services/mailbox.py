@@ -113,6 +113,7 @@ class BoundedFifo(Generic[T]):
         self.capacity = capacity
         self._cond = threading.Condition()
         self._items: deque[T] = deque()
+        self._wanted = 1
         self.dropped = 0
 
     def push(self, item: T) -> None:
@@ -121,13 +122,20 @@ class BoundedFifo(Generic[T]):
                 self.dropped += 1
                 return
             self._items.append(item)
-            self._cond.notify()
+            if len(self._items) >= self._wanted:
+                self._cond.notify()
 
-    def drain(self, timeout: float = 0.0) -> list[T]:
-        """Everything queued; waits up to `timeout` s when nothing is."""
+    def drain(self, timeout: float = 0.0, at_least: int = 1) -> list[T]:
+        """Everything queued; waits up to `timeout` s for `at_least` items when fewer are
+        queued (the waiter is woken once, not once per item: the lockstep world waits for
+        one command per agent)."""
         with self._cond:
-            if not self._items and timeout > 0:
-                self._cond.wait(timeout)
+            if len(self._items) < at_least and timeout > 0:
+                self._wanted = max(1, at_least)
+                try:
+                    self._cond.wait(timeout)
+                finally:
+                    self._wanted = 1
             items = list(self._items)
             self._items.clear()
             return items

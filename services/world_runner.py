@@ -154,9 +154,9 @@ class WorldRunner:
 
     # -- inputs ------------------------------------------------------------------------------
 
-    def take_inputs(self, timeout: float) -> None:
-        """Handle whatever arrived (waiting up to `timeout` s for a command when none did):
-        liveliness changes, map queries, commands."""
+    def take_inputs(self, timeout: float, expected: int = 1) -> None:
+        """Handle whatever arrived (waiting up to `timeout` s for `expected` commands when
+        fewer did): liveliness changes, map queries, commands."""
         for sample in self.link.liveliness.drain():
             change = self.alive.update(sample)
             if change is None:
@@ -174,7 +174,7 @@ class WorldRunner:
         now = time.monotonic()
         tick = self.world.tick
         oldest = tick if self.options.mode == "lockstep" else max(0, tick - self._oldest_ticks)
-        for sample in self.link.commands.drain(timeout):
+        for sample in self.link.commands.drain(timeout, expected):
             taken = self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
             if taken and self._obs_tick == tick and self.gate.last_tick_of(sample.key) == tick:
                 latency = sample.wall - self._obs_wall
@@ -261,7 +261,7 @@ class WorldRunner:
                 if now >= next_resend:
                     self.resend(waiting)
                     next_resend = now + RESEND_INTERVAL
-                self.take_inputs(min(next_resend, start + timeout) - now)
+                self.take_inputs(min(next_resend, start + timeout) - now, len(waiting))
             v, w, notices = self.gate.velocities(time.monotonic(), require_tick=world.tick)
             self.notices(notices)
             self._step(v, w)
