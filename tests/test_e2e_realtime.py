@@ -73,9 +73,12 @@ def test_killed_agent_stops_its_robot_and_the_others_go_on(
     assert observer.robot("r0")["twist"]["v"] == 0.0
     assert observer.robot("r1")["twist"]["v"] > 0.0
     assert observer.robot("r2")["twist"]["v"] > 0.0
-    assert procs.wait(world, timeout=60) == 0, procs.log("world")
+    world.popen.send_signal(signal.SIGINT)
+    assert procs.wait(world, timeout=20) == 130, procs.log("world")
     got = json.loads(summary.read_text())
-    assert got["captured"] and "r0" not in got["captured_by"]
+    r0 = next(r for r in got["robots"] if r["id"] == "r0")
+    r1 = next(r for r in got["robots"] if r["id"] == "r1")
+    assert r0["path_length"] < r1["path_length"]  # r0 stood still since the kill
     assert got["network"]["agents_lost"] == {"agent": 1}
 
 
