@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "log": ("services.log_tools", "inspect, recover and verify MCAP logs"),
     "plot": ("services.plot", "draw trajectories, ranges and polar diagrams from a log"),
     "bench": ("services.bench", "benchmarks that print their figures"),
+    "secure": ("services.secure", "write logins, access control and TLS files for a deployment"),
 }
 
 EXIT_USAGE = 2

@@ -12,11 +12,16 @@ that fails while the world runs (exits on its own with an error: a crash, a bad 
 stops everything: exit status 1. A child killed by a signal from outside is reported and the
 run goes on: the world's watchdog stops that agent's robots. `--port 0` picks a free port, so
 several runs can share a machine.
+
+`--secure` gives every process its own zenoh login and the world's router an access control
+list (services/secure.py), from files made in a temporary folder that is removed at the end;
+`--tls` adds TLS links with a throw-away CA.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import signal
 import sys
@@ -26,6 +31,7 @@ from pathlib import Path
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
 from services.procs import Child, Children, pursuit_argv
+from services.secure import Profile, principals_for, temporary_profile
 from services.shutdown import StopFlag, stop_on_signals
 from services.zenoh_config import DEFAULT_ENDPOINT, free_tcp_port, loopback_endpoint
 from sim_world.scenario import load_scenario
@@ -66,6 +72,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="the world's port on 127.0.0.1 (0: a free one)",
     )
     parser.add_argument("--quiet", action="store_true", help="children quiet but the world")
+    parser.add_argument(
+        "--secure",
+        action="store_true",
+        help="per-run logins and access control for every process (services/secure.py)",
+    )
+    parser.add_argument("--tls", action="store_true", help="with --secure: TLS links too")
 
 
 def _world_argv(args: argparse.Namespace, endpoint: str, recorder: bool) -> list[str]:
@@ -98,9 +110,16 @@ def _agent_argvs(args: argparse.Namespace, robot_ids: list[str], endpoint: str) 
     return [pursuit_argv("agents", "--robots", ",".join(g), *common) for g in groups]
 
 
+def _login(profile: Profile | None, user: str) -> list[str]:
+    """`--zenoh-config` of `user` in the secure profile, if there is one."""
+    return [] if profile is None else ["--zenoh-config", str(profile.configs[user])]
+
+
 def run(args: argparse.Namespace) -> int:
     if args.agents_per_process < 1:
         raise ConfigError("--agents-per-process must be at least 1")
+    if args.tls and not args.secure:
+        raise ConfigError("--tls goes with --secure")
     keys.check_chunk(args.world, "world name")
     scenario = load_scenario(args.scenario, seed=args.seed)
     robot_ids = [r.id for r in scenario.robots]
@@ -108,17 +127,26 @@ def run(args: argparse.Namespace) -> int:
     record = args.record is not None and importlib.util.find_spec("services.recorder") is not None
     if args.record is not None and not record:
         print("pursuit up: no recorder module in this install; not recording", file=sys.stderr)
-    with stop_on_signals() as stop, Children(grace=5.0) as children:
-        world = children.start(
-            "world", _world_argv(args, endpoint, record), stop_signal=signal.SIGINT
-        )
+    principals = principals_for(robot_ids, args.agents_per_process) if args.secure else []
+    with contextlib.ExitStack() as stack:
+        stop = stack.enter_context(stop_on_signals())
+        # Entered before the children, so its folder goes only once they are all stopped.
+        profile = None
+        if args.secure:
+            profile = stack.enter_context(temporary_profile(args.world, principals, tls=args.tls))
+            endpoint = profile.endpoint("127.0.0.1", int(endpoint.rsplit(":", 1)[1]))
+        children = stack.enter_context(Children(grace=5.0))
+        world_argv = _world_argv(args, endpoint, record) + _login(profile, "world")
+        world = children.start("world", world_argv, stop_signal=signal.SIGINT)
         others: list[Child] = []
         if record:
             argv = pursuit_argv("record", "--out", str(args.record), "--connect", endpoint,
-                                "--world", args.world)  # fmt: skip
+                                "--world", args.world, *_login(profile, "recorder"))  # fmt: skip
             others.append(children.start("recorder", argv, stop_signal=signal.SIGINT))
-        for i, argv in enumerate(_agent_argvs(args, robot_ids, endpoint)):
-            others.append(children.start(f"agent-{i}", argv))
+        agent_argvs = _agent_argvs(args, robot_ids, endpoint)
+        agent_users = [p.user for p in principals if p.role == "agent"] or [""] * len(agent_argvs)
+        for i, (argv, user) in enumerate(zip(agent_argvs, agent_users, strict=True)):
+            others.append(children.start(f"agent-{i}", argv + _login(profile, user)))
         print(
             f"pursuit up: world on {endpoint}, {len(others) - record} agent processes"
             f" for {len(robot_ids)} robots{', recorder' if record else ''}",
