@@ -144,9 +144,13 @@ def run(args: argparse.Namespace) -> int:
                                 "--world", args.world, *_login(profile, "recorder"))  # fmt: skip
             others.append(children.start("recorder", argv, stop_signal=signal.SIGINT))
         agent_argvs = _agent_argvs(args, robot_ids, endpoint)
-        agent_users = [p.user for p in principals if p.role == "agent"] or [""] * len(agent_argvs)
-        for i, (argv, user) in enumerate(zip(agent_argvs, agent_users, strict=True)):
-            others.append(children.start(f"agent-{i}", argv + _login(profile, user)))
+        logins = [
+            _login(profile, p.user) + (["--id", p.host] if p.host else [])
+            for p in principals
+            if p.role == "agent"
+        ] or [[]] * len(agent_argvs)
+        for i, (argv, login) in enumerate(zip(agent_argvs, logins, strict=True)):
+            others.append(children.start(f"agent-{i}", argv + login))
         print(
             f"pursuit up: world on {endpoint}, {len(others) - record} agent processes"
             f" for {len(robot_ids)} robots{', recorder' if record else ''}",

@@ -19,7 +19,13 @@ import zenoh
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import Observation
 from services.procs import pursuit_argv
-from services.secure import Profile, principals_for, temporary_profile, write_profile
+from services.secure import (
+    Profile,
+    access_control,
+    principals_for,
+    temporary_profile,
+    write_profile,
+)
 from services.zenoh_config import ZenohOptions, build_config
 from tests.conftest import REPO, Procs, wait_until
 from tests.hostile import command_fields
@@ -84,6 +90,16 @@ def test_profile_files(tmp_path: Path) -> None:
         where = temporary.directory
         assert (where / "agents-0.json5").exists() and (where / "agents-1.json5").exists()
     assert not where.exists()
+
+
+def test_shipped_templates() -> None:
+    folder = REPO / "deploy" / "secure"
+    for path in folder.glob("*.json5"):
+        data = json5.loads(path.read_text())
+        assert data["scouting"]["multicast"]["enabled"] is False, path
+        zenoh.Config.from_file(str(path))
+    router = json5.loads((folder / "router.json5").read_text())
+    assert router["access_control"] == access_control("default", principals_for(ROBOTS))
 
 
 @pytest.mark.e2e
