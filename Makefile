@@ -21,8 +21,9 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
+# The whole suite, the slow tests included (plain `pytest` leaves those out).
 test: lint typecheck
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "slow or not slow"
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not e2e"
