@@ -31,6 +31,7 @@ from services.agent_core import (
 )
 from services.guidance import GuidanceError, Pursuer
 from services.mailbox import LatestSlot, Received, received
+from services.runtime import settle
 from services.shutdown import exit_status, stop_on_signals
 from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
 
@@ -75,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
             pursuer = Pursuer(spec, params)
             with AgentIO(session, world, [spec], host=None, status_period=period) as io:
                 log.say(f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad)")
+                settle()
                 while not stop:
                     sample = slot.take(0.2)
                     if sample is None:

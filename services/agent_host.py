@@ -36,6 +36,7 @@ from services.agent_core import (
 from services.guidance import BatchPursuer, GuidanceError, GuidanceParams, Pursuer, RobotSpec
 from services.liveness import process_ident
 from services.mailbox import LatestByKey, Received, received
+from services.runtime import settle
 from services.shutdown import exit_status, stop_on_signals
 from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
 
@@ -170,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
         decider = HostDecider(specs, params, batch=batch)
         with AgentHostIO(session, world, specs, host, slots, period) as io:
             log.say(f"steering {len(specs)} robots")
+            settle()
             n = len(specs)
             while not stop:
                 if not slots.wait_any(0.2):

@@ -31,6 +31,7 @@ from services.command_gate import CommandGate, Notice
 from services.convert import event_from, observation_payload, world_state_payload
 from services.latency import latency_figures
 from services.liveness import AliveTracker
+from services.runtime import settle
 from services.shutdown import StopFlag
 from services.world_link import WorldLink
 from sim_world.world import World
@@ -63,6 +64,8 @@ class LinkStats:
     """What the loop saw of the network, added to the summary."""
 
     ticks_published: int = 0
+    startup_wait_s: float = 0.0
+    """wall s spent waiting for the agents (and expected roles) before the first step"""
     resends: int = 0
     waits_timed_out: int = 0
     realtime_ticks: int = 0
@@ -226,6 +229,7 @@ class WorldRunner:
             if now >= next_note:
                 self._log(f"waiting for {len(missing)} agents {missing[:5]} and roles {roles}")
                 next_note = now + 2.0
+        self.stats.startup_wait_s = round(time.monotonic() - start, 3)
         self.event("started", None, f"mode {opts.mode}; agents {len(self.alive.driven_robots())}")
         self.stats.latencies.clear()  # tick 0 was answered while agents were still starting
         if opts.duration is not None:
@@ -234,6 +238,7 @@ class WorldRunner:
     def run(self, stop: StopFlag) -> str:
         """Step until the scenario ends or `stop` is set; the reason it ended."""
         self.wait_for_agents(stop)
+        settle()
         if self.options.mode == "lockstep":
             self._lockstep(stop)
         else:
@@ -336,6 +341,7 @@ class WorldRunner:
         out: dict[str, Any] = {
             "mode": self.options.mode,
             "ticks_published": s.ticks_published,
+            "startup_wait_s": s.startup_wait_s,
             "commands_accepted": self.gate.accepted,
             "commands_by_robot": dict(zip(self.ids, self.gate.accepted_by_robot, strict=True)),
             "commands_rejected": dict(self.gate.rejected),
