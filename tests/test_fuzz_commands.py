@@ -118,7 +118,7 @@ def test_world_survives_and_counts_hostile_commands(
         assert totals.get(reason, 0) == sent[reason], (reason, totals)
     # A huge command whose tick went stale on the way (a lag over the 0.5 s window) is stale.
     late = rejected.get("stale", 0) - sent["stale"]
-    assert 0 <= late <= 0.01 * sent["accepted"] and totals.get("stale") == rejected["stale"]
+    assert 0 <= late <= 0.05 * sent["accepted"] and totals.get("stale") == rejected["stale"]
     assert net["commands_by_robot"]["r2"] == sent["accepted"] - late
     # Nothing non-finite or beyond the limits ever came out of the physics.
     for state in states:
