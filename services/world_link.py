@@ -42,6 +42,8 @@ class WorldLink:
         block = zenoh.CongestionControl.BLOCK
         # Observations and commands are express (sent at once, not batched): they are the
         # control loop. Events and the map must reach the recorder: they block, never drop.
+        # The state drops when a subscriber's link is congested: the loop keeps its pace and
+        # the record loses a sample (a slow remote recorder must not slow the robots).
         self._obs = {
             rid: enter(
                 session.declare_publisher(keys.obs_key(world, rid), encoding=ENCODING, express=True)
