@@ -92,6 +92,25 @@ def test_profile_files(tmp_path: Path) -> None:
     assert not where.exists()
 
 
+def test_pursuit_secure_writes_a_deployment(tmp_path: Path) -> None:
+    from cryptography import x509
+
+    from services.cli import main
+
+    out = tmp_path / "deploy"
+    scenario = str(REPO / "tests" / "data" / "e2e-small.yaml")
+    argv = ["secure", scenario, "--out", str(out), "--tls", "--host", "10.0.0.5", "--host", "sim"]
+    assert main([*argv, "--agents-per-process", "2"]) == 0
+    assert {p.name for p in out.glob("*.json5")} == {
+        "router.json5", "world.json5", "recorder.json5", "agents-0.json5", "agents-1.json5"
+    }  # fmt: skip
+    world = json5.loads((out / "world.json5").read_text())
+    assert world["mode"] == "client" and world["transport"]["auth"]["usrpwd"]["user"] == "world"
+    cert = x509.load_pem_x509_certificate((out / "router.pem").read_bytes())
+    names = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
+    assert [str(n.value) for n in names] == ["10.0.0.5", "sim"]
+
+
 def test_shipped_templates() -> None:
     folder = REPO / "deploy" / "secure"
     for path in folder.glob("*.json5"):
