@@ -33,19 +33,33 @@ from sim_world.world import World
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
-    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     parser.add_argument(
-        "--rate", type=float, default=50.0, help="realtime: control rate, Hz of sim time"
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: each tick waits for every live agent's command (deterministic); "
+        "realtime: wall-clock ticks at rate x time-scale Hz, each round(1 / (rate dt)) physics "
+        "steps, with the newest commands (default lockstep)",
     )
     parser.add_argument(
-        "--time-scale", type=float, default=1.0, help="realtime: sim seconds per wall second"
+        "--rate",
+        type=float,
+        default=50.0,
+        help="realtime: control rate, Hz of sim time (default 50)",
+    )
+    parser.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        help="realtime: sim seconds per wall second (default 1)",
     )
     parser.add_argument(
         "--command-timeout",
         type=float,
         default=0.5,
         metavar="S",
-        help="wall s: a robot whose newest command is older stops (lockstep: longest wait)",
+        help="wall s: a robot whose newest command is older stops; lockstep: the longest "
+        "wait for a tick's commands (default 0.5)",
     )
     parser.add_argument(
         "--wait-agents",
