@@ -182,10 +182,15 @@ class AgentIO:
         self._last_status: dict[str, tuple[float, str, str | None]] = {}
         self._stack = ExitStack()
         enter = self._stack.enter_context
+        # Commands block rather than drop when the link's queue is full: a host answers a
+        # burst of them, and a lost one would cost the lockstep world a re-send interval.
         self._cmd = {
             s.id: enter(
                 session.declare_publisher(
-                    keys.cmd_key(world, s.id), encoding=ENCODING, express=True
+                    keys.cmd_key(world, s.id),
+                    encoding=ENCODING,
+                    express=True,
+                    congestion_control=zenoh.CongestionControl.BLOCK,
                 )
             )
             for s in specs

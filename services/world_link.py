@@ -30,6 +30,7 @@ class WorldLink:
         robot_ids: Iterable[str],
         *,
         inbox_capacity: int,
+        drop_stale_observations: bool = False,
     ) -> None:
         self.session = session
         self.world = world
@@ -40,13 +41,22 @@ class WorldLink:
         self._stack = ExitStack()
         enter = self._stack.enter_context
         block = zenoh.CongestionControl.BLOCK
-        # Observations and commands are express (sent at once, not batched): they are the
-        # control loop. Events and the map must reach the recorder: they block, never drop.
-        # The state drops when a subscriber's link is congested: the loop keeps its pace and
-        # the record loses a sample (a slow remote recorder must not slow the robots).
+        # Observations are express (sent at once, not batched): they are the control loop.
+        # In lockstep they block rather than drop when a link's queue is full (a burst of one
+        # per robot overflows it, and a lost one costs a re-send interval); in real time a
+        # newer one follows within a period, and a frozen agent must not stall the world:
+        # they drop. Events and the map must reach the recorder: they block. The state drops
+        # under congestion: the loop keeps its pace and the record loses a sample (a slow
+        # remote recorder must not slow the robots).
+        obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
         self._obs = {
             rid: enter(
-                session.declare_publisher(keys.obs_key(world, rid), encoding=ENCODING, express=True)
+                session.declare_publisher(
+                    keys.obs_key(world, rid),
+                    encoding=ENCODING,
+                    express=True,
+                    congestion_control=obs_congestion,
+                )
             )
             for rid in robot_ids
         }
