@@ -104,7 +104,8 @@ def _time(ns: int) -> str:
     return datetime.fromtimestamp(ns / 1e9, UTC).isoformat(timespec="milliseconds")
 
 
-def print_info(path: Path, info: LogInfo, drops: int | None, out: TextIO = sys.stdout) -> None:
+def print_info(path: Path, info: LogInfo, drops: int | None, out: TextIO | None = None) -> None:
+    out = out if out is not None else sys.stdout  # looked up now: it may have been replaced
     state = "finalized" if info.finalized else f"not finalized: {info.stop_reason}"
     print(f"file       {path} ({info.size_bytes / 1e6:.2f} MB, {state})", file=out)
     if info.start_ns is not None and info.end_ns is not None:

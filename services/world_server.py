@@ -30,6 +30,9 @@ from services.zenoh_config import add_zenoh_arguments, config_from_args, open_se
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 
+REALTIME_COMMAND_TIMEOUT_S = 0.5
+LOCKSTEP_COMMAND_TIMEOUT_S = 5.0
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario YAML file")
@@ -56,10 +59,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--command-timeout",
         type=float,
-        default=0.5,
+        default=None,
         metavar="S",
-        help="wall s: a robot whose newest command is older stops; lockstep: the longest "
-        "wait for a tick's commands (default 0.5)",
+        help="wall s: a robot whose newest command is older stops (realtime, default "
+        f"{REALTIME_COMMAND_TIMEOUT_S}); lockstep: the longest wait for a live agent's answer "
+        f"to a tick (default {LOCKSTEP_COMMAND_TIMEOUT_S}: a loaded machine must not break "
+        "determinism; a killed agent is seen lost at once through its liveliness token)",
     )
     parser.add_argument(
         "--wait-agents",
@@ -89,6 +94,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def options_from(args: argparse.Namespace) -> RunOptions:
+    if args.command_timeout is None:
+        lockstep = args.mode == "lockstep"
+        args.command_timeout = (
+            LOCKSTEP_COMMAND_TIMEOUT_S if lockstep else REALTIME_COMMAND_TIMEOUT_S
+        )
     for name in ("rate", "time_scale", "command_timeout", "duration"):
         value = getattr(args, name)
         if value is not None and not (np.isfinite(value) and value > 0):
@@ -126,7 +136,13 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args, mode="router")
     with stop_on_signals() as stop, open_session(config) as session:
         capacity = max(1024, 64 * len(world.robot_ids))
-        with WorldLink(session, args.world, world.robot_ids, inbox_capacity=capacity) as link:
+        with WorldLink(
+            session,
+            args.world,
+            world.robot_ids,
+            inbox_capacity=capacity,
+            drop_stale_observations=options.mode == "realtime",
+        ) as link:
             runner = WorldRunner(world, link, gate, options, map_payload)
             if not args.quiet:
                 print(

@@ -27,6 +27,7 @@ from services.secure import (
     write_profile,
 )
 from services.zenoh_config import ZenohOptions, build_config
+from sim_world.scenario import load_scenario
 from tests.conftest import REPO, Procs, wait_until
 from tests.hostile import command_fields
 
@@ -233,7 +234,9 @@ def test_pursuit_up_secure_tls_captures_as_pursuit_sim(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "tls/127.0.0.1:" in proc.stderr
     expected, got = json.loads(sim.read_text()), json.loads(up.read_text())
-    assert got["captured"] and got["capture_time"] == expected["capture_time"]
+    # Lockstep reproduces the headless run to within one tick (as tests/test_e2e_lockstep.py).
+    dt = load_scenario(scenario).dt
+    assert got["captured"] and abs(got["capture_time"] - expected["capture_time"]) <= dt + 1e-9
     assert got["network"]["commands_rejected"] == {}
     info = subprocess.run(pursuit_argv("log", "info", str(mcap)), capture_output=True,
                           text=True, cwd=REPO, check=True)  # fmt: skip
