@@ -22,9 +22,9 @@ import zenoh
 
 from pursuit_msgs import keys
 from services.agent_core import (
-    STATUS_PERIOD,
     AgentIO,
     Rejections,
+    add_agent_arguments,
     fetch_map,
     resolve_specs,
     status_period,
@@ -33,7 +33,7 @@ from services.guidance import GuidanceError, Pursuer
 from services.mailbox import LatestSlot, Received, received
 from services.runtime import settle
 from services.shutdown import exit_status, stop_on_signals
-from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.zenoh_config import config_from_args, open_session
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -42,16 +42,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--alpha", type=float, help="override the DPGL deviation, rad")
     parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
     parser.add_argument("--scenario", type=Path, help="take the robot's spec from this file")
-    parser.add_argument(
-        "--status-period",
-        type=float,
-        default=STATUS_PERIOD,
-        metavar="S",
-        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
-        "a change of mode or detour side is sent at once",
-    )
-    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    add_zenoh_arguments(parser)
+    add_agent_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:

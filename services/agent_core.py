@@ -15,6 +15,7 @@ replayed or forged observation.
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import threading
@@ -44,6 +45,7 @@ from services.convert import (
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
 from services.mailbox import Received
 from services.shutdown import StopFlag
+from services.zenoh_config import add_zenoh_arguments
 
 MAP_RETRY = 0.5
 """wall s between map queries while no world answers"""
@@ -75,6 +77,20 @@ def _observation_in_range(obs: Observation) -> bool:
 
 def _decision_finite(d: Decision) -> bool:
     return all(math.isfinite(x) for x in (d.v, d.w, d.range, d.los, d.los_rate, d.theta_star))
+
+
+def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags `pursuit agent` and `pursuit agents` share: status period, quiet, zenoh."""
+    parser.add_argument(
+        "--status-period",
+        type=float,
+        default=STATUS_PERIOD,
+        metavar="S",
+        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
+        "a change of mode or detour side is sent at once",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_zenoh_arguments(parser)
 
 
 def status_period(value: float) -> float:

@@ -26,9 +26,9 @@ from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
 from pursuit_msgs.models import Observation
 from services.agent_core import (
-    STATUS_PERIOD,
     AgentIO,
     Rejections,
+    add_agent_arguments,
     fetch_map,
     resolve_specs,
     status_period,
@@ -38,7 +38,7 @@ from services.liveness import process_ident
 from services.mailbox import LatestByKey, Received, received
 from services.runtime import settle
 from services.shutdown import exit_status, stop_on_signals
-from services.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.zenoh_config import config_from_args, open_session
 
 GATHER_S = 0.002
 """wall s to wait after the first observation of a round for the other robots' ones"""
@@ -59,16 +59,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="auto",
         help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
     )
-    parser.add_argument(
-        "--status-period",
-        type=float,
-        default=STATUS_PERIOD,
-        metavar="S",
-        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
-        "a change of mode or detour side is sent at once",
-    )
-    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    add_zenoh_arguments(parser)
+    add_agent_arguments(parser)
 
 
 def _robot_ids(text: str) -> list[str]:
