@@ -45,9 +45,10 @@ class WorldLink:
         # In lockstep they block rather than drop when a link's queue is full (a burst of one
         # per robot overflows it, and a lost one costs a re-send interval); in real time a
         # newer one follows within a period, and a frozen agent must not stall the world:
-        # they drop. Events and the map must reach the recorder: they block. The state drops
-        # under congestion: the loop keeps its pace and the record loses a sample (a slow
-        # remote recorder must not slow the robots).
+        # they drop. Events and the map must reach the recorder: they block. The state follows
+        # the observations: in lockstep nothing waits on the clock, so it blocks and the log
+        # has every tick; in real time it drops under congestion, so that the loop keeps its
+        # pace (a slow remote recorder must not slow the robots) and the log loses a sample.
         obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
         self._obs = {
             rid: enter(
@@ -60,7 +61,11 @@ class WorldLink:
             )
             for rid in robot_ids
         }
-        self._state = enter(session.declare_publisher(keys.state_key(world), encoding=ENCODING))
+        self._state = enter(
+            session.declare_publisher(
+                keys.state_key(world), encoding=ENCODING, congestion_control=obs_congestion
+            )
+        )
         self._events = enter(
             session.declare_publisher(
                 keys.events_key(world), encoding=ENCODING, congestion_control=block

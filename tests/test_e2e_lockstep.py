@@ -63,3 +63,29 @@ def test_agent_hosts_give_the_same_run(procs: Procs, free_port: int, tmp_path: P
     got = up(procs, free_port, scenario, tmp_path / "hosts.json", "--agents-per-process", "2")
     assert got["robots"] == reference["robots"]
     assert math.isclose(got["capture_time"], reference["capture_time"])
+
+
+def test_the_log_has_every_message_the_world_reports(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    from services.logfile import LogReader
+
+    scenario = REPO / "tests" / "data" / "e2e-small.yaml"
+    log = tmp_path / "run.mcap"
+    got = up(procs, free_port, scenario, tmp_path / "s.json", "--record", str(log))
+    net = got["network"]
+    with LogReader(log) as reader:
+        info = reader.info()
+        kinds = [m.json()["kind"] for m in reader.messages(["pursuit/default/events"])]
+    assert info.finalized
+    counts = {topic: channel.count for topic, channel in info.channels.items()}
+    robots = [r["id"] for r in got["robots"]]
+    assert counts["pursuit/default/state"] == net["ticks_published"] == got["ticks"]
+    observations = sum(counts[f"pursuit/default/robot/{rid}/obs"] for rid in robots)
+    assert observations == len(robots) * net["ticks_published"] + net["observation_resends"]
+    assert net["commands_rejected"] == {}
+    for rid in robots:
+        assert counts[f"pursuit/default/robot/{rid}/cmd"] == net["commands_by_robot"][rid]
+        assert counts[f"pursuit/default/robot/{rid}/status"] > 0
+    assert counts["pursuit/default/map"] >= 1
+    assert "captured" in kinds and kinds[-1] == "end"
