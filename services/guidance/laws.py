@@ -98,9 +98,9 @@ class VelocityPursuit(DeviatedPursuit):
         alpha: FloatArray,
         pn_gain: FloatArray,
     ) -> tuple[FloatArray, FloatArray]:
-        # Same expression as DPGL with α₀ = 0, so it rounds exactly like `compute`.
-        theta_star = wrap_angle(los + 0.0)
-        return theta_star, los_rate + heading_gain * wrap_angle(theta_star - heading)
+        # DPGL's expression with α₀ = 0, so it rounds exactly like `compute`.
+        zero = np.zeros_like(los)
+        return DeviatedPursuit.compute_array(los, los_rate, heading, heading_gain, zero, pn_gain)
 
 
 class ProportionalNavigation:
