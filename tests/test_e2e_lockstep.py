@@ -85,7 +85,10 @@ def test_the_log_has_every_message_the_world_reports(
     assert observations == len(robots) * net["ticks_published"] + net["observation_resends"]
     assert net["commands_rejected"] == {}
     for rid in robots:
-        assert counts[f"pursuit/default/robot/{rid}/cmd"] == net["commands_by_robot"][rid]
+        # Every command the world took is in the log; an agent answers a re-sent observation
+        # again (with the same command), so the log may hold up to one more per re-send.
+        logged, taken = counts[f"pursuit/default/robot/{rid}/cmd"], net["commands_by_robot"][rid]
+        assert taken <= logged <= taken + net["observation_resends"]
         assert counts[f"pursuit/default/robot/{rid}/status"] > 0
     assert counts["pursuit/default/map"] >= 1
     assert "captured" in kinds and kinds[-1] == "end"
