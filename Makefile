@@ -29,10 +29,10 @@ unit: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not e2e"
 
 demo: $(STAMP)
-	$(BIN)/python -m services.demo
+	$(BIN)/python -m services.launch.demo
 
 figures: $(STAMP)
-	$(BIN)/python -m services.figures docs/img
+	$(BIN)/python -m services.plot.figures docs/img
 
 bench: $(STAMP)
 	$(BIN)/pursuit bench sim

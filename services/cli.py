@@ -18,18 +18,21 @@ from pursuit_msgs.errors import PursuitError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "sim": ("services.headless", "run a scenario headless in one process"),
-    "world": ("services.world_server", "world server: physics, observations, events"),
-    "agent": ("services.agent", "one pursuer agent process"),
-    "agents": ("services.agent_host", "agent host: many pursuers in one process"),
-    "router": ("services.router", "standalone zenoh router"),
-    "up": ("services.launcher", "start world, agents and recorder as processes"),
-    "record": ("services.recorder", "record pursuit/** to MCAP"),
-    "replay": ("services.replay", "re-publish an MCAP log on zenoh"),
-    "log": ("services.log_tools", "inspect, recover and verify MCAP logs"),
-    "plot": ("services.plot", "draw trajectories, ranges and polar diagrams from a log"),
-    "bench": ("services.bench", "benchmarks that print their figures"),
-    "secure": ("services.secure", "write logins, access control and TLS files for a deployment"),
+    "sim": ("services.sim.command", "run a scenario headless in one process"),
+    "world": ("services.world.command", "world server: physics, observations, events"),
+    "agent": ("services.agent.command", "one pursuer agent process"),
+    "agents": ("services.agent.host", "agent host: many pursuers in one process"),
+    "router": ("services.launch.router", "standalone zenoh router"),
+    "up": ("services.launch.up", "start world, agents and recorder as processes"),
+    "record": ("services.transport.recorder", "record pursuit/** to MCAP"),
+    "replay": ("services.transport.replay", "re-publish an MCAP log on zenoh"),
+    "log": ("services.log.command", "inspect, recover and verify MCAP logs"),
+    "plot": ("services.plot.command", "draw trajectories, ranges and polar diagrams from a log"),
+    "bench": ("services.bench.command", "benchmarks that print their figures"),
+    "secure": (
+        "services.launch.secure",
+        "write logins, access control and TLS files for a deployment",
+    ),
 }
 
 EXIT_USAGE = 2

@@ -1,0 +1,91 @@
+"""`pursuit agent --robot ID`: one pursuer as its own process (SPEC sections 3 and 6).
+
+It asks the world for the Map (retrying until a world answers), keeps only the newest
+observation of its robot (a slot of one), runs the scalar `Pursuer` on it and puts the
+VelocityCommand answering that tick, and an AgentStatus every `--status-period` sim seconds
+(at once when the mode or the detour side changes). It holds the liveliness token
+`alive/agent/{ID}`, declared once it is subscribed, so the world waits for it only when it can
+answer.
+
+Where the robot's spec comes from: `--scenario FILE` if given (the robot of that id in it),
+else the world's Map (which lists every robot as the world runs it); `--law` and `--alpha`
+override either. A robot that is in neither is an error (exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import zenoh
+
+from pursuit_msgs import keys
+from services.agent.core import (
+    AgentIO,
+    Rejections,
+    add_agent_arguments,
+    fetch_map,
+    resolve_specs,
+    status_period,
+)
+from services.guidance import GuidanceError, Pursuer
+from services.runtime.interpreter import settle
+from services.runtime.mailbox import LatestSlot, Received, received
+from services.runtime.signals import exit_status, stop_on_signals
+from services.runtime.zenoh_config import config_from_args, open_session
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robot", required=True, help="robot id")
+    parser.add_argument("--law", choices=("vpgl", "dpgl", "pn"), help="override the law")
+    parser.add_argument("--alpha", type=float, help="override the DPGL deviation, rad")
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument("--scenario", type=Path, help="take the robot's spec from this file")
+    add_agent_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = keys.check_chunk(args.robot, "robot id")
+    period = status_period(args.status_period)
+    world = keys.check_chunk(args.world, "world name")
+    log = Rejections(f"pursuit agent {robot}", quiet=args.quiet)
+    config = config_from_args(args, mode="client")
+    slot: LatestSlot[Received] = LatestSlot()
+    with stop_on_signals() as stop, open_session(config) as session:
+
+        def on_obs(sample: zenoh.Sample) -> None:
+            slot.push(received(sample))
+
+        with session.declare_subscriber(keys.obs_key(world, robot), on_obs):
+            world_map = fetch_map(session, world, stop, log)
+            if world_map is None:
+                return exit_status(stop)
+            (spec,), params = resolve_specs(
+                world_map, [robot], args.scenario, law=args.law, alpha=args.alpha
+            )
+            pursuer = Pursuer(spec, params)
+            with AgentIO(session, world, [spec], host=None, status_period=period) as io:
+                log.say(f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad)")
+                settle()
+                while not stop:
+                    sample = slot.take(0.2)
+                    if sample is None:
+                        continue
+                    obs = io.accept(sample, log)
+                    if obs is None:
+                        continue
+                    if io.is_repeat(obs):
+                        io.repeat(spec.id)
+                        continue
+                    if io.restarted(obs):
+                        log.say(f"tick went back to {obs.tick}: a new run, guidance reset")
+                        pursuer.reset()
+                    try:
+                        io.answer(spec, obs, pursuer.step(io.perception(obs)))
+                    except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
+                        io.reject(log, spec.id, "unusable", str(exc))
+    log.say("stopped")
+    if log.counts or not args.quiet:
+        print(log.summary(slot.overwritten), file=sys.stderr)
+    return exit_status(stop)

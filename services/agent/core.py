@@ -1,0 +1,329 @@
+"""What a single agent and an agent host share: getting the map, resolving robot specs,
+checking observations, putting commands and statuses, holding liveliness tokens.
+
+Hostile or broken observations are dropped: undecodable (`invalid`), non-finite
+(`non_finite`), for another robot than their key (`wrong_robot`), with a magnitude no world
+produces (`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or
+older than the last one answered while the world did not restart (`stale`). The robot keeps its
+last good state and last command, the drop is counted, logged on stderr and reported as an
+`observation_rejected` Event, at most once a second per reason.
+
+A world restart is told by its liveliness token `alive/world/{w}` being declared again: only
+then may the tick go back (a new run, guidance reset). A tick that goes back otherwise is a
+replayed or forged observation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+import time
+from collections import Counter
+from collections.abc import Sequence
+from contextlib import ExitStack
+from pathlib import Path
+from types import TracebackType
+
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.codec import ENCODING, decode, encode
+from pursuit_msgs.errors import ConfigError, DecodeError
+from pursuit_msgs.models import Event, Observation
+from services.convert import (
+    WorldMap,
+    decision_to_command,
+    decision_to_status,
+    guidance_params,
+    params_from_map,
+    perception_from_observation,
+    robot_info,
+    spec_from_info,
+)
+from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
+from services.runtime.mailbox import Received
+from services.runtime.signals import StopFlag
+from services.runtime.zenoh_config import add_zenoh_arguments
+
+MAP_RETRY = 0.5
+"""wall s between map queries while no world answers"""
+REPORT_INTERVAL = 1.0
+"""wall s between reports of one kind of rejected observation"""
+STATUS_PERIOD = 0.1
+"""default sim s between AgentStatus messages of one robot"""
+OBS_LIMIT = 1e6
+"""largest magnitude of an observed coordinate (m), speed (m/s), turn rate (rad/s), angle (rad)
+or radius (m); a stamp may be 1e3 times larger (s)"""
+
+
+class UnusableDecisionError(GuidanceError):
+    """Guidance produced a non-finite command from a finite observation."""
+
+    def __init__(self, robot_id: str, decision: Decision) -> None:
+        super().__init__(f"non-finite decision for {robot_id}: v={decision.v}, w={decision.w}")
+
+
+def _observation_in_range(obs: Observation) -> bool:
+    bodies = [obs.robot, obs.goal, *obs.neighbors]
+    values = [obs.stamp / 1e3]
+    for b in bodies:
+        values += [b.pose.x, b.pose.y, b.pose.theta, b.twist.v, b.twist.w, b.radius]
+    for o in obs.obstacles:
+        values += [o.x, o.y, o.radius]
+    return all(abs(v) <= OBS_LIMIT for v in values)
+
+
+def _decision_finite(d: Decision) -> bool:
+    return all(math.isfinite(x) for x in (d.v, d.w, d.range, d.los, d.los_rate, d.theta_star))
+
+
+def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags `pursuit agent` and `pursuit agents` share: status period, quiet, zenoh."""
+    parser.add_argument(
+        "--status-period",
+        type=float,
+        default=STATUS_PERIOD,
+        metavar="S",
+        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
+        "a change of mode or detour side is sent at once",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_zenoh_arguments(parser)
+
+
+def status_period(value: float) -> float:
+    """A `--status-period` value, checked."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ConfigError(f"--status-period must be >= 0 s, not {value}")
+    return value
+
+
+class Rejections:
+    """Counts dropped observations; logs progress lines and rate-limited reports."""
+
+    def __init__(self, name: str, *, quiet: bool = False) -> None:
+        self.name = name
+        self.quiet = quiet
+        self.counts: Counter[str] = Counter()
+        self._last_report: dict[str, float] = {}
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(f"{self.name}: {text}", file=sys.stderr, flush=True)
+
+    def count(self, reason: str, detail: str) -> str | None:
+        """Count one rejection; the report line when one is due, else None."""
+        self.counts[reason] += 1
+        now = time.monotonic()
+        if now - self._last_report.get(reason, float("-inf")) < REPORT_INTERVAL:
+            return None
+        self._last_report[reason] = now
+        line = f"observation rejected ({reason}, {self.counts[reason]} so far): {detail[:200]}"
+        self.say(line)
+        return line
+
+    def summary(self, overwritten: int = 0) -> str:
+        """The exit line; `overwritten`: observations replaced by a newer one before use."""
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none"
+        return f"{self.name}: observations rejected: {counts}; unread (newer came): {overwritten}"
+
+
+def fetch_map(
+    session: zenoh.Session, world: str, stop: StopFlag, log: Rejections
+) -> WorldMap | None:
+    """Ask the world for its map until one answers (None if stopped first)."""
+    key = keys.map_key(world)
+    waited = False
+    while not stop:
+        for reply in session.get(key, timeout=1.0):
+            sample = reply.ok
+            if sample is None:
+                continue
+            try:
+                return decode(WorldMap, sample.payload.to_bytes())
+            except DecodeError as exc:
+                log.count("bad_map", str(exc))
+        if not waited:
+            log.say(f"waiting for the world {world!r} to answer on {key}")
+            waited = True
+        stop.wait(MAP_RETRY)
+    return None
+
+
+def resolve_specs(
+    world_map: WorldMap,
+    robot_ids: Sequence[str],
+    scenario_path: Path | None,
+    *,
+    law: str | None = None,
+    alpha: float | None = None,
+) -> tuple[list[RobotSpec], GuidanceParams]:
+    """Specs of `robot_ids` (from the scenario file if given, else the map) and the guidance
+    parameters; `law`/`alpha` override every robot's."""
+    if scenario_path is not None:
+        from sim_world.scenario import load_scenario
+
+        scenario = load_scenario(scenario_path)
+        infos = {r.id: robot_info(r) for r in scenario.robots}
+        params = guidance_params(scenario)
+        source = str(scenario_path)
+    else:
+        infos = {r.id: r for r in world_map.robots}
+        params = params_from_map(world_map)
+        source = f"the map of world {world_map.world!r}"
+    missing = [rid for rid in robot_ids if rid not in infos]
+    if missing:
+        raise ConfigError(f"robot {', '.join(missing)} not in {source}")
+    return [spec_from_info(infos[rid], law=law, alpha=alpha) for rid in robot_ids], params
+
+
+class AgentIO:
+    """Publishers and tokens of the agents of `specs` (one, or a host's many)."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        specs: Sequence[RobotSpec],
+        *,
+        host: str | None,
+        status_period: float = 0.0,
+    ) -> None:
+        self.world = world
+        self.status_period = status_period
+        """sim s between AgentStatus puts (0: every tick); a mode or detour change is put at
+        once"""
+        self._last_status: dict[str, tuple[float, str, str | None]] = {}
+        self._stack = ExitStack()
+        enter = self._stack.enter_context
+        # Commands block rather than drop when the link's queue is full: a host answers a
+        # burst of them, and a lost one would cost the lockstep world a re-send interval.
+        self._cmd = {
+            s.id: enter(
+                session.declare_publisher(
+                    keys.cmd_key(world, s.id),
+                    encoding=ENCODING,
+                    express=True,
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
+            )
+            for s in specs
+        }
+        self._status = {
+            s.id: enter(session.declare_publisher(keys.status_key(world, s.id), encoding=ENCODING))
+            for s in specs
+        }
+        self._events = enter(session.declare_publisher(keys.events_key(world), encoding=ENCODING))
+        self.last_tick: dict[str, int] = {}
+        self.last_stamp: dict[str, float] = {}
+        self._last_cmd: dict[str, bytes] = {}
+        liveliness = session.liveliness()
+        # Each declaration of the world's token is a new epoch: the tick may start again.
+        self._world_epoch = 0
+        self._epoch_lock = threading.Lock()
+        self._epoch_of_answer: dict[str, int] = {}
+        enter(
+            liveliness.declare_subscriber(
+                keys.alive_key(world, "world", world), self._on_world_token, history=True
+            )
+        )
+        if host is not None:
+            enter(liveliness.declare_token(keys.alive_key(world, "agents", host)))
+        for s in specs:
+            enter(liveliness.declare_token(keys.alive_key(world, "agent", s.id)))
+
+    def accept(self, sample: Received, log: Rejections) -> Observation | None:
+        """The observation in `sample` if it is sound, else None (counted and reported)."""
+        rid = keys.robot_id_of(sample.key)
+        try:
+            obs = decode(Observation, sample.payload)
+        except DecodeError as exc:
+            reason = "non_finite" if "finite" in exc.reason else "invalid"
+            self.reject(log, rid, reason, exc.reason)
+            return None
+        if obs.robot.id != rid or rid not in self._cmd:
+            self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")
+            return None
+        if not _observation_in_range(obs):
+            self.reject(log, rid, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {obs.tick}")
+            return None
+        last = self.last_tick.get(rid)
+        if last is not None and obs.tick < last and not self._world_restarted_since(rid):
+            self.reject(log, rid, "stale", f"tick {obs.tick} < {last}, world not restarted")
+            return None
+        return obs
+
+    def _on_world_token(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            with self._epoch_lock:
+                self._world_epoch += 1
+
+    def _world_restarted_since(self, robot_id: str) -> bool:
+        """The world's token was declared again since `robot_id`'s last answer."""
+        with self._epoch_lock:
+            return self._world_epoch != self._epoch_of_answer.get(robot_id)
+
+    def reject(self, log: Rejections, rid: str | None, reason: str, detail: str) -> None:
+        """Count a dropped observation; report it when a report is due."""
+        line = log.count(reason, detail)
+        if line is None:
+            return
+        tick = self.last_tick.get(rid or "", 0)
+        stamp = self.last_stamp.get(rid or "", 0.0)
+        event = Event(
+            tick=tick, stamp=stamp, kind="observation_rejected", robot_id=rid, detail=line
+        )
+        self._events.put(encode(event))
+
+    def is_repeat(self, obs: Observation) -> bool:
+        """The world put this tick again (it waits for our answer): answer it again."""
+        return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
+
+    def repeat(self, robot_id: str) -> None:
+        self._cmd[robot_id].put(self._last_cmd[robot_id])
+
+    def restarted(self, obs: Observation) -> bool:
+        last = self.last_tick.get(obs.robot.id)
+        return last is not None and obs.tick < last
+
+    @staticmethod
+    def perception(obs: Observation) -> Perception:
+        return perception_from_observation(obs)
+
+    def answer(self, spec: RobotSpec, obs: Observation, decision: Decision) -> None:
+        """Put the command of `decision`, and its status when one is due (`status_period`);
+        UnusableDecisionError if not finite."""
+        if not _decision_finite(decision):
+            raise UnusableDecisionError(spec.id, decision)
+        payload = encode(decision_to_command(spec.id, obs.tick, obs.stamp, decision))
+        self._cmd[spec.id].put(payload)
+        self._last_cmd[spec.id] = payload
+        self.last_tick[spec.id] = obs.tick
+        self.last_stamp[spec.id] = obs.stamp
+        with self._epoch_lock:
+            self._epoch_of_answer[spec.id] = self._world_epoch
+        last = self._last_status.get(spec.id)
+        if (
+            last is None
+            or (decision.mode, decision.detour) != last[1:]
+            or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
+        ):
+            status = decision_to_status(spec, obs.tick, obs.stamp, decision)
+            self._status[spec.id].put(encode(status))
+            self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+
+    def close(self) -> None:
+        self._stack.close()
+
+    def __enter__(self) -> AgentIO:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

@@ -1,0 +1,218 @@
+"""`pursuit agents --robots ID,ID... | --all`: an agent host, many pursuers in one process.
+
+One session, one observation subscription per robot (newest per robot kept). Observations
+that arrive together are decided together: the host waits a moment (`GATHER_S`) after the
+first one of a round for the others. Below `BATCH_FROM` robots each has its scalar `Pursuer`
+(the same inputs and code as a single agent, so a run is the same as with one process per
+robot); from it on one `BatchPursuer` (numpy over the host's robots) steps once per tick
+number present, each robot seeing the union of what the host's robots sense (obstacles and
+neighbours): guidance's active-region filter keeps each one to its own sensing range.
+
+It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.models import Observation
+from services.agent.core import (
+    AgentIO,
+    Rejections,
+    add_agent_arguments,
+    fetch_map,
+    resolve_specs,
+    status_period,
+)
+from services.guidance import BatchPursuer, GuidanceError, GuidanceParams, Pursuer, RobotSpec
+from services.runtime.interpreter import settle
+from services.runtime.liveliness import process_ident
+from services.runtime.mailbox import LatestByKey, Received, received
+from services.runtime.signals import exit_status, stop_on_signals
+from services.runtime.zenoh_config import config_from_args, open_session
+
+GATHER_S = 0.002
+"""wall s to wait after the first observation of a round for the other robots' ones"""
+BATCH_FROM = 64
+"""with --guidance auto, this many robots or more go through BatchPursuer"""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--robots", help="comma-separated robot ids")
+    which.add_argument("--all", action="store_true", help="every robot of the world")
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument("--scenario", type=Path, help="take the robots' specs from this file")
+    parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
+    parser.add_argument(
+        "--guidance",
+        choices=("auto", "scalar", "batch"),
+        default="auto",
+        help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
+    )
+    add_agent_arguments(parser)
+
+
+def _robot_ids(text: str) -> list[str]:
+    ids = [keys.check_chunk(r.strip(), "robot id") for r in text.split(",") if r.strip()]
+    if not ids or len(set(ids)) != len(ids):
+        raise ConfigError(f"--robots {text!r}: give distinct robot ids, comma-separated")
+    return ids
+
+
+class HostDecider:
+    """Turns a round of observations into guidance steps: one scalar `Pursuer` per robot
+    below `BATCH_FROM` robots (numpy's per-call cost outweighs its gain on a few rows, the
+    rule `pursuit sim --guidance auto` follows too), else one `BatchPursuer` call per tick
+    number present in the round."""
+
+    def __init__(self, specs: list[RobotSpec], params: GuidanceParams, *, batch: bool) -> None:
+        self.specs = specs
+        self.index = {s.id: i for i, s in enumerate(specs)}
+        self.scalar = [] if batch else [Pursuer(s, params) for s in specs]
+        self.batch = BatchPursuer(specs, params) if batch else None
+        n = len(specs)
+        self.poses = np.zeros((n, 3))
+        self.goals = np.zeros((n, 2))
+        self.goal_velocity = np.zeros((n, 2))
+        self.seen = np.zeros(n, dtype=bool)
+        self.radii = np.array([s.radius for s in specs], dtype=float)
+
+    def decide(self, observations: list[Observation], io: AgentIO, log: Rejections) -> None:
+        if any(io.restarted(obs) for obs in observations):
+            log.say("tick went back: a new run, guidance reset")
+            for pursuer in self.scalar:
+                pursuer.reset()
+            if self.batch is not None:
+                self.batch.reset()
+        if self.batch is None:
+            for obs in observations:
+                i = self.index[obs.robot.id]
+                io.answer(self.specs[i], obs, self.scalar[i].step(io.perception(obs)))
+            return
+        by_tick: dict[int, list[Observation]] = defaultdict(list)
+        for obs in observations:
+            by_tick[obs.tick].append(obs)
+        for tick in sorted(by_tick):
+            self._batch_step(self.batch, by_tick[tick], io)
+
+    def _batch_step(self, batch: BatchPursuer, group: list[Observation], io: AgentIO) -> None:
+        n = len(self.specs)
+        active = np.zeros(n, dtype=bool)
+        obstacles: dict[str, tuple[float, float, float]] = {}
+        neighbours: dict[str, tuple[float, float, float]] = {}
+        for obs in group:
+            i = self.index[obs.robot.id]
+            active[i] = self.seen[i] = True
+            p = io.perception(obs)
+            self.poses[i] = p.pose
+            self.goals[i] = p.goal
+            self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
+            for o in obs.obstacles:
+                obstacles.setdefault(o.id, (o.x, o.y, o.radius))
+            for b in obs.neighbors:
+                if b.id not in self.index:
+                    neighbours.setdefault(b.id, (b.pose.x, b.pose.y, b.radius))
+        # The host's own robots (those it has seen) and the others its robots sense.
+        rows = np.flatnonzero(self.seen)
+        self_index = np.full(n, -1)
+        self_index[rows] = np.arange(len(rows))
+        own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
+        others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
+        out = batch.step(
+            group[0].stamp,
+            self.poses,
+            self.goals,
+            circles,
+            others,
+            self_index,
+            goal_velocity=self.goal_velocity,
+            active=active,
+        )
+        for obs in group:
+            i = self.index[obs.robot.id]
+            io.answer(self.specs[i], obs, out.decision(i))
+
+
+def run(args: argparse.Namespace) -> int:
+    world = keys.check_chunk(args.world, "world name")
+    host = keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-")
+    log = Rejections(f"pursuit agents {host}", quiet=args.quiet)
+    wanted = None if args.all else _robot_ids(args.robots)
+    period = status_period(args.status_period)
+    config = config_from_args(args, mode="client")
+    slots: LatestByKey[Received] = LatestByKey()
+    with stop_on_signals() as stop, open_session(config) as session:
+        world_map = fetch_map(session, world, stop, log)
+        if world_map is None:
+            return exit_status(stop)
+        ids = wanted if wanted is not None else [r.id for r in world_map.robots]
+        specs, params = resolve_specs(world_map, ids, args.scenario)
+        batch = args.guidance == "batch" or (args.guidance == "auto" and len(specs) >= BATCH_FROM)
+        decider = HostDecider(specs, params, batch=batch)
+        with AgentHostIO(session, world, specs, host, slots, period) as io:
+            log.say(f"steering {len(specs)} robots")
+            settle()
+            n = len(specs)
+            while not stop:
+                if not slots.wait_any(0.2):
+                    continue
+                slots.wait_for(lambda items: len(items) >= n, GATHER_S)
+                fresh = []
+                for _rid, sample in slots.take_all(0.0).items():
+                    obs = io.accept(sample, log)
+                    if obs is None:
+                        continue
+                    if io.is_repeat(obs):
+                        io.repeat(obs.robot.id)
+                    else:
+                        fresh.append(obs)
+                if fresh:
+                    try:
+                        decider.decide(fresh, io, log)
+                    except GuidanceError as exc:  # finite but unusable: drop the round
+                        io.reject(log, None, "unusable", str(exc))
+    log.say("stopped")
+    if log.counts or not args.quiet:
+        print(log.summary(slots.overwritten), file=sys.stderr)
+    return exit_status(stop)
+
+
+def _into(slots: LatestByKey[Received], robot_id: str) -> Callable[[zenoh.Sample], None]:
+    def push(sample: zenoh.Sample) -> None:
+        slots.push(robot_id, received(sample))
+
+    return push
+
+
+class AgentHostIO(AgentIO):
+    """AgentIO plus one observation subscription per robot, declared before the tokens."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        specs: list[RobotSpec],
+        host: str,
+        slots: LatestByKey[Received],
+        status_period: float,
+    ) -> None:
+        self._subs = [
+            session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
+        ]
+        super().__init__(session, world, specs, host=host, status_period=status_period)
+
+    def close(self) -> None:
+        super().close()
+        for sub in self._subs:
+            sub.undeclare()

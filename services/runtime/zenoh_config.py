@@ -1,0 +1,217 @@
+"""One place that builds every process's zenoh config (SPEC section 3).
+
+Order, as in zenoh-python's examples: the config file first (`--zenoh-config`, JSON5), then the
+command-line flags (`--mode`, `--connect`, `--listen`), then the rules that always hold here:
+multicast scouting off, and a short lease so that a peer whose link goes silent is seen as lost
+within about a second rather than zenoh's default ten.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import json5
+import zenoh
+
+from pursuit_msgs.errors import ConfigError, PursuitError
+from services.runtime.signals import StopFlag, current_stop_flag
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+"""The world's embedded router listens here; every other process connects here."""
+
+LEASE_MS = 1000
+"""Transport lease: a link silent for this long is closed (zenoh's default is 10 s)."""
+
+KEEP_ALIVE = 4
+"""Keep-alive messages per lease period (zenoh's default)."""
+
+CONNECT_ATTEMPT_MS = 1000
+"""A client's session opening gives up after this long; `open_session` tries again."""
+RETRY_PAUSE_S = 0.2
+
+RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
+"""A client retries its router every 0.1 s, backing off to 0.5 s (zenoh's default backs off to
+4 s): after a world or router restart it is back within half a second, however long the
+outage was."""
+
+MODES = ("router", "peer", "client")
+
+
+class SessionError(PursuitError):
+    """zenoh could not open a session (a port in use, a bad endpoint, ...)."""
+
+
+class SessionInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived while waiting for a router to connect to."""
+
+
+def loopback_endpoint(port: int) -> str:
+    """`tcp/127.0.0.1:{port}`: the endpoint of a world or router on this machine."""
+    if not 0 < port < 65536:
+        raise ConfigError(f"port {port} is not between 1 and 65535")
+    return f"tcp/127.0.0.1:{port}"
+
+
+def free_tcp_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now (the kernel's choice)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+@dataclass(frozen=True)
+class ZenohOptions:
+    """What a process asked for on its command line; `build_config` turns it into a Config."""
+
+    mode: str = "client"
+    connect: Sequence[str] = ()
+    listen: Sequence[str] = ()
+    config_file: Path | None = None
+    extra: dict[str, object] = field(default_factory=dict)
+    """More `key -> JSON value` insertions, applied after the flags (used by --secure)."""
+
+
+def add_zenoh_arguments(parser: argparse.ArgumentParser, *, listens: bool = False) -> None:
+    """The flags every process shares. A world (`listens=True`) listens by default; the others
+    connect by default."""
+    group = parser.add_argument_group("zenoh")
+    group.add_argument(
+        "--zenoh-mode",
+        choices=MODES,
+        default=None,
+        help="zenoh session mode (default: router for a world or router, client otherwise)",
+    )
+    group.add_argument(
+        "--connect",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help=f"endpoint to connect to (repeatable; default {DEFAULT_ENDPOINT} for clients)",
+    )
+    group.add_argument(
+        "--listen",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help=(
+            f"endpoint to listen on (repeatable; default {DEFAULT_ENDPOINT})"
+            if listens
+            else "endpoint to listen on (repeatable; default: none)"
+        ),
+    )
+    group.add_argument(
+        "--zenoh-config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="zenoh JSON5 config file, applied before the flags",
+    )
+
+
+def options_from_args(args: argparse.Namespace, *, mode: str) -> ZenohOptions:
+    """`mode` is the process's default; `--zenoh-mode`, else a mode set in the config file,
+    overrides it."""
+    connect = tuple(args.connect or ())
+    listen = tuple(args.listen or ())
+    chosen = getattr(args, "zenoh_mode", None)
+    if chosen is None and args.zenoh_config is not None:
+        chosen = _mode_in_file(Path(args.zenoh_config))
+    mode = chosen or mode
+    if args.zenoh_config is None:
+        if mode == "router" and not listen and not connect:
+            listen = (DEFAULT_ENDPOINT,)
+        elif mode != "router" and not connect and not listen:
+            connect = (DEFAULT_ENDPOINT,)
+    return ZenohOptions(mode=mode, connect=connect, listen=listen, config_file=args.zenoh_config)
+
+
+def build_config(options: ZenohOptions) -> zenoh.Config:
+    """A zenoh Config from a file and flags, with multicast scouting always off."""
+    if options.config_file is not None:
+        path = Path(options.config_file)
+        if not path.is_file():
+            raise ConfigError(f"{path}: zenoh config file not found")
+        try:
+            config = zenoh.Config.from_file(str(path))
+        except Exception as exc:  # zenoh raises ZError and others for a bad file
+            raise ConfigError(f"{path}: not a valid zenoh config: {exc}") from None
+    else:
+        config = zenoh.Config()
+    _insert(config, "mode", options.mode)
+    if options.connect:
+        _insert(config, "connect/endpoints", list(options.connect))
+    if options.listen:
+        _insert(config, "listen/endpoints", list(options.listen))
+    elif options.mode == "peer" and isinstance(
+        json.loads(config.get_json("listen/endpoints")), dict
+    ):
+        # zenoh's default for a peer is every interface: stay on loopback unless told otherwise.
+        _insert(config, "listen/endpoints", ["tcp/127.0.0.1:0"])
+    _insert(config, "scouting/multicast/enabled", False)
+    _insert(config, "scouting/gossip/enabled", True)
+    _insert(config, "transport/link/tx/lease", LEASE_MS)
+    _insert(config, "transport/link/tx/keep_alive", KEEP_ALIVE)
+    # A client tries its router for a second at a time (`open_session` retries, watching for
+    # signals: zenoh.open cannot be interrupted) and, once connected, reconnects by itself
+    # when the router goes away and comes back (the world restarted).
+    if options.mode == "client":
+        _insert(config, "connect/timeout_ms", CONNECT_ATTEMPT_MS)
+        _insert(config, "connect/exit_on_failure", False)
+        if json.loads(config.get_json("connect/retry")) is None:  # a file's own choice stays
+            _insert(config, "connect/retry", RECONNECT_RETRY)
+    for key, value in options.extra.items():
+        _insert(config, key, value)
+    return config
+
+
+def config_from_args(args: argparse.Namespace, *, mode: str) -> zenoh.Config:
+    return build_config(options_from_args(args, mode=mode))
+
+
+def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Session:
+    """`zenoh.open`, with its failure as a one-line SessionError. Use it in a `with` block.
+
+    A client that finds no router tries again until one answers, so processes may start in
+    any order; SIGINT/SIGTERM (the `stop` flag, by default the innermost `stop_on_signals`
+    flag) ends the wait with SessionInterrupted."""
+    flag = stop if stop is not None else current_stop_flag()
+    waiting = False
+    while True:
+        try:
+            return zenoh.open(config)
+        except zenoh.ZError as exc:
+            reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source locations
+            if "Unable to connect" not in reason:
+                raise SessionError(f"cannot open zenoh session: {reason}") from None
+        if not waiting:
+            where = config.get_json("connect/endpoints")
+            print(f"pursuit: waiting for a zenoh router at {where}", file=sys.stderr, flush=True)
+            waiting = True
+        if flag is None:
+            time.sleep(RETRY_PAUSE_S)
+        elif flag.wait(RETRY_PAUSE_S):
+            raise SessionInterrupted()
+
+
+def _mode_in_file(path: Path) -> str | None:
+    try:
+        data = json5.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # build_config reports the bad file
+    mode = data.get("mode") if isinstance(data, dict) else None
+    return mode if mode in MODES else None
+
+
+def _insert(config: zenoh.Config, key: str, value: object) -> None:
+    try:
+        config.insert_json5(key, json.dumps(value))
+    except Exception as exc:
+        raise ConfigError(f"zenoh config {key} = {value!r}: {exc}") from None

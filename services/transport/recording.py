@@ -1,0 +1,169 @@
+"""The zenoh-free half of the recorder: a bounded FIFO of received samples drained by a writer
+thread into an MCAP log, with dropped samples counted and reported (see
+`services.transport.recorder`).
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import threading
+import time
+from collections.abc import Callable
+from importlib.metadata import PackageNotFoundError, version
+
+from pursuit_msgs import codec, keys
+from pursuit_msgs.errors import DecodeError
+from pursuit_msgs.models import Event, Map, WorldState
+from services.log import scene
+from services.log.logfile import LogWriter, SplitLogWriter, TopicSchema, stamp_ns
+from services.runtime.mailbox import BoundedFifo
+
+QUEUE_CAPACITY = 200_000
+"""Messages the FIFO holds between the zenoh callback and the writer thread."""
+
+POLL_S = 0.05
+"""The writer thread's longest sleep: how often it checks chunk age and drops."""
+
+_STAMP = re.compile(rb'"stamp"\s*:\s*([0-9.eE+\-]+)')
+_TICK = re.compile(rb'"tick"\s*:\s*([0-9]+)')
+_HEAD = 512  # `tick` and `stamp` come first in every stamped message (after a robot id)
+
+Item = tuple[str, bytes, int]
+"""(key, payload, receive time in Unix ns)"""
+
+
+def _stamp_of(payload: bytes) -> tuple[int | None, float | None]:
+    """(tick, stamp s) from the head of a JSON payload, without parsing all of it."""
+    head = payload[:_HEAD]
+    stamp = _STAMP.search(head)
+    tick = _TICK.search(head)
+    try:
+        return (int(tick.group(1)) if tick else None, float(stamp.group(1)) if stamp else None)
+    except ValueError:
+        return None, None
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": sys.version.split()[0]}
+    for package in ("pursuit", "eclipse-zenoh", "mcap", "pydantic"):
+        try:
+            out[f"version.{package}"] = version(package)
+        except PackageNotFoundError:
+            out[f"version.{package}"] = "unknown"
+    return out
+
+
+class Recording:
+    """The writer side of a recorder (no zenoh here): `push` is the callback's hand-over,
+    `run` the writer thread's loop."""
+
+    def __init__(
+        self,
+        out: SplitLogWriter,
+        *,
+        world: str,
+        capacity: int = QUEUE_CAPACITY,
+        scene_rate_hz: float | None = None,
+        publish: Callable[[str, bytes], None] | None = None,
+    ) -> None:
+        self.out = out
+        self.world = world
+        self.inbox: BoundedFifo[Item] = BoundedFifo(capacity)
+        self._publish = publish
+        self._scene_period_ns = None if not scene_rate_hz else round(1e9 / scene_rate_hz)
+        self._last_scene_ns = -(2**63)
+        self._last_map_in_scene_ns = -(2**63)
+        self._maps: dict[str, tuple[bytes, int]] = {}
+        self._map_models: dict[str, Map] = {}
+        self.reported_drops = 0
+        self.last_tick = 0
+        self.last_stamp = 0.0
+        self.error: BaseException | None = None
+        out.on_open = self.rewrite_maps
+        if self._scene_period_ns is not None:
+            out.register_topic(
+                keys.scene_key(world),
+                TopicSchema(scene.SCHEMA_NAME, "jsonschema", scene.schema_bytes()),
+            )
+
+    def push(self, key: str, payload: bytes) -> None:
+        """Called on zenoh's thread: copy and return."""
+        self.inbox.push((key, payload, time.time_ns()))
+
+    def rewrite_maps(self, writer: LogWriter) -> None:
+        """`on_open` of every part after the first: the latest Map of each world first."""
+        for topic, (payload, log_ns) in self._maps.items():
+            writer.write(topic, payload, log_ns, log_ns)
+
+    def record(self, key: str, payload: bytes, log_ns: int) -> None:
+        tick, stamp = _stamp_of(payload)
+        publish_ns = log_ns if stamp is None else stamp_ns(stamp)
+        self.out.write(key, payload, log_ns, publish_ns)
+        kind = keys.topic_kind(key)
+        if kind == "map":
+            self._maps[key] = (payload, log_ns)
+            if self._scene_period_ns is not None:
+                self._keep_map(key, payload)
+        elif kind == "state":
+            if tick is not None and stamp is not None:
+                self.last_tick, self.last_stamp = tick, stamp
+            if self._scene_period_ns is not None:
+                self._scene(key, payload, log_ns)
+
+    def _keep_map(self, key: str, payload: bytes) -> None:
+        try:
+            self._map_models[key.split("/")[1]] = codec.decode(Map, payload)
+            self._last_map_in_scene_ns = -(2**63)  # draw the new map with the next scene
+        except DecodeError:
+            pass
+
+    def _scene(self, key: str, payload: bytes, log_ns: int) -> None:
+        period = self._scene_period_ns or 0
+        if log_ns - self._last_scene_ns < period:
+            return
+        world = key.split("/")[1]
+        try:
+            state = codec.decode(WorldState, payload)
+        except DecodeError:
+            return
+        world_map = self._map_models.get(world)
+        with_map = log_ns - self._last_map_in_scene_ns >= 1_000_000_000
+        update = scene.scene_update(state, world_map, include_map=with_map)
+        self.out.write(keys.scene_key(world), scene.encode(update), log_ns, stamp_ns(state.stamp))
+        self._last_scene_ns = log_ns
+        if with_map and world_map is not None:
+            self._last_map_in_scene_ns = log_ns
+
+    def report_drops(self) -> None:
+        dropped = self.inbox.dropped
+        if dropped <= self.reported_drops:
+            return
+        new, self.reported_drops = dropped - self.reported_drops, dropped
+        event = Event(
+            tick=self.last_tick,
+            stamp=self.last_stamp,
+            kind="recorder_dropped",
+            detail=f"{new} messages dropped (total {dropped}): the recorder's queue of "
+            f"{self.inbox.capacity} was full",
+        )
+        payload = codec.encode(event)
+        topic = keys.events_key(self.world)
+        self.out.write(topic, payload, time.time_ns(), stamp_ns(event.stamp))
+        if self._publish is not None:
+            self._publish(topic, payload)
+
+    def run(self, stop: threading.Event) -> None:
+        """Writer thread: drain, write, close old chunks; after `stop`, drain what is left."""
+        try:
+            while True:
+                stopping = stop.is_set()
+                for key, payload, log_ns in self.inbox.drain(timeout=POLL_S):
+                    self.record(key, payload, log_ns)
+                self.out.flush_due()
+                self.report_drops()
+                if stopping:
+                    break
+        except BaseException as exc:  # reported by the main thread, which then stops
+            self.error = exc
+            stop.set()

@@ -1,0 +1,94 @@
+"""`pursuit up` in lockstep reproduces `pursuit sim`: real processes on 127.0.0.1, one per
+agent (or agent hosts), the same seed, the same trajectories."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from services.sim.command import simulate
+from sim_world.scenario import load_scenario
+from tests.support.processes import REPO, Procs
+
+pytestmark = pytest.mark.e2e
+
+
+def up(procs: Procs, port: int, scenario: Path, summary: Path, *extra: str) -> dict:
+    child = procs.start(
+        "up", "up", str(scenario), "--port", str(port), "--summary", str(summary), "--quiet", *extra
+    )
+    status = procs.wait(child, timeout=150)
+    assert status == 0, procs.log("up")
+    return json.loads(summary.read_text())
+
+
+def test_paper_s2_lockstep_matches_the_headless_run(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    scenario = REPO / "scenarios" / "paper-s2.yaml"
+    reference = simulate(load_scenario(scenario)).summary
+    got = up(procs, free_port, scenario, tmp_path / "s2.json")
+    dt = load_scenario(scenario).dt
+    assert got["captured"] and reference["captured"]
+    assert abs(got["capture_time"] - reference["capture_time"]) <= dt + 1e-9
+    for mine, ref in zip(got["robots"], reference["robots"], strict=True):
+        assert mine["id"] == ref["id"]
+        assert abs(mine["capture_time"] - ref["capture_time"]) <= dt + 1e-9, mine["id"]
+    assert got["network"]["lockstep_waits_timed_out"] == 0
+    assert got["network"]["commands_rejected"] == {}
+
+
+def test_swarm_of_20_agent_processes_has_the_headless_trajectories(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    scenario = REPO / "scenarios" / "swarm-20.yaml"
+    reference = simulate(load_scenario(scenario))
+    got = up(procs, free_port, scenario, tmp_path / "swarm.json")
+    assert got["robots"] == reference.summary["robots"]  # capture times, paths, clearances
+    assert got["capture_time"] == reference.summary["capture_time"]
+    final = reference.trace.robots[-1]
+    ids = [r["id"] for r in got["robots"]]
+    for i, rid in enumerate(ids):
+        assert got["final_poses"][rid] == pytest.approx(final[i].tolist(), abs=0.0), rid
+    assert all(n > 0 for n in got["network"]["commands_by_robot"].values())
+    assert got["network"]["agents_joined"]["agent"] == len(ids)
+
+
+def test_agent_hosts_give_the_same_run(procs: Procs, free_port: int, tmp_path: Path) -> None:
+    scenario = REPO / "tests" / "data" / "e2e-small.yaml"
+    reference = simulate(load_scenario(scenario)).summary
+    got = up(procs, free_port, scenario, tmp_path / "hosts.json", "--agents-per-process", "2")
+    assert got["robots"] == reference["robots"]
+    assert math.isclose(got["capture_time"], reference["capture_time"])
+
+
+def test_the_log_has_every_message_the_world_reports(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    from services.log.logfile import LogReader
+
+    scenario = REPO / "tests" / "data" / "e2e-small.yaml"
+    log = tmp_path / "run.mcap"
+    got = up(procs, free_port, scenario, tmp_path / "s.json", "--record", str(log))
+    net = got["network"]
+    with LogReader(log) as reader:
+        info = reader.info()
+        kinds = [m.json()["kind"] for m in reader.messages(["pursuit/default/events"])]
+    assert info.finalized
+    counts = {topic: channel.count for topic, channel in info.channels.items()}
+    robots = [r["id"] for r in got["robots"]]
+    assert counts["pursuit/default/state"] == net["ticks_published"] == got["ticks"]
+    observations = sum(counts[f"pursuit/default/robot/{rid}/obs"] for rid in robots)
+    assert observations == len(robots) * net["ticks_published"] + net["observation_resends"]
+    assert net["commands_rejected"] == {}
+    for rid in robots:
+        # Every command the world took is in the log; an agent answers a re-sent observation
+        # again (with the same command), so the log may hold up to one more per re-send.
+        logged, taken = counts[f"pursuit/default/robot/{rid}/cmd"], net["commands_by_robot"][rid]
+        assert taken <= logged <= taken + net["observation_resends"]
+        assert counts[f"pursuit/default/robot/{rid}/status"] > 0
+    assert counts["pursuit/default/map"] >= 1
+    assert "captured" in kinds and kinds[-1] == "end"

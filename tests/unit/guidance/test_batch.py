@@ -1,0 +1,169 @@
+"""BatchPursuer against N scalar Pursuers on the same inputs, and its pairing helpers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from services.guidance import (
+    BatchPursuer,
+    GuidanceParams,
+    InvalidPerceptionError,
+    Perception,
+    Pursuer,
+    RobotSpec,
+)
+from services.guidance import batch as batch_module
+from services.guidance.batch import dense_pairs, grid_pairs
+from services.guidance.geometry import wrap_angle
+from tests.support.guidance import DT
+
+
+def _specs(rng: np.random.Generator, n: int) -> list[RobotSpec]:
+    laws = ["vpgl", "dpgl", "pn"]
+    return [
+        RobotSpec(
+            f"r{i}",
+            laws[i % 3],
+            alpha=float(rng.uniform(-0.6, 0.6)),
+            speed=float(rng.uniform(0.8, 1.5)),
+            max_turn_rate=float(rng.uniform(1.5, 3.0)),
+            radius=float(rng.uniform(0.2, 0.4)),
+        )
+        for i in range(n)
+    ]
+
+
+def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
+    """Closed loop driven by the batch; every row also through its own Pursuer. Returns the
+    number of avoidance decisions seen; checks that the array path decided most of them."""
+    rng = np.random.default_rng(seed)
+    params = GuidanceParams(sensing_range=8.0)
+    specs = _specs(rng, n)
+    batch = BatchPursuer(specs, params)
+    scalar = [Pursuer(s, params) for s in specs]
+    obstacles = np.column_stack(
+        [rng.uniform(-12, 12, 25), rng.uniform(-12, 12, 25), rng.uniform(0.2, 1.5, 25)]
+    )
+    poses = np.column_stack(
+        [rng.uniform(-15, 15, n), rng.uniform(-15, 15, n), rng.uniform(-math.pi, math.pi, n)]
+    )
+    radii = np.array([s.radius for s in specs])
+    # Two parked robots that are not rows, then the rows' own robots.
+    parked = np.array([[3.0, 3.0, 0.3], [-4.0, 1.0, 0.3]])
+    self_index = np.arange(n) + len(parked)
+    avoidance = 0
+    by_scalar = 0
+    for k in range(steps):
+        t = k * DT
+        goal = np.array([2.0 * math.cos(0.1 * t), 0.5 * t - 3.0])
+        gvel = np.array([-0.2 * math.sin(0.1 * t), 0.5])
+        goals = np.tile(goal, (n, 1))
+        gv = np.tile(gvel, (n, 1)) if with_velocity else None
+        active = rng.random(n) > 0.05
+        others = np.vstack([parked, np.column_stack([poses[:, :2], radii])])
+        out = batch.step(t, poses, goals, obstacles, others, self_index, gv, active)
+        by_scalar += out.scalar_rows
+        for i in range(n):
+            if not active[i]:
+                assert (out.v[i], out.w[i], out.mode[i]) == (0.0, 0.0, "inactive")
+                continue
+            neighbors = np.delete(others, self_index[i], axis=0)
+            p = Perception(
+                t,
+                (float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
+                (float(goal[0]), float(goal[1])),
+                (float(gvel[0]), float(gvel[1])) if with_velocity else None,
+                obstacles,
+                neighbors,
+            )
+            want = scalar[i].step(p)
+            got = out.decision(i)
+            assert got.mode == want.mode, (k, i)
+            assert got.v == want.v
+            assert got.w == pytest.approx(want.w, abs=1e-9)
+            assert got.los_rate == pytest.approx(want.los_rate, abs=1e-9)
+            assert got.detour == want.detour
+            assert got.theta_star == pytest.approx(want.theta_star, abs=1e-9)
+            assert len(got.blocked) == len(want.blocked)
+            assert np.array(got.blocked).reshape(-1) == pytest.approx(
+                np.array(want.blocked).reshape(-1), abs=1e-9
+            )
+            if want.waypoint is not None:
+                assert got.waypoint == pytest.approx(want.waypoint, abs=1e-9)
+            avoidance += want.mode == "avoidance"
+        # Move the robots with the batch's commands (exact unicycle steps).
+        v, w, th = out.v, out.w, poses[:, 2]
+        straight = np.abs(w) < 1e-12
+        ws = np.where(straight, 1.0, w)
+        poses[:, 0] += np.where(
+            straight, v * np.cos(th) * DT, v / ws * (np.sin(th + w * DT) - np.sin(th))
+        )
+        poses[:, 1] += np.where(
+            straight, v * np.sin(th) * DT, -v / ws * (np.cos(th + w * DT) - np.cos(th))
+        )
+        poses[:, 2] = wrap_angle(th + w * DT)
+    assert by_scalar < 0.2 * avoidance
+    return avoidance
+
+
+@pytest.mark.parametrize("with_velocity", [False, True])
+def test_batch_equals_scalar_dense(with_velocity: bool) -> None:
+    assert _run_both(seed=3, n=24, steps=300, with_velocity=with_velocity) > 300
+
+
+def test_batch_equals_scalar_grid(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Force the grid pairing for both circle families.
+    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+    assert _run_both(seed=5, n=24, steps=300, with_velocity=False) > 300
+
+
+def test_batch_modes_and_capture() -> None:
+    specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "dpgl", alpha=0.2)]
+    b = BatchPursuer(specs, GuidanceParams())
+    poses = np.array([[0.0, 0.0, 0.0], [9.5, 0.0, 0.0]])
+    goals = np.array([[10.0, 0.0], [10.0, 0.0]])
+    out = b.step(0.0, poses, goals, np.zeros((0, 3)), np.zeros((0, 3)), [-1, -1])
+    assert list(out.mode) == ["pursuit", "captured"]
+    assert out.v.tolist() == [1.25, 0.0] and out.w[1] == 0.0
+    assert out.decision(1).blocked == ()
+    assert out.decision(0).blocked == ((math.pi / 2, -math.pi / 2),)
+    assert len(out) == 2
+    with pytest.raises(InvalidPerceptionError):
+        b.step(0.1, poses[:1], goals, np.zeros((0, 3)), np.zeros((0, 3)), [-1, -1])
+    with pytest.raises(InvalidPerceptionError, match="non-finite"):
+        b.step(0.1, np.full((2, 3), np.nan), goals, np.zeros((0, 3)), np.zeros((0, 3)), [-1, -1])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.5, 20.0))
+def test_pairings_cover_every_close_pair(seed: int, cell: float) -> None:
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-50, 50, (40, 2))
+    q = rng.uniform(-50, 50, (60, 2))
+    dist = np.hypot(p[:, None, 0] - q[None, :, 0], p[:, None, 1] - q[None, :, 1])
+    close = set(zip(*np.nonzero(dist < cell), strict=True))
+    rows, cols = grid_pairs(p[:, 0], p[:, 1], q[:, 0], q[:, 1], cell)
+    assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
+    circles = np.column_stack([q, np.zeros(len(q))])
+    rows, cols = dense_pairs(p[:, 0], p[:, 1], circles, np.full(len(p), cell))
+    assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
+
+
+def test_inactive_rows_may_carry_nan(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+    specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "vpgl")]
+    b = BatchPursuer(specs, GuidanceParams())
+    poses = np.array([[0.0, 0.0, 0.0], [np.nan, np.nan, np.nan]])
+    goals = np.array([[10.0, 0.0], [np.nan, 0.0]])
+    obstacles = np.array([[5.0, 0.1, 1.0]])
+    others = np.array([[0.0, 0.0, 0.3], [20.0, 20.0, 0.3]])
+    out = b.step(0.0, poses, goals, obstacles, others, [0, 1], active=[True, False])
+    assert list(out.mode) == ["avoidance", "inactive"]
+    assert (out.v[1], out.w[1]) == (0.0, 0.0)
+    with pytest.raises(InvalidPerceptionError, match="non-finite circle"):
+        b.step(0.1, poses, goals, np.array([[np.inf, 0.0, 1.0]]), others, [0, 1], active=[1, 0])

@@ -1,0 +1,168 @@
+"""Figures from a log: trajectories, ranges, polar diagrams (checked by their artists)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.patches import Circle, Polygon, Rectangle
+
+from pursuit_msgs import keys
+from pursuit_msgs.models import (
+    AgentStatus,
+    BodyState,
+    CircleObstacle,
+    Event,
+    Map,
+    PolygonObstacle,
+    Pose2D,
+    WorldState,
+)
+from services.log.logfile import LogWriter
+from services.plot import command as plot
+
+MAP = Map(
+    obstacles=[
+        CircleObstacle(id="c0", x=5.0, y=0.0, radius=1.0),
+        PolygonObstacle(id="p0", points=[(2, 3), (4, 3), (4, 5), (2, 5)], x=3, y=4, radius=1.5),
+    ],
+    capture_radius=1.0,
+)
+
+
+def write_run(path: Path, ticks: int = 200) -> None:
+    """Goal fixed at (10, 0); r0 drives along y = 0 from x = 0, r1 along y = -2; r0 captures."""
+    dt = 0.05
+    with LogWriter(path) as writer:
+        writer.write_model(keys.map_key(), MAP, 1)
+        for k in range(ticks):
+            t = k * dt
+            goal = BodyState(id="goal", pose=Pose2D(x=10.0, y=0.0))
+            r0 = BodyState(id="r0", pose=Pose2D(x=min(t, 9.2), y=0.0))
+            r1 = BodyState(id="r1", pose=Pose2D(x=min(t, 9.2), y=-2.0))
+            state = WorldState(tick=k, stamp=t, goal=goal, robots=[r0, r1])
+            log_ns = 10 + k * 50_000_000
+            writer.write_model(keys.state_key(), state, log_ns)
+            status = AgentStatus(
+                robot_id="r0",
+                tick=k,
+                stamp=t,
+                mode="avoidance" if 3.0 <= t <= 5.0 else "pursuit",
+                law="vpgl",
+                range=10.0 - t,
+                los=0.0,
+                los_rate=0.0,
+                theta_star=0.2,
+                blocked=[(-0.3, 0.3), (math.pi / 2, 3 * math.pi / 2)],
+            )
+            writer.write_model(keys.status_key("default", "r0"), status, log_ns)
+        event = Event(tick=ticks - 1, stamp=9.2, kind="captured", robot_id="r0")
+        writer.write_model(keys.events_key(), event, 10 + ticks * 50_000_000)
+
+
+def test_load_run(tmp_path: Path) -> None:
+    write_run(tmp_path / "run.mcap")
+    log = plot.load_run(tmp_path / "run.mcap")
+    trace = log.trace
+    assert set(trace.robots) == {"r0", "r1"} and len(trace.goal.times) == 200
+    assert trace.robots["r1"].xy[0].tolist() == [0.0, -2.0]
+    assert trace.captures == [("r0", 9.2)] and len(trace.obstacles) == 2
+    assert len(log.statuses["r0"]) == 200
+    assert plot.snapshot_at(log.statuses["r0"], 4.01).mode == "avoidance"
+
+
+def test_trajectories_figure_has_every_path_obstacle_and_capture(tmp_path: Path) -> None:
+    write_run(tmp_path / "run.mcap")
+    fig = plot.draw_trajectories(plot.load_run(tmp_path / "run.mcap").trace, title="t")
+    (ax,) = fig.axes
+    # goal path + goal start + per robot (path + start) + capture star
+    assert len(ax.lines) == 2 + 2 * 2 + 1
+    circles = [p for p in ax.patches if isinstance(p, Circle)]
+    polygons = [p for p in ax.patches if isinstance(p, Polygon)]
+    assert len(polygons) == 1 and len(circles) == 2  # obstacle c0 and the capture circle
+    assert {c.center for c in circles} == {(5.0, 0.0), (9.2, 0.0)}
+    labels = {line.get_label() for line in ax.lines}
+    assert {"goal", "r0", "r1", "capture"} <= labels
+    robot_path = next(line for line in ax.lines if line.get_label() == "r0")
+    assert len(robot_path.get_xdata()) == 200
+
+
+def test_ranges_figure(tmp_path: Path) -> None:
+    write_run(tmp_path / "run.mcap")
+    fig = plot.draw_ranges(plot.load_run(tmp_path / "run.mcap").trace)
+    goal_ax, obstacle_ax = fig.axes
+    r0 = next(line for line in goal_ax.lines if line.get_label() == "r0")
+    assert np.allclose(r0.get_ydata()[:10], 10.0 - 0.05 * np.arange(10))
+    nearest = next(line for line in obstacle_ax.lines if line.get_label() == "r0")
+    y = np.asarray(nearest.get_ydata())
+    assert y[0] == pytest.approx(math.hypot(2, 3))  # from (0, 0) to the square's corner (2, 3)
+    assert y.min() == pytest.approx(0.0)  # r0 drives through the circle c0
+
+
+def test_surface_distance() -> None:
+    square = PolygonObstacle(
+        id="s", points=[(0, 0), (1, 0), (1, 1), (0, 1)], x=0.5, y=0.5, radius=1
+    )
+    points = np.array([[0.5, 0.5], [2.0, 0.5], [2.0, 2.0]])
+    assert plot.surface_distance(points, square).tolist() == pytest.approx([0, 1, math.sqrt(2)])
+    circle = CircleObstacle(id="c", x=0, y=0, radius=1)
+    assert plot.surface_distance(np.array([[3.0, 4.0]]), circle).tolist() == [4.0]
+
+
+def test_polar_histograms_and_figure(tmp_path: Path) -> None:
+    write_run(tmp_path / "run.mcap")
+    statuses = plot.load_run(tmp_path / "run.mcap").statuses["r0"]
+    snapshots = [plot.snapshot_at(statuses, t) for t in (1.0, 4.0)]
+    h = plot.polar_histograms(snapshots[0])
+    n = len(h["H"])
+    assert h["H2"].sum() == n // 2  # the escape half
+    assert h["H1"].sum() == pytest.approx(0.6 / plot.BIN_RAD, abs=2)  # the beam (-0.3, 0.3)
+    assert (h["H"] == (h["H1"] | h["H2"])).all()
+    fig = plot.draw_polar(snapshots, title="r0")
+    assert len(fig.axes) == 6 and all(ax.name == "polar" for ax in fig.axes)
+    bars = [sum(isinstance(p, Rectangle) for p in ax.patches) for ax in fig.axes[:3]]
+    assert bars == [h["H1"].sum(), h["H2"].sum(), h["H"].sum()]
+    assert "avoidance" in fig.axes[3].get_title()
+    assert all(len(ax.texts) == 1 for ax in fig.axes)  # the θ* arrow
+
+
+def test_plot_command(tmp_path: Path) -> None:
+    from services.cli import main
+
+    write_run(tmp_path / "run.mcap")
+    out = tmp_path / "fig" / "run.png"
+    args = ["plot", str(tmp_path / "run.mcap"), "-o", str(out), "--ranges"]
+    assert main([*args, "--polar-at", "1", "--polar-at", "4"]) == 0
+    for path in (out, out.with_name("run-ranges.png"), out.with_name("run-polar.png")):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", str(tmp_path / "missing.mcap"), "-o", str(out)]) == 2
+
+
+def test_draw_trace_from_a_headless_run(tmp_path: Path) -> None:
+    from services.sim.command import simulate
+    from sim_world.scenario import parse_scenario
+
+    scenario = parse_scenario(
+        {
+            "name": "s",
+            "capture_radius": 0.5,
+            "goal": {"start": [10, 0], "motion": {"kind": "straight", "speed": 0.0, "heading": 0}},
+            "robots": [{"id": "r0", "start": [0, 0], "speed": 1.25, "law": "vpgl"}],
+            "obstacles": [
+                {"kind": "circle", "center": [4, 3], "radius": 0.5},
+                {"kind": "polygon", "points": [[0, 2], [1, 2], [1, 3]], "id": "p"},
+            ],
+        }
+    )
+    result = simulate(scenario, trace_every=1)
+    trace = plot.trace_from_sim(result.trace, result.world)
+    assert trace.robots["r0"].xy[0].tolist() == [0.0, 0.0]
+    assert [o.id for o in trace.obstacles] == ["o0", "p"]
+    assert [rid for rid, _ in trace.captures] == ["r0"]
+    fig = plot.draw_trajectories(trace)
+    ax = fig.axes[0]
+    assert len(ax.patches) >= 3  # two obstacles and the capture circle
+    plot.draw_trace(result.trace, result.world, "s", tmp_path / "t.png")
+    assert (tmp_path / "t.png").stat().st_size > 1000

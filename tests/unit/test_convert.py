@@ -1,0 +1,139 @@
+"""Wire <-> core conversions: the networked path feeds guidance exactly what the headless one
+does, and every message the world builds is valid and survives its JSON round trip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pursuit_msgs.codec import decode, encode
+from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldState
+from services.convert import (
+    WorldMap,
+    decision_to_command,
+    decision_to_status,
+    event_from,
+    guidance_params,
+    map_from,
+    observation_for,
+    observation_payload,
+    params_from_map,
+    perception_for,
+    perception_from_observation,
+    robot_specs,
+    spec_from_info,
+    world_state_from,
+    world_state_payload,
+)
+from services.guidance import Perception, Pursuer
+from sim_world.scenario import load_scenario
+from sim_world.world import World, WorldEvent
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def same(a: Perception, b: Perception) -> None:
+    assert a.stamp == b.stamp
+    assert a.pose == b.pose
+    assert a.goal == b.goal
+    assert a.goal_velocity == b.goal_velocity
+    np.testing.assert_array_equal(a.obstacles, b.obstacles)
+    np.testing.assert_array_equal(a.neighbors, b.neighbors)
+    assert a.obstacles.shape[1:] == (3,) and a.neighbors.shape[1:] == (3,)
+
+
+def swarm_world(seed: int) -> World:
+    return World(load_scenario(DATA / "convert-swarm.yaml"), seed=seed)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.integers(0, 60))
+def test_the_wire_path_gives_guidance_the_headless_inputs_exactly(seed: int, ticks: int) -> None:
+    world = swarm_world(seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(ticks):
+        if world.done:
+            break
+        world.step(rng.uniform(0, 1.25, world.n), rng.uniform(-3, 3, world.n))
+    goals = world.observed_goals()
+    for i in range(world.n):
+        obs = observation_for(world, i, goals[i], world.tick, world.time)
+        payload = observation_payload(world, i, goals[i], world.tick, world.time)
+        assert payload == encode(obs)
+        wire = decode(Observation, payload)
+        assert wire == obs
+        same(perception_from_observation(wire), perception_for(world, i, goals[i]))
+
+
+def test_observation_holds_only_what_is_in_sensing_range() -> None:
+    world = swarm_world(1)
+    goals = world.observed_goals()
+    for i in range(world.n):
+        obs = observation_for(world, i, goals[i], world.tick, world.time)
+        obstacles, neighbours = world.sense(i)
+        assert [o.id for o in obs.obstacles] == [world.obstacles[k].id for k in obstacles]
+        assert [b.id for b in obs.neighbors] == [world.robot_ids[j] for j in neighbours]
+        assert obs.robot.id == world.robot_ids[i]
+        assert world.robot_ids[i] not in [b.id for b in obs.neighbors]
+        assert (obs.goal.pose.x, obs.goal.pose.y) == tuple(goals[i])
+
+
+def test_goal_velocity_is_observed_through_heading_and_speed() -> None:
+    scenario = load_scenario(DATA / "e2e-small.yaml")
+    world = World(scenario)
+    obs = observation_for(world, 0, world.observed_goals()[0], 0, 0.0)
+    assert obs.goal.twist.v == pytest.approx(0.5)
+    assert obs.goal.pose.theta == pytest.approx(1.5707963)
+    p = perception_from_observation(obs)
+    assert p.goal_velocity is not None
+    np.testing.assert_allclose(p.goal_velocity, world.goal_velocity(), atol=1e-12)
+
+
+def test_world_state_and_map_are_valid_messages() -> None:
+    world = swarm_world(2)
+    assert world_state_payload(world) == encode(world_state_from(world))
+    state = decode(WorldState, world_state_payload(world))
+    assert [b.id for b in state.robots] == world.robot_ids
+    params = guidance_params(world.scenario)
+    world_map = decode(WorldMap, encode(map_from(world, "w1", params)))
+    assert world_map.world == "w1"
+    assert [o.kind for o in world_map.obstacles] == ["circle", "polygon"]
+    assert [r.id for r in world_map.robots] == world.robot_ids
+    assert params_from_map(world_map) == params
+    specs = [spec_from_info(r) for r in world_map.robots]
+    assert specs == robot_specs(world)
+
+
+def test_an_agent_from_the_map_steers_as_the_headless_one() -> None:
+    world = swarm_world(4)
+    params = guidance_params(world.scenario)
+    world_map = decode(WorldMap, encode(map_from(world, "default", params)))
+    from_map = Pursuer(spec_from_info(world_map.robots[3]), params_from_map(world_map))
+    local = Pursuer(robot_specs(world)[3], params)
+    for _ in range(40):
+        goals = world.observed_goals()
+        wire = decode(
+            Observation, encode(observation_for(world, 3, goals[3], world.tick, world.time))
+        )
+        a = from_map.step(perception_from_observation(wire))
+        b = local.step(perception_for(world, 3, goals[3]))
+        assert a == b
+        cmd = decode(VelocityCommand, encode(decision_to_command("b03", world.tick, world.time, a)))
+        assert (cmd.v, cmd.w) == (a.v, a.w)
+        status = decode(AgentStatus, encode(decision_to_status(from_map.spec, 0, 0.0, a)))
+        assert status.mode == a.mode
+        v = np.zeros(world.n)
+        v[3] = a.v
+        w = np.zeros(world.n)
+        w[3] = a.w
+        world.step(v, w)
+
+
+def test_world_events_map_to_wire_events() -> None:
+    e = event_from(WorldEvent("captured", "r0", "r0 captured the goal"), 10, 0.1)
+    assert e is not None and e.kind == "captured" and e.robot_id == "r0"
+    assert event_from(WorldEvent("something_new", None, ""), 1, 0.0) is None

@@ -1,0 +1,208 @@
+"""The world's command inbox: every kind of bad command is dropped and counted, good ones are
+saturated, the watchdog stops and resumes robots, reports are rate-limited."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pursuit_msgs import keys
+from services.runtime.mailbox import BoundedFifo, LatestByKey, LatestSlot, Received
+from services.world.command_gate import CommandGate
+
+
+def gate(timeout: float = 0.5) -> CommandGate:
+    return CommandGate(
+        robot_ids=["r0", "r1"],
+        speed=np.array([1.25, 2.0]),
+        max_turn_rate=np.array([3.0, 1.0]),
+        command_timeout=timeout,
+    )
+
+
+def cmd(
+    robot: str,
+    tick: int,
+    v: float = 1.0,
+    w: float = 0.1,
+    *,
+    key_robot: str | None = None,
+    wall: float = 0.0,
+    **extra: object,
+) -> Received:
+    body = {"robot_id": robot, "tick": tick, "stamp": tick * 0.01, "v": v, "w": w, **extra}
+    return Received(keys.cmd_key("default", key_robot or robot), json.dumps(body).encode(), wall)
+
+
+def raw(robot: str, payload: bytes, wall: float = 0.0) -> Received:
+    return Received(keys.cmd_key("default", robot), payload, wall)
+
+
+@pytest.mark.parametrize(
+    ("sample", "reason"),
+    [
+        (raw("r0", b"not json"), "invalid"),
+        (raw("r0", b'{"robot_id": "r0", "tick": 3}'), "invalid"),
+        (raw("r0", b'{"robot_id":"r0","tick":3,"stamp":0,"v":NaN,"w":0}'), "non_finite"),
+        (raw("r0", b'{"robot_id":"r0","tick":3,"stamp":0,"v":1e999,"w":0}'), "non_finite"),
+        (cmd("r9", 3), "unknown_robot"),
+        (cmd("r1", 3, key_robot="r0"), "wrong_robot"),
+        (cmd("r0", 2), "stale"),
+        (cmd("r0", 4), "future"),
+        (raw("r0", b"\xff\xfe" * 10), "invalid"),
+    ],
+)
+def test_bad_commands_are_dropped_with_their_reason(sample: Received, reason: str) -> None:
+    g = gate()
+    assert g.offer(sample, newest_tick=3, oldest_tick=3) == reason
+    assert g.rejected[reason] == 1
+    assert g.accepted == 0
+    v, w, _ = g.velocities(0.0)
+    assert not v.any() and not w.any()
+
+
+def test_commands_are_saturated_to_the_robot_limits() -> None:
+    g = gate()
+    assert g.offer(cmd("r0", 0, v=50.0, w=-9.0), newest_tick=0, oldest_tick=0) is None
+    assert g.offer(cmd("r1", 0, v=-50.0, w=9.0), newest_tick=0, oldest_tick=0) is None
+    v, w, notices = g.velocities(0.1)
+    assert v.tolist() == [1.25, -2.0]
+    assert w.tolist() == [-3.0, 1.0]
+    assert notices == []
+
+
+def test_an_older_tick_than_the_newest_taken_is_stale() -> None:
+    g = gate()
+    assert g.offer(cmd("r0", 10), newest_tick=10, oldest_tick=0) is None
+    assert g.offer(cmd("r0", 9), newest_tick=10, oldest_tick=0) == "stale"
+    assert g.offer(cmd("r0", 10, v=0.5), newest_tick=10, oldest_tick=0) is None  # a repeat
+    assert g.velocities(0.0)[0][0] == 0.5
+
+
+def test_a_late_repeat_of_a_stepped_answer_is_a_duplicate_not_a_rejection() -> None:
+    g = gate()
+    assert g.offer(cmd("r0", 4), newest_tick=4, oldest_tick=4) is None
+    assert g.offer(cmd("r0", 4), newest_tick=5, oldest_tick=5) == "duplicate"
+    assert g.offer(cmd("r0", 3), newest_tick=5, oldest_tick=5) == "stale"
+    assert g.duplicates == 1 and g.rejected == {"stale": 1}
+    assert next(n.detail for n in g.reports(0.0)).startswith("stale")
+
+
+def test_watchdog_stops_and_resumes_with_one_notice_each() -> None:
+    g = gate(timeout=0.5)
+    g.offer(cmd("r0", 0, wall=0.0), newest_tick=0, oldest_tick=0)
+    g.offer(cmd("r1", 0, wall=0.0), newest_tick=0, oldest_tick=0)
+    assert g.velocities(0.4)[2] == []
+    v, _, notices = g.velocities(0.6)
+    assert v.tolist() == [0.0, 0.0]
+    assert [(n.kind, n.robot_id) for n in notices] == [
+        ("robot_stopped", "r0"),
+        ("robot_stopped", "r1"),
+    ]
+    assert g.velocities(0.7)[2] == []  # said once
+    g.offer(cmd("r0", 5, wall=0.8), newest_tick=5, oldest_tick=0)
+    v, _, notices = g.velocities(0.9)
+    assert v[0] == 1.0
+    assert [(n.kind, n.robot_id) for n in notices] == [("robot_resumed", "r0")]
+    assert g.stopped() == ["r1"]
+
+
+def test_a_robot_never_commanded_is_reported_stopped_once() -> None:
+    g = gate()
+    g.offer(cmd("r0", 0), newest_tick=0, oldest_tick=0)
+    notices = g.velocities(0.0)[2]
+    assert [(n.kind, n.robot_id, n.detail) for n in notices] == [
+        ("robot_stopped", "r1", "no command yet")
+    ]
+    assert g.velocities(0.1)[2] == []
+
+
+def test_lockstep_counts_only_the_current_tick() -> None:
+    g = gate()
+    g.offer(cmd("r0", 7), newest_tick=7, oldest_tick=7)
+    g.offer(cmd("r1", 6), newest_tick=7, oldest_tick=6)
+    v, _, notices = g.velocities(0.0, require_tick=7)
+    assert v.tolist() == [1.0, 0.0]
+    assert [n.robot_id for n in notices] == ["r1"]
+    assert g.answered(0, 7) and not g.answered(1, 7)
+
+
+def test_a_flood_is_counted_in_full_but_reported_at_most_once_a_second() -> None:
+    g = gate()
+    for k in range(10_000):
+        g.offer(raw("r0", b"junk", wall=k * 1e-4), newest_tick=0, oldest_tick=0)
+    assert g.rejected["invalid"] == 10_000
+    first = g.reports(0.0)
+    assert len(first) == 1 and "10000 dropped" in first[0].detail
+    assert g.reports(0.5) == []
+    g.offer(raw("r0", b"junk"), newest_tick=0, oldest_tick=0)
+    assert g.reports(0.9) == []
+    assert len(g.reports(1.0)) == 1
+
+
+def test_unknown_robot_ids_do_not_grow_the_report_table() -> None:
+    g = gate()
+    for k in range(1000):
+        g.offer(cmd(f"x{k}", 0), newest_tick=0, oldest_tick=0)
+    reports = g.reports(0.0)
+    assert len(reports) == 1 and reports[0].robot_id is None
+
+
+def test_inbox_drops_are_counted_as_rejections() -> None:
+    g = gate()
+    inbox: BoundedFifo[int] = BoundedFifo(3)
+    for k in range(10):
+        inbox.push(k)
+    assert inbox.drain() == [0, 1, 2]
+    g.note_inbox_drops(inbox.dropped, 0.0)
+    assert g.rejected["inbox_full"] == 7
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=300))
+def test_arbitrary_bytes_never_reach_the_physics(payload: bytes) -> None:
+    g = gate()
+    reason = g.offer(raw("r0", payload), newest_tick=5, oldest_tick=0)
+    v, w, _ = g.velocities(0.0)
+    assert reason is not None
+    assert np.isfinite(v).all() and np.isfinite(w).all()
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-5, 20),
+)
+def test_whatever_is_accepted_is_finite_and_within_limits(v: float, w: float, tick: int) -> None:
+    g = gate()
+    body = json.dumps({"robot_id": "r1", "tick": tick, "stamp": 0.0, "v": v, "w": w})
+    g.offer(raw("r1", body.encode()), newest_tick=10, oldest_tick=0)
+    out_v, out_w, _ = g.velocities(0.0)
+    assert np.isfinite(out_v).all() and np.isfinite(out_w).all()
+    assert abs(out_v[1]) <= 2.0 and abs(out_w[1]) <= 1.0
+
+
+def test_latest_slot_keeps_only_the_newest() -> None:
+    slot: LatestSlot[int] = LatestSlot()
+    assert slot.take(0.0) is None
+    for k in range(5):
+        slot.push(k)
+    assert slot.take(0.0) == 4
+    assert slot.overwritten == 4
+    assert slot.take(0.01) is None
+
+
+def test_latest_by_key_keeps_the_newest_of_each_key() -> None:
+    slots: LatestByKey[int] = LatestByKey()
+    assert not slots.wait_any(0.0)
+    slots.push("a", 1)
+    slots.push("b", 2)
+    slots.push("a", 3)
+    assert slots.wait_any(0.0)
+    assert slots.take_all(0.0) == {"a": 3, "b": 2}
+    assert slots.take_all(0.0) == {}
