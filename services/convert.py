@@ -39,6 +39,7 @@ from pursuit_msgs.models import (
     WorldState,
 )
 from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
+from services.guidance.errors import InvalidParameterError
 
 if TYPE_CHECKING:
     from sim_world.scenario import Scenario
@@ -65,7 +66,7 @@ class WorldMap(Map):
     A reader that knows only `Map` ignores the extra fields."""
 
     robots: list[RobotInfo] = Field([], description="resolved robot specs")
-    guidance: dict[str, float] = Field({}, description="GuidanceParams fields")
+    guidance: dict[str, float | str] = Field({}, description="GuidanceParams fields")
 
 
 # -- world -> wire -------------------------------------------------------------------------
@@ -201,7 +202,7 @@ def map_from(world: World, name: str, params: GuidanceParams) -> WorldMap:
         sensing_range=float(world.sensing_range),
         dt=float(world.dt),
         robots=[robot_info(spec) for spec in world.specs],
-        guidance={k: float(v) for k, v in params._asdict().items()},
+        guidance={k: v if isinstance(v, str) else float(v) for k, v in params._asdict().items()},
     )
 
 
@@ -257,8 +258,10 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
+        velocities = _velocities(world.robot_velocities()[neighbor_idx, 0], poses[neighbor_idx, 2])
     else:
         neighbors = np.zeros((0, 3))
+        velocities = np.zeros((0, 2))
     return Perception(
         stamp=world.time,
         pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
@@ -266,7 +269,13 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
         obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
         neighbors=neighbors,
+        neighbor_velocities=velocities,
     )
+
+
+def _velocities(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad)."""
+    return np.column_stack([speed * np.cos(heading), speed * np.sin(heading)])
 
 
 # -- wire -> guidance ------------------------------------------------------------------------
@@ -290,6 +299,10 @@ def perception_from_observation(obs: Observation) -> Perception:
         goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
         obstacles=_circles(obs.obstacles),
         neighbors=_circles(obs.neighbors),
+        neighbor_velocities=_velocities(
+            np.array([b.twist.v for b in obs.neighbors], dtype=float),
+            np.array([b.pose.theta for b in obs.neighbors], dtype=float),
+        ),
     )
 
 
@@ -309,10 +322,22 @@ def spec_from_info(
 def params_from_map(world_map: WorldMap) -> GuidanceParams:
     """The map's guidance parameters; fields it lacks take GuidanceParams' defaults, and the
     sensing range and capture radius always follow the map's own."""
-    known = {k: v for k, v in world_map.guidance.items() if k in GuidanceParams._fields}
+    defaults = GuidanceParams()._asdict()
+    known: dict[str, Any] = {}
+    for k, v in world_map.guidance.items():
+        if k in defaults:
+            # Each field keeps its own type (a name stays a string, a number a float).
+            known[k] = str(v) if isinstance(defaults[k], str) else _number(k, v)
     known["sensing_range"] = world_map.sensing_range
     known["capture_radius"] = world_map.capture_radius
     return GuidanceParams(**known)
+
+
+def _number(field: str, value: float | str) -> float:
+    try:
+        return float(value)
+    except ValueError:
+        raise InvalidParameterError(field, value, "a number") from None
 
 
 # -- guidance -> wire ------------------------------------------------------------------------

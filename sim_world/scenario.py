@@ -285,6 +285,11 @@ class GuidanceOverrides(_Model):
     heading_gain: NonNegative | None = None
     safety_margin: NonNegative | None = None
     pn_gain: Finite | None = None
+    robot_avoidance: Literal["velocity", "static"] | None = Field(
+        None,
+        description="how robots avoid each other: velocity-obstacle beams shared between the "
+        "two robots, or the paper's beam of a static circle",
+    )
 
 
 Bounds = tuple[Point, Point]

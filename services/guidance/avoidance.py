@@ -22,8 +22,11 @@ from services.guidance.geometry import (
 from services.guidance.laws import saturate
 from services.guidance.polar_diagram import ESCAPE_EDGE, Arc, Beam, PolarDiagram
 from services.guidance.types import LEFT, RIGHT
+from services.guidance.velocity_obstacle import apex, velocity_beam
 
-Circle = tuple[float, float, float]  # enlarged obstacle (x, y, d): m
+Circle = tuple[float, ...]
+"""An enlarged obstacle (x, y, d) in m, or a moving neighbour (x, y, d, vx, vy) with its
+velocity in m/s (its beam is a velocity obstacle, `velocity_obstacle`)."""
 
 
 _new_beam = tuple.__new__  # Beam(...) without the generated __new__'s extra call
@@ -118,7 +121,7 @@ def blocking_beam(diagram: PolarDiagram, theta_star: float) -> int | None:
     """Index of the nearest beam that contains θ* (θ* is blocked), or None (θ* is free)."""
     best: int | None = None
     nearest = math.inf
-    for i, (direction, half_width, free_distance, _, _) in enumerate(diagram.beams):
+    for i, (direction, half_width, free_distance, _, _, _) in enumerate(diagram.beams):
         off = theta_star - direction
         if not -PI < off <= PI:
             off = wrap_angle(off)
@@ -129,15 +132,23 @@ def blocking_beam(diagram: PolarDiagram, theta_star: float) -> int | None:
 
 
 def diagram_at(
-    x: float, y: float, los: float, look_ahead: float, circles: Sequence[Circle]
+    x: float,
+    y: float,
+    los: float,
+    look_ahead: float,
+    circles: Sequence[Circle],
+    heading: float = 0.0,
+    speed: float = 0.0,
 ) -> tuple[PolarDiagram, Circle | None, float]:
     """The diagram of the circles nearer than the look-ahead (l_i < L), and the circle the
-    robot is deepest inside (r_i ≤ d_i) with its range, if any."""
+    robot is deepest inside (r_i ≤ d_i) with its range, if any. A moving neighbour's beam is
+    its velocity obstacle for the robot's heading (rad) and speed (m/s)."""
     beams: list[Beam] = []
     inside: Circle | None = None
     inside_range = 0.0
     depth = -1.0
-    for cx, cy, d in circles:
+    for circle in circles:
+        cx, cy, d = circle[0], circle[1], circle[2]
         dx = cx - x
         dy = cy - y
         r = math.hypot(dx, dy)
@@ -149,7 +160,13 @@ def diagram_at(
                 inside = (cx, cy, d)
                 inside_range = r
             continue
-        beams.append(_new_beam(Beam, (math.atan2(dy, dx), math.asin(d / r), r - d, r, d)))
+        lam = math.atan2(dy, dx)
+        beta = math.asin(d / r)
+        moving = False
+        if len(circle) > 3:
+            ax, ay = apex(circle[3], circle[4], heading, speed)
+            lam, beta, moving = velocity_beam(lam, beta, ax, ay, speed)
+        beams.append(_new_beam(Beam, (lam, beta, r - d, r, d, moving)))
     return PolarDiagram(los, beams), inside, inside_range
 
 
@@ -188,7 +205,7 @@ def assess(
     itself is in the escape half there is none there: take the free direction of H closest to
     λ unless the turn to it sweeps across the sector, else keep to the edge.
     """
-    diagram, inside, inside_range = diagram_at(x, y, los, look_ahead, circles)
+    diagram, inside, inside_range = diagram_at(x, y, los, look_ahead, circles, heading, speed)
     if inside is not None:
         return Assessment(diagram, escape_plan(x, y, heading, inside, inside_range, committed))
     hit = blocking_beam(diagram, theta_star)
@@ -224,7 +241,8 @@ def assess(
         distance = look_ahead
     else:
         b = diagram.beams[edge]
-        rate = edge_rate(b, sign, speed, heading)
+        # A velocity obstacle's edge has no fixed-circle rate to feed forward.
+        rate = 0.0 if b.moving else edge_rate(b, sign, speed, heading)
         distance = b.tangent_distance
     waypoint = (x + distance * math.cos(direction), y + distance * math.sin(direction))
     turn = turn_sense(heading, direction, diagram, turn_room)

@@ -30,6 +30,7 @@ class Beam(NamedTuple):
     free_distance: float  # l_i = r_i − d_i, m
     distance: float  # r_i, m: range to the centre
     radius: float  # d_i, m: enlarged radius
+    moving: bool = False  # a moving neighbour's velocity-obstacle beam (`velocity_obstacle`)
 
     @property
     def tangent_distance(self) -> float:

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from services.guidance.avoidance import Circle, assess, plan_turn_rate, turn_room
+from services.guidance.braking import brake_factor
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray, relative_rates, speed_and_heading, wrap_angle
 from services.guidance.laws import make_law, saturate
@@ -47,13 +48,29 @@ def first_los_rate(
 
 
 def near_circles(
-    x: float, y: float, look_ahead: float, raw: FloatArray, enlarge: float, out: list[Circle]
+    x: float,
+    y: float,
+    look_ahead: float,
+    raw: FloatArray,
+    enlarge: float,
+    out: list[Circle],
+    velocities: FloatArray | None = None,
 ) -> None:
     """Append the circles of `raw` (K, 3) [x, y, radius], enlarged by `enlarge` (m), whose
-    enlarged surface may be nearer than `look_ahead` (a superset of l_i < L)."""
+    enlarged surface may be nearer than `look_ahead` (a superset of l_i < L). With
+    `velocities` (K, 2) m/s, a moving circle is appended with its velocity (x, y, d, vx, vy)."""
     if raw.ndim != 2 or raw.shape[1] != 3:
         raise InvalidPerceptionError("circles", f"expected shape (K, 3), got {raw.shape}")
-    for cx, cy, rad in raw.tolist():
+    moving: list[list[float]] | None = None
+    if velocities is not None:
+        if velocities.shape != (len(raw), 2):
+            raise InvalidPerceptionError(
+                "velocities", f"expected shape ({len(raw)}, 2), got {velocities.shape}"
+            )
+        if not np.isfinite(velocities).all():
+            raise InvalidPerceptionError("velocities", "non-finite velocity")
+        moving = velocities.tolist()
+    for k, (cx, cy, rad) in enumerate(raw.tolist()):
         if not math.isfinite(cx + cy + rad):
             raise InvalidPerceptionError("circles", f"non-finite circle {(cx, cy, rad)}")
         d = rad + enlarge
@@ -61,7 +78,12 @@ def near_circles(
         dy = cy - y
         reach = look_ahead + d
         if dx * dx + dy * dy <= reach * reach * (1.0 + NEAR_SLACK):
-            out.append((cx, cy, d))
+            if moving is None:
+                out.append((cx, cy, d))
+                continue
+            vx, vy = moving[k]
+            # A neighbour at rest is a fixed circle (the paper's beam).
+            out.append((cx, cy, d, vx, vy) if vx != 0.0 or vy != 0.0 else (cx, cy, d))
 
 
 class Pursuer:
@@ -78,6 +100,7 @@ class Pursuer:
         self.law = make_law(spec.law, alpha=spec.alpha, pn_gain=params.pn_gain)
         self._enlarge = spec.radius + params.safety_margin
         self._turn_room = turn_room(spec.speed, spec.max_turn_rate)
+        self._moving_neighbors = params.robot_avoidance == "velocity"
         self._prev_los = 0.0
         self._prev_stamp: float | None = None
         self._side: str | None = None
@@ -127,7 +150,8 @@ class Pursuer:
         if len(p.obstacles):
             near_circles(x, y, look_ahead, p.obstacles, self._enlarge, circles)
         if len(p.neighbors):
-            near_circles(x, y, look_ahead, p.neighbors, self._enlarge, circles)
+            velocities = p.neighbor_velocities if self._moving_neighbors else None
+            near_circles(x, y, look_ahead, p.neighbors, self._enlarge, circles, velocities)
         if not circles and self._side is None:
             w = saturate(w, spec.max_turn_rate)
             return Decision(
@@ -162,13 +186,12 @@ class Pursuer:
         if plan is None:
             self._side = None
             w = saturate(w, spec.max_turn_rate)
-            return Decision(
-                spec.speed, w, MODE_PURSUIT, theta_star, None, None, r, los, los_rate, blocked
-            )
+            v = self._braked(x, y, heading, circles)
+            return Decision(v, w, MODE_PURSUIT, theta_star, None, None, r, los, los_rate, blocked)
         self._side = plan.side
         w = plan_turn_rate(plan, heading, params.heading_gain, spec.max_turn_rate)
         return Decision(
-            spec.speed,
+            self._braked(x, y, heading, circles),
             w,
             MODE_AVOIDANCE,
             plan.heading,
@@ -179,6 +202,18 @@ class Pursuer:
             los_rate,
             blocked,
         )
+
+
+    def _braked(self, x: float, y: float, heading: float, circles: list[Circle]) -> float:
+        """The speed (m/s): full, or braked before contact (`braking`) with 'velocity'."""
+        speed = self.spec.speed
+        if not self._moving_neighbors:
+            return speed
+        p = self.params
+        factor = brake_factor(
+            x, y, heading, speed, circles, 0.5 * p.safety_margin, p.brake_horizon
+        )
+        return speed * factor
 
 
 def empty_circles() -> FloatArray:

@@ -22,6 +22,9 @@ MODE_CAPTURED = "captured"
 MODE_INACTIVE = "inactive"
 MODES: tuple[str, ...] = (MODE_PURSUIT, MODE_AVOIDANCE, MODE_CAPTURED, MODE_INACTIVE)
 
+#: `GuidanceParams.robot_avoidance` values.
+ROBOT_AVOIDANCE: tuple[str, ...] = ("velocity", "static")
+
 LEFT = "left"
 RIGHT = "right"
 
@@ -51,6 +54,14 @@ class GuidanceParams(NamedTuple):
     pn_gain N: navigation constant of proportional navigation.
     capture_radius ε (m): capture when r ≤ ε.
     detour_margin (rad): how far beyond a blocked sector's edge point A is placed.
+    robot_avoidance: how a moving neighbour robot enters the polar diagram. 'velocity' (beyond
+        the paper): as the beam of headings whose velocity leads to a collision with it, the
+        avoidance shared equally between the two robots (`velocity_obstacle`); 'static': as
+        the paper's beam of a fixed circle at its current position. 'velocity' also brakes
+        before contact (`braking`); 'static' keeps the paper's constant speed.
+    brake_horizon (s): with 'velocity', the speed is scaled by t_c / brake_horizon when the
+        time to contact t_c along the current heading is shorter. 0.6 s is about one robot
+        length of travel plus the time to turn a right angle at 3 rad/s.
     """
 
     heading_gain: float = 5.0
@@ -59,6 +70,8 @@ class GuidanceParams(NamedTuple):
     pn_gain: float = 3.0
     capture_radius: float = 1.0
     detour_margin: float = 0.1
+    robot_avoidance: str = "velocity"
+    brake_horizon: float = 0.6
 
 
 class Perception(NamedTuple):
@@ -67,6 +80,8 @@ class Perception(NamedTuple):
     pose (x, y, θ); goal (x, y); goal_velocity (vx, vy) m/s or None when not observed;
     obstacles (K, 3) and neighbors (J, 3) raw circles [x, y, radius] (static obstacles and
     other robots); guidance enlarges them and applies the active-region filter itself.
+    neighbor_velocities (J, 2) [vx, vy] m/s of the neighbours, or None when not observed
+    (then every neighbour counts as a fixed circle).
     """
 
     stamp: float
@@ -75,6 +90,7 @@ class Perception(NamedTuple):
     goal_velocity: tuple[float, float] | None
     obstacles: FloatArray
     neighbors: FloatArray
+    neighbor_velocities: FloatArray | None = None
 
 
 class Decision(NamedTuple):
@@ -134,3 +150,8 @@ def validate_params(params: GuidanceParams) -> None:
         0.0 < p.detour_margin < 0.5 * math.pi,
         "finite and in (0, pi/2)",
     )
+    _require("brake_horizon", p.brake_horizon, p.brake_horizon > 0.0, "finite and > 0")
+    if p.robot_avoidance not in ROBOT_AVOIDANCE:
+        raise InvalidParameterError(
+            "robot_avoidance", p.robot_avoidance, f"one of {', '.join(ROBOT_AVOIDANCE)}"
+        )
