@@ -258,7 +258,7 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
-        velocities = _velocities(world.robot_velocities()[neighbor_idx, 0], poses[neighbor_idx, 2])
+        velocities = robot_velocity_vectors(world)[neighbor_idx]
     else:
         neighbors = np.zeros((0, 3))
         velocities = np.zeros((0, 2))
@@ -271,6 +271,12 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         neighbors=neighbors,
         neighbor_velocities=velocities,
     )
+
+
+def robot_velocity_vectors(world: World) -> np.ndarray:
+    """(N, 2) [vx, vy] (m/s) of every robot: its speed over the last step along its heading,
+    what an observation's neighbour carries (`perception_from_observation`)."""
+    return _velocities(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
 
 
 def _velocities(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:

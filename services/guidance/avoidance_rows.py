@@ -32,6 +32,15 @@ BoolArray = npt.NDArray[np.bool_]
 PURSUE, AVOID, SCALAR = 0, 1, 2
 
 
+class VelocityBeams(NamedTuple):
+    """Per pair (P,): whether the circle's beam is a moving neighbour's velocity obstacle
+    (`velocity_obstacle`), and that beam's direction and half-width (rad)."""
+
+    used: BoolArray
+    direction: FloatArray
+    half_width: FloatArray
+
+
 class RowPlans(NamedTuple):
     """Per row (R,): code (`PURSUE` | `AVOID` | `SCALAR`); for `AVOID` rows the plan's
     heading θ* (rad), heading_rate (rad/s), side (+1 left, −1 right) and turn (+1 ccw, −1 cw,
@@ -108,6 +117,7 @@ def plan_rows(
     committed: CodeArray,
     margin: float,
     turn_room: FloatArray,
+    vo: VelocityBeams | None = None,
 ) -> RowPlans:
     """What `assess` decides for R rows.
 
@@ -115,7 +125,7 @@ def plan_rows(
     pursuer lists the row's circles), dx, dy the circle centre minus the robot (m), d the
     enlarged radius (m). Rows (R,): heading θ, speed v, los λ, los_rate λ̇, theta_star the
     law's θ*, look_ahead L, committed side (+1, −1, 0), turn_room (m); margin (rad) is
-    `detour_margin`.
+    `detour_margin`; vo the pairs' velocity-obstacle beams, or None (all fixed circles).
     """
     n_rows = len(heading)
     code = np.zeros(n_rows, dtype=np.int8)
@@ -149,6 +159,11 @@ def plan_rows(
     lam = np.arctan2(bdy, bdx)
     beta = np.arcsin(bd / br)
     free = br - bd
+    moving = np.zeros(len(b), dtype=bool)
+    if vo is not None:
+        moving = vo.used[b]
+        lam = np.where(moving, vo.direction[b], lam)
+        beta = np.where(moving, vo.half_width[b], beta)
 
     # blocking_beam: the nearest beam containing θ*, the first one on a tie.
     contains = np.abs(wrap_angle(theta_star[bseg] - lam)) <= beta
@@ -163,13 +178,14 @@ def plan_rows(
     sel = np.flatnonzero(blocked_rows[bseg])
     rows = np.flatnonzero(blocked_rows)
     rank = np.cumsum(blocked_rows) - 1
-    bseg, lam, beta, free, br, bd = (
+    bseg, lam, beta, free, br, bd, moving = (
         rank[bseg[sel]],
         lam[sel],
         beta[sel],
         free[sel],
         br[sel],
         bd[sel],
+        moving[sel],
     )
     contains = contains[sel]
     bstarts = _starts(bseg)
@@ -276,7 +292,8 @@ def plan_rows(
     tangent = np.sqrt(np.maximum(e_r * e_r - e_d * e_d, 0.0))
     t = np.maximum(np.maximum(tangent, 0.05 * e_d), 1e-6)
     beta_rate = e_d * b_speed * np.cos(b_heading - e_lam) / (e_r * t)
-    rate = lam_rate + sign * beta_rate
+    # A velocity obstacle's edge has no fixed-circle rate to feed forward.
+    rate = np.where(moving[edge], 0.0, lam_rate + sign * beta_rate)
 
     # turn_sense: the longer way round when the shorter sweeps a nearer obstacle.
     near = turn_room[rows]

@@ -19,11 +19,19 @@ import numpy as np
 import numpy.typing as npt
 
 from services.guidance.avoidance import Assessment, Circle, assess, plan_turn_rate, turn_room
-from services.guidance.avoidance_rows import AVOID, SCALAR, plan_rows, plan_turn_rates
+from services.guidance.avoidance_rows import (
+    AVOID,
+    SCALAR,
+    VelocityBeams,
+    plan_rows,
+    plan_turn_rates,
+)
+from services.guidance.braking import contact_times
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray, wrap_angle
 from services.guidance.laws import LawClass, law_class, make_law
 from services.guidance.polar_diagram import escape_sector
+from services.guidance.velocity_obstacle import apexes, velocity_beams
 from services.guidance.types import (
     LEFT,
     MODE_CAPTURED,
@@ -215,6 +223,7 @@ class _CircleSet:
         dx: FloatArray | None = None,
         dy: FloatArray | None = None,
         d: FloatArray | None = None,
+        velocity: FloatArray | None = None,
     ) -> None:
         empty_i = np.zeros(0, dtype=np.int64)
         empty_f = np.zeros(0, dtype=np.float64)
@@ -224,6 +233,16 @@ class _CircleSet:
         self.dx = empty_f if dx is None else dx
         self.dy = empty_f if dy is None else dy
         self.d = empty_f if d is None else d
+        #: (K, 2) the circles' velocities (m/s), None for fixed circles.
+        self.velocity = velocity
+        n = len(self.rows)
+        #: Per pair: the circle's velocity (m/s), whether its beam is a velocity obstacle
+        #: (`velocity_obstacle`) and that beam's direction and half-width (rad).
+        self.vx = np.zeros(n)
+        self.vy = np.zeros(n)
+        self.vo = np.zeros(n, dtype=bool)
+        self.vo_lam = np.zeros(n)
+        self.vo_beta = np.zeros(n)
         self._by_row: tuple[IntArray, IntArray] | None = None
 
     def sorted_pairs(self) -> tuple[IntArray, IntArray]:
@@ -262,9 +281,10 @@ class _StepContext:
         self.pursuer = pursuer
         self.sets = sets
 
-    def pairs(self, wanted: BoolArray) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:
-        """(row, dx, dy, d) of the wanted rows' pairs, sorted by row, static obstacles before
-        robots, each family in its order: the order `Pursuer` lists a robot's circles."""
+    def pairs(self, wanted: BoolArray) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, VelocityBeams]:
+        """(row, dx, dy, d, velocity-obstacle beams) of the wanted rows' pairs, sorted by row,
+        static obstacles before robots, each family in its order: the order `Pursuer` lists a
+        robot's circles."""
         parts = []
         span = max(len(cs.circles) for cs in self.sets)
         for family, cs in enumerate(self.sets):
@@ -276,7 +296,12 @@ class _StepContext:
         dx = np.concatenate([p[3].dx[p[2]] for p in parts])[order]
         dy = np.concatenate([p[3].dy[p[2]] for p in parts])[order]
         d = np.concatenate([p[3].d[p[2]] for p in parts])[order]
-        return rows[order], dx, dy, d
+        vo = VelocityBeams(
+            np.concatenate([p[3].vo[p[2]] for p in parts])[order],
+            np.concatenate([p[3].vo_lam[p[2]] for p in parts])[order],
+            np.concatenate([p[3].vo_beta[p[2]] for p in parts])[order],
+        )
+        return rows[order], dx, dy, d, vo
 
     def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
         """Each row's enlarged circles (x, y, d) that may matter, static obstacles first."""
@@ -289,12 +314,20 @@ class _StepContext:
                 continue
             starts = np.searchsorted(prow, idx, "left").tolist()
             ends = np.searchsorted(prow, idx, "right").tolist()
+            vel = cs.velocity
             for r, lo, hi in zip(idx.tolist(), starts, ends, strict=True):
                 if hi <= lo:
                     continue
                 data = cs.circles[pcol[lo:hi]]
                 d = data[:, 2] + enlarge[r]
-                found = list(zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True))
+                found: list[Circle] = list(
+                    zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True)
+                )
+                if vel is not None:
+                    # As `near_circles`: a moving neighbour carries its velocity.
+                    for k, (vx, vy) in enumerate(vel[pcol[lo:hi]].tolist()):
+                        if vx != 0.0 or vy != 0.0:
+                            found[k] = (*found[k], vx, vy)
                 out[r] = out[r] + found if r in out else found
         return out
 
@@ -343,6 +376,7 @@ class BatchPursuer:
             dtype=np.float64,
         )
         self._pn_gain = np.full(n, params.pn_gain, dtype=np.float64)
+        self._moving = params.robot_avoidance == "velocity"
         groups: dict[str, list[int]] = {}
         for i, s in enumerate(specs):
             groups.setdefault(s.law, []).append(i)
@@ -368,13 +402,16 @@ class BatchPursuer:
         self_index: npt.ArrayLike,
         goal_velocity: npt.ArrayLike | None = None,
         active: npt.ArrayLike | None = None,
+        other_velocity: npt.ArrayLike | None = None,
     ) -> BatchDecision:
         """One guidance step of all rows at `stamp` (sim s).
 
         poses (N, 3) [x, y, θ]; goals (N, 2) each row's observed goal; obstacles (M, 3) raw
         static circles [x, y, radius]; others (P, 3) [x, y, radius] robots that count as
         obstacles; self_index (N,) each row's own index in `others` or −1; goal_velocity
-        (N, 2) or None; active (N,) bool or None (all). Inactive rows keep their state.
+        (N, 2) or None; active (N,) bool or None (all); other_velocity (P, 2) [vx, vy] m/s of
+        `others` or None (fixed circles), as `Perception.neighbor_velocities`. Inactive rows
+        keep their state.
         """
         n = self.n
         params = self.params
@@ -386,6 +423,15 @@ class BatchPursuer:
             )
         obs = _circles_array(obstacles, "obstacles")
         oth = _circles_array(others, "others")
+        oth_v: FloatArray | None = None
+        if other_velocity is not None and self._moving and len(oth):
+            oth_v = np.asarray(other_velocity, dtype=np.float64)
+            if oth_v.shape != (len(oth), 2):
+                raise InvalidPerceptionError(
+                    "other_velocity", f"expected ({len(oth)}, 2), got {oth_v.shape}"
+                )
+            if not np.isfinite(oth_v).all():
+                raise InvalidPerceptionError("other_velocity", "non-finite velocity")
         own = np.asarray(self_index, dtype=np.int64).reshape(-1)
         if own.shape != (n,):
             raise InvalidPerceptionError("self_index", f"expected ({n},), got {own.shape}")
@@ -449,7 +495,9 @@ class BatchPursuer:
         self._side[captured] = 0
         look_ahead = np.minimum(rng, params.sensing_range)
 
-        flagged, sets = self._prefilter(x, y, theta_star, look_ahead, obs, oth, own, live)
+        flagged, sets = self._prefilter(
+            x, y, heading, theta_star, look_ahead, obs, oth, oth_v, own, live
+        )
         context = _StepContext(
             x,
             y,
@@ -469,6 +517,8 @@ class BatchPursuer:
 
         np.clip(w, -self.max_rate, self.max_rate, out=w)
         v = np.where(live, self.speed, 0.0)
+        if self._moving:
+            self._brake(v, live, x, y, heading, sets)
         w[~live] = 0.0
         detour = np.where(act, self._side, 0).astype(np.int8)
         return BatchDecision(
@@ -486,7 +536,7 @@ class BatchPursuer:
         """The avoidance decision of the `exact` rows, written into the arrays and the
         committed sides; returns how many rows the scalar `assess` decided."""
         rows = np.flatnonzero(exact)
-        prow, dx, dy, d = context.pairs(exact)
+        prow, dx, dy, d, vo = context.pairs(exact)
         rank = np.cumsum(exact) - 1
         heading = context.heading[rows]
         plans = plan_rows(
@@ -503,6 +553,7 @@ class BatchPursuer:
             context.side[rows],
             self.params.detour_margin,
             self.turn_room[rows],
+            vo,
         )
         self._side[rows] = plans.side
         avoid = plans.code == AVOID
@@ -533,22 +584,88 @@ class BatchPursuer:
         self,
         x: FloatArray,
         y: FloatArray,
+        heading: FloatArray,
         theta_star: FloatArray,
         look_ahead: FloatArray,
         obs: FloatArray,
         oth: FloatArray,
+        oth_v: FloatArray | None,
         own: IntArray,
         live: BoolArray,
     ) -> tuple[BoolArray, tuple[_CircleSet, _CircleSet]]:
         """Rows that may be blocked (or inside a circle), and the circles each row may see."""
         flagged = np.zeros(self.n, dtype=bool)
         if not live.any() or (len(obs) == 0 and len(oth) == 0):
-            return flagged, (_CircleSet(obs), _CircleSet(oth))
+            return flagged, (_CircleSet(obs), _CircleSet(oth, velocity=oth_v))
         cos_t = np.cos(theta_star)
         sin_t = np.sin(theta_star)
         static = self._scan(obs, None, x, y, cos_t, sin_t, look_ahead, flagged)
         robots = self._scan(oth, own, x, y, cos_t, sin_t, look_ahead, flagged)
+        if oth_v is not None:
+            robots.velocity = oth_v
+            self._velocity_beams(robots, heading, theta_star, flagged)
         return flagged & live, (static, robots)
+
+    def _velocity_beams(
+        self, cs: _CircleSet, heading: FloatArray, theta_star: FloatArray, flagged: BoolArray
+    ) -> None:
+        """The velocity-obstacle beams of the moving circles' pairs (outside the circle), and
+        the rows whose θ* one of them may contain, ORed into `flagged`."""
+        assert cs.velocity is not None
+        cs.vx = cs.velocity[cs.cols, 0]
+        cs.vy = cs.velocity[cs.cols, 1]
+        r = np.hypot(cs.dx, cs.dy)
+        sel = np.flatnonzero(((cs.vx != 0.0) | (cs.vy != 0.0)) & (r > cs.d))
+        if len(sel) == 0:
+            cs.vo = np.zeros(len(cs.rows), dtype=bool)
+            return
+        rows = cs.rows[sel]
+        speed = self.speed[rows]
+        ax, ay = apexes(cs.vx[sel], cs.vy[sel], heading[rows], speed)
+        lam0 = np.arctan2(cs.dy[sel], cs.dx[sel])
+        beta0 = np.arcsin(cs.d[sel] / r[sel])
+        lam, beta, used = velocity_beams(lam0, beta0, ax, ay, speed)
+        n = len(cs.rows)
+        cs.vo = np.zeros(n, dtype=bool)
+        cs.vo[sel] = used
+        cs.vo_lam = np.zeros(n)
+        cs.vo_lam[sel] = lam
+        cs.vo_beta = np.zeros(n)
+        cs.vo_beta[sel] = beta
+        hit = used & (np.abs(wrap_angle(theta_star[rows] - lam)) <= beta + _SLACK)
+        flagged[rows[hit]] = True
+
+    def _brake(
+        self,
+        v: FloatArray,
+        live: BoolArray,
+        x: FloatArray,
+        y: FloatArray,
+        heading: FloatArray,
+        sets: tuple[_CircleSet, _CircleSet],
+    ) -> None:
+        """`Pursuer`'s braking before contact (`braking.brake_factor`), for every live row
+        with circles near, written into v."""
+        p = self.params
+        shrink = 0.5 * p.safety_margin
+        horizon = p.brake_horizon
+        cos_h = np.cos(heading)
+        sin_h = np.sin(heading)
+        for cs in sets:
+            if len(cs.rows) == 0:
+                continue
+            rows = cs.rows
+            ux = self.speed[rows] * cos_h[rows]
+            uy = self.speed[rows] * sin_h[rows]
+            if cs.velocity is not None:
+                ux = ux - cs.vx
+                uy = uy - cs.vy
+            t = contact_times(cs.dx, cs.dy, cs.d - shrink, ux, uy)
+            soon = np.flatnonzero((t < horizon) & live[rows])
+            if len(soon):
+                factor = np.ones(self.n)
+                np.minimum.at(factor, rows[soon], t[soon] / horizon)
+                v *= factor
 
     def _scan(
         self,

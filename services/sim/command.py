@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from services.convert import guidance_params, perception_for, robot_specs
+from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
 from services.guidance import BatchPursuer, Decision, Pursuer
 from services.runtime.report import robot_table
 from services.runtime.signals import stop_on_signals
@@ -114,11 +114,15 @@ def simulate(
             modes = [d.mode for d in decisions]
         else:
             poses = world.robot_poses()
+            velocity = None
             if world.independent_robots:
                 others, self_index = np.empty((0, 3)), np.full(len(specs), -1)
             else:
                 others = np.column_stack([poses[:, :2], world.robot_radii()])
-            out = group.step(world.time, poses, goals, obstacles, others, self_index)
+                velocity = robot_velocity_vectors(world)
+            out = group.step(
+                world.time, poses, goals, obstacles, others, self_index, other_velocity=velocity
+            )
             v, w = out.v, out.w
             if sink is not None:
                 decisions = [out.decision(i) for i in range(len(specs))]
