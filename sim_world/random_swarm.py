@@ -50,11 +50,15 @@ def _motion(kind: str, rng: np.random.Generator, half: float) -> dict[str, Any]:
 def _obstacles(rng: np.random.Generator, half: float, count: int) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     for k in range(count):
-        cx, cy = (float(c) for c in rng.uniform(-0.8 * half, 0.8 * half, 2).round(2))
         size = float(rng.uniform(0.8, 2.5))
-        if k % 4 == 3:  # a convex polygon: points on a circle, ccw
+        # Never over the goal's start: a goal that begins inside an obstacle cannot be reached.
+        while True:
+            cx, cy = (float(c) for c in rng.uniform(-0.8 * half, 0.8 * half, 2).round(2))
+            if math.hypot(cx, cy) > size + 3.0:
+                break
+        if k % 4 == 3:  # a regular polygon, turned at random: convex after rounding too
             n = int(rng.integers(3, 7))
-            angles = np.sort(rng.uniform(0.0, 2.0 * math.pi, n))
+            angles = rng.uniform(0.0, 2.0 * math.pi) + 2.0 * math.pi * np.arange(n) / n
             pts = [
                 [round(cx + size * math.cos(a), 2), round(cy + size * math.sin(a), 2)]
                 for a in angles
@@ -71,13 +75,15 @@ def random_swarm(
     robots: int | None = None,
     max_time: float = 60.0,
     robot_avoidance: str | None = None,
+    area_per_robot: float = 60.0,
+    min_width: float = 40.0,
 ) -> Scenario:
     """Scenario number `seed`: `robots` (default 5 to 50, drawn) pursuers; `robot_avoidance`
-    ('velocity' | 'static', None for the default) how they avoid each other."""
+    ('velocity' | 'static', None for the default) how they avoid each other; the arena a
+    square of `area_per_robot` m² per robot, at least `min_width` m wide."""
     rng = np.random.default_rng(seed)
     n = int(robots) if robots is not None else int(rng.integers(5, 51))
-    # Room for the swarm: about 60 m² per robot, at least a 40 m square.
-    half = max(20.0, 0.5 * math.sqrt(60.0 * n))
+    half = 0.5 * max(min_width, math.sqrt(area_per_robot * n))
     kind = MOTIONS[seed % len(MOTIONS)]
     swarms: list[dict[str, Any]] = []
     counts = np.bincount(rng.integers(0, len(LAWS), n), minlength=len(LAWS))

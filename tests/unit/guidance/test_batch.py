@@ -38,11 +38,15 @@ def _specs(rng: np.random.Generator, n: int) -> list[RobotSpec]:
     ]
 
 
-def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
+def _run_both(
+    seed: int, n: int, steps: int, with_velocity: bool, robot_avoidance: str = "static"
+) -> int:
     """Closed loop driven by the batch; every row also through its own Pursuer. Returns the
-    number of avoidance decisions seen; checks that the array path decided most of them."""
+    number of avoidance decisions seen; checks that the array path decided most of them.
+    With robot_avoidance 'velocity' the robots' velocities are observed (one parked robot
+    moves too), so neighbours are velocity obstacles and the robots brake."""
     rng = np.random.default_rng(seed)
-    params = GuidanceParams(sensing_range=8.0)
+    params = GuidanceParams(sensing_range=8.0, robot_avoidance=robot_avoidance)
     specs = _specs(rng, n)
     batch = BatchPursuer(specs, params)
     scalar = [Pursuer(s, params) for s in specs]
@@ -58,6 +62,8 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
     self_index = np.arange(n) + len(parked)
     avoidance = 0
     by_scalar = 0
+    braked = 0
+    v_prev = np.zeros(n)
     for k in range(steps):
         t = k * DT
         goal = np.array([2.0 * math.cos(0.1 * t), 0.5 * t - 3.0])
@@ -66,7 +72,12 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
         gv = np.tile(gvel, (n, 1)) if with_velocity else None
         active = rng.random(n) > 0.05
         others = np.vstack([parked, np.column_stack([poses[:, :2], radii])])
-        out = batch.step(t, poses, goals, obstacles, others, self_index, gv, active)
+        velocity = np.vstack(
+            [[[0.0, 0.0], [0.4, -0.3]], np.column_stack([v_prev * np.cos(poses[:, 2]), v_prev * np.sin(poses[:, 2])])]
+        )
+        out = batch.step(
+            t, poses, goals, obstacles, others, self_index, gv, active, other_velocity=velocity
+        )
         by_scalar += out.scalar_rows
         for i in range(n):
             if not active[i]:
@@ -80,11 +91,13 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
                 (float(gvel[0]), float(gvel[1])) if with_velocity else None,
                 obstacles,
                 neighbors,
+                np.delete(velocity, self_index[i], axis=0),
             )
             want = scalar[i].step(p)
             got = out.decision(i)
             assert got.mode == want.mode, (k, i)
-            assert got.v == want.v
+            assert got.v == pytest.approx(want.v, abs=1e-9)
+            braked += want.v < scalar[i].spec.speed and want.mode != "captured"
             assert got.w == pytest.approx(want.w, abs=1e-9)
             assert got.los_rate == pytest.approx(want.los_rate, abs=1e-9)
             assert got.detour == want.detour
@@ -98,6 +111,7 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
             avoidance += want.mode == "avoidance"
         # Move the robots with the batch's commands (exact unicycle steps).
         v, w, th = out.v, out.w, poses[:, 2]
+        v_prev = v.copy()
         straight = np.abs(w) < 1e-12
         ws = np.where(straight, 1.0, w)
         poses[:, 0] += np.where(
@@ -108,6 +122,10 @@ def _run_both(seed: int, n: int, steps: int, with_velocity: bool) -> int:
         )
         poses[:, 2] = wrap_angle(th + w * DT)
     assert by_scalar < 0.2 * avoidance
+    if robot_avoidance == "static":
+        assert braked == 0
+    else:
+        assert braked > 0  # the braking path was compared too
     return avoidance
 
 
@@ -120,6 +138,15 @@ def test_batch_equals_scalar_grid(monkeypatch: pytest.MonkeyPatch) -> None:
     # Force the grid pairing for both circle families.
     monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
     assert _run_both(seed=5, n=24, steps=300, with_velocity=False) > 300
+
+
+@pytest.mark.parametrize("dense", [True, False])
+def test_batch_equals_scalar_with_velocity_obstacles_and_braking(
+    monkeypatch: pytest.MonkeyPatch, dense: bool
+) -> None:
+    if not dense:
+        monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+    assert _run_both(seed=7, n=24, steps=300, with_velocity=True, robot_avoidance="velocity") > 300
 
 
 def test_batch_modes_and_capture() -> None:
