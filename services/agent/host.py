@@ -14,6 +14,7 @@ It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections import defaultdict
 from collections.abc import Callable
@@ -85,6 +86,7 @@ class HostDecider:
         self.goals = np.zeros((n, 2))
         self.goal_velocity = np.zeros((n, 2))
         self.seen = np.zeros(n, dtype=bool)
+        self.velocity = np.zeros((n, 2))  # [vx, vy] m/s, as each robot was last observed
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
     def decide(self, observations: list[Observation], io: AgentIO, log: Rejections) -> None:
@@ -110,6 +112,7 @@ class HostDecider:
         active = np.zeros(n, dtype=bool)
         obstacles: dict[str, tuple[float, float, float]] = {}
         neighbours: dict[str, tuple[float, float, float]] = {}
+        neighbour_velocity: dict[str, tuple[float, float]] = {}
         for obs in group:
             i = self.index[obs.robot.id]
             active[i] = self.seen[i] = True
@@ -117,6 +120,12 @@ class HostDecider:
             self.poses[i] = p.pose
             self.goals[i] = p.goal
             self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
+            twist = obs.robot.twist
+            self.velocity[i] = (twist.v * math.cos(p.pose[2]), twist.v * math.sin(p.pose[2]))
+            if p.neighbor_velocities is not None:
+                for b, vel in zip(obs.neighbors, p.neighbor_velocities.tolist(), strict=True):
+                    if b.id not in self.index:
+                        neighbour_velocity.setdefault(b.id, (vel[0], vel[1]))
             for o in obs.obstacles:
                 obstacles.setdefault(o.id, (o.x, o.y, o.radius))
             for b in obs.neighbors:
@@ -128,6 +137,14 @@ class HostDecider:
         self_index[rows] = np.arange(len(rows))
         own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
         others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        velocity = np.vstack(
+            [
+                self.velocity[rows],
+                np.array(
+                    [neighbour_velocity.get(k, (0.0, 0.0)) for k in neighbours], dtype=float
+                ).reshape(-1, 2),
+            ]
+        )
         circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
         out = batch.step(
             group[0].stamp,
@@ -138,6 +155,7 @@ class HostDecider:
             self_index,
             goal_velocity=self.goal_velocity,
             active=active,
+            other_velocity=velocity,
         )
         for obs in group:
             i = self.index[obs.robot.id]
