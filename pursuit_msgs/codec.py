@@ -1,4 +1,4 @@
-"""JSON codec and JSON Schemas of the wire messages (SPEC sections 3 and 7)."""
+"""JSON codec and JSON Schemas of the wire messages (docs/INTERFACES.md §1, §5)."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def decode(model: type[M], payload: bytes | bytearray | memoryview | str) -> M:
 
 
 def model_for_key(key: str) -> type[BaseModel] | None:
-    """The message type carried on `key`, or None for keys outside SPEC section 3."""
+    """The message type carried on `key`, or None for keys outside docs/INTERFACES.md §1."""
     kind = keys.topic_kind(key)
     return MODEL_BY_KIND.get(kind) if kind else None
 

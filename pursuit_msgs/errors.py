@@ -18,7 +18,7 @@ class DecodeError(PursuitError):
 
 
 class KeyError_(PursuitError):
-    """A key expression or robot id that does not follow SPEC section 3."""
+    """A key expression or robot id that does not follow docs/INTERFACES.md §1."""
 
 
 class ConfigError(PursuitError):

@@ -1,4 +1,4 @@
-"""Every key expression of SPEC section 3, built here and nowhere else."""
+"""Every key expression of docs/INTERFACES.md §1, built here and nowhere else."""
 
 from __future__ import annotations
 
@@ -72,6 +72,16 @@ def all_alive_keys(world: str = DEFAULT_WORLD, role: str = "*") -> str:
     return f"{_base(world)}/alive/{role}/*"
 
 
+def alive_tree(world: str = DEFAULT_WORLD) -> str:
+    """Every liveliness token of one world, whatever its role."""
+    return f"{_base(world)}/alive/**"
+
+
+def map_pattern(world: str = "*") -> str:
+    """The map key of `world`, which may be `*` (the map of every world)."""
+    return f"{PREFIX}/{world}/map"
+
+
 def everything(world: str = "*") -> str:
     return f"{PREFIX}/{world}/**"
 
@@ -94,7 +104,7 @@ def alive_parts(key: str) -> tuple[str, str] | None:
 
 def topic_kind(key: str) -> str | None:
     """The message kind a key carries: 'map', 'state', 'events', 'scene', 'obs', 'cmd',
-    'status', or None for a key outside SPEC section 3."""
+    'status', or None for a key outside docs/INTERFACES.md §1."""
     parts = str(key).split("/")
     if len(parts) == 3 and parts[0] == PREFIX and parts[2] in ("map", "state", "events", "scene"):
         return parts[2]

@@ -1,4 +1,4 @@
-"""Wire messages (SPEC section 3): frozen pydantic models, UTF-8 JSON on zenoh and in MCAP.
+"""Wire messages (docs/INTERFACES.md §1): frozen pydantic models, UTF-8 JSON on zenoh and in MCAP.
 
 Units: positions and distances in metres (the paper's unitless lengths), angles in radians
 wrapped to (-pi, pi], speeds in m/s, turn rates in rad/s, `stamp` in simulated seconds since

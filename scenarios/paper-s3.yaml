@@ -4,7 +4,7 @@
 # Our layout (the paper gives none): goal from (30, 0) along +y at speed 1, the robot at
 # (0, 0) at speed 1.25. Both obstacles sit on the obstacle-free VPGL path (which passes
 # (18.5, 6.3) at t = 16 and (23.5, 11.9) at t = 22; capture at t = 62.7 without obstacles,
-# the closed form of SPEC 1.2, 68.5 with them):
+# the closed form of docs/METHOD.md §2, 68.5 with them):
 # a circle and a square. Sensing range 15, so the first obstacle comes into view, and blocks,
 # at t = 8.7 near (10.6, 1.8) (point A); one detour passes both obstacles, and pursuit resumes
 # at t = 22.8 near (25.1, 10.9), behind the second. For the dashed obstacle-free comparison

@@ -39,7 +39,7 @@ EXIT_USAGE = 2
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An argument error is one line on stderr (SPEC section 6), not the usage block."""
+    """An argument error is one line on stderr (docs/INTERFACES.md §4), not the usage block."""
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: {message} (see {self.prog} --help)\n")

@@ -6,12 +6,14 @@ functions, `observation_for` (world -> Observation) and `perception_from_observa
 survive the JSON round trip exactly (pydantic writes the shortest repr that parses back to the
 same double).
 
-What a robot observes (SPEC section 4): its own state; the goal's position (`observed_goals()`,
+What a robot observes (docs/INTERFACES.md §2): its own state; the goal's position
+(`observed_goals()`,
 noisy when the scenario says so) and its velocity (heading in `pose.theta`, speed in
 `twist.v`); the enclosing circles of the obstacles and the robots inside its sensing range
 (`World.sense`). Its size does not grow with the number of robots far away.
 
-The Map carries, beyond SPEC section 3's fields, the resolved robot specs and the guidance
+The Map carries, beyond the fields of docs/INTERFACES.md §1, the resolved robot specs and the
+guidance
 parameters (`WorldMap`), so that an agent started with nothing but `--robot ID` steers exactly
 as the scenario says.
 """
@@ -61,7 +63,8 @@ class RobotInfo(BaseModel):
 
 
 class WorldMap(Map):
-    """The Map the world publishes: SPEC's fields plus robot specs and guidance parameters.
+    """The Map the world publishes: the fields of docs/INTERFACES.md §1 plus robot specs and
+    guidance parameters.
     A reader that knows only `Map` ignores the extra fields."""
 
     robots: list[RobotInfo] = Field([], description="resolved robot specs")

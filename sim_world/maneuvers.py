@@ -1,4 +1,5 @@
-"""Goal motion models: how the goal moves, unknown to the pursuers (SPEC 1.1, 5).
+"""Goal motion models: how the goal moves, unknown to the pursuers (docs/METHOD.md §1,
+docs/INTERFACES.md §3).
 
 Every model is a `Maneuver`: `step(t, dt, goal_pose, pursuer_xy)` takes the sim time at the
 start of the step (s), the step (s), the goal's pose (x, y, θ) and the pursuers' positions

@@ -1,4 +1,4 @@
-"""Scenario files (SPEC section 5): YAML validated by frozen pydantic models.
+"""Scenario files (docs/INTERFACES.md §3): YAML validated by frozen pydantic models.
 
 Units: metres, seconds, radians, m/s, rad/s. Every float must be finite. `load_scenario` and
 `parse_scenario` raise `ScenarioError` with one line "<file>: <field path>: <problem>".
@@ -34,6 +34,7 @@ from pydantic import (
 
 from pursuit_msgs.errors import ConfigError
 from sim_world.geometry import ObstacleGeometry, Shape, circle_shape, polygon_shape
+from sim_world.swarm import Surroundings, expand_swarms
 
 ROBOT_ID_PATTERN = r"^[A-Za-z0-9_\-]{1,64}$"
 
@@ -324,9 +325,6 @@ class Scenario(_Model):
 
     @model_validator(mode="after")
     def _resolve(self) -> Scenario:
-        # Imported here: swarm.py uses this module's models.
-        from sim_world.swarm import expand_swarms
-
         self._check_obstacle_ids()
         if self.bounds is not None:
             if not _inside(self.goal.start, self.bounds):
@@ -341,7 +339,18 @@ class Scenario(_Model):
                 j = int(d.argmin())
                 if d[j] < 0.0:
                     raise ValueError(f"robots.{k}.start: inside obstacle {self.obstacle_ids()[j]}")
-        swarm_robots = expand_swarms(self, geometry)
+        around = Surroundings(
+            seed=self.seed if self.seed is not None else 0,
+            discs=[(r.start[0], r.start[1], r.radius) for r in self.explicit_robots],
+            goal=(self.goal.start[0], self.goal.start[1]),
+            capture_radius=self.capture_radius,
+            bounds=self.bounds,
+            geometry=geometry,
+        )
+        single = not isinstance(self.swarm, list)
+        swarm_robots = [
+            Robot(**r._asdict()) for r in expand_swarms(self.swarms(), around, single=single)
+        ]
         seen: dict[str, str] = {}
         resolved = [*self.explicit_robots, *swarm_robots]
         for k, r in enumerate(resolved):

@@ -11,14 +11,60 @@ evenly over `alpha_spread` in index order. Start headings are left to the world 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from sim_world.geometry import FloatArray, ObstacleGeometry
 
-if TYPE_CHECKING:
-    from sim_world.scenario import Robot, Scenario, Swarm
+Bounds = tuple[tuple[float, float], tuple[float, float]]
+
+
+class SwarmBlock(Protocol):
+    """What placement reads of a scenario's `swarm:` block (sim_world.scenario.Swarm)."""
+
+    @property
+    def count(self) -> int: ...
+    @property
+    def speed(self) -> float: ...
+    @property
+    def law(self) -> str: ...
+    @property
+    def alpha_spread(self) -> tuple[float, float]: ...
+    @property
+    def radius(self) -> float: ...
+    @property
+    def max_turn_rate(self) -> float: ...
+    @property
+    def id_prefix(self) -> str | None: ...
+    @property
+    def placement(self) -> Any: ...  # Ring | Box | RandomPlacement, read by `kind`
+
+
+class SwarmRobot(NamedTuple):
+    """One generated robot: the fields of a scenario's robot entry (units as there)."""
+
+    id: str
+    start: tuple[float, float]
+    speed: float
+    law: str
+    alpha: float
+    radius: float
+    max_turn_rate: float
+
+
+class Surroundings(NamedTuple):
+    """The rest of the scenario that placement keeps clear of (m)."""
+
+    seed: int
+    discs: Sequence[tuple[float, float, float]]
+    """x, y, radius of the robots placed by hand"""
+    goal: tuple[float, float]
+    capture_radius: float
+    bounds: Bounds | None
+    geometry: ObstacleGeometry
+
 
 GAP = 0.1
 """Free space kept between robot discs and around obstacles at placement, m."""
@@ -48,32 +94,30 @@ class _Occupancy:
         return bool(np.all(d >= placed[:, 2] + r + GAP))
 
 
-def expand_swarms(scenario: Scenario, geometry: ObstacleGeometry) -> list[Robot]:
-    """The robots of every swarm block of `scenario`, in block then index order."""
-    from sim_world.scenario import Robot
-
-    swarms = scenario.swarms()
+def expand_swarms(
+    swarms: Sequence[SwarmBlock], around: Surroundings, *, single: bool
+) -> list[SwarmRobot]:
+    """The robots of every swarm block, in block then index order; `single` when the scenario
+    has one block (not a list), which names errors `swarm` rather than `swarm.J`."""
     if not swarms:
         return []
-    seed = scenario.seed if scenario.seed is not None else 0
-    children = np.random.SeedSequence(seed).spawn(len(swarms))
-    total = len(scenario.explicit_robots) + sum(s.count for s in swarms)
+    children = np.random.SeedSequence(around.seed).spawn(len(swarms))
+    total = len(around.discs) + sum(s.count for s in swarms)
     occupied = _Occupancy(total)
-    for r in scenario.explicit_robots:
-        occupied.add(r.start[0], r.start[1], r.radius)
-    out: list[Robot] = []
-    single = not isinstance(scenario.swarm, list)
+    for x, y, r in around.discs:
+        occupied.add(x, y, r)
+    out: list[SwarmRobot] = []
     for j, swarm in enumerate(swarms):
         where = "swarm" if single else f"swarm.{j}"
         prefix = swarm.id_prefix if swarm.id_prefix is not None else ("s" if single else f"s{j}_")
         rng = np.random.default_rng(children[j])
-        points = _place(swarm, scenario, geometry, occupied, rng, where)
+        points = _place(swarm, around, occupied, rng, where)
         width = len(str(swarm.count - 1))
         lo, hi = swarm.alpha_spread
         alphas = np.linspace(lo, hi, swarm.count) if swarm.count > 1 else [0.5 * (lo + hi)]
         for k, (x, y) in enumerate(points):
             out.append(
-                Robot(
+                SwarmRobot(
                     id=f"{prefix}{k:0{width}d}",
                     start=(x, y),
                     speed=swarm.speed,
@@ -87,18 +131,18 @@ def expand_swarms(scenario: Scenario, geometry: ObstacleGeometry) -> list[Robot]
 
 
 def _place(
-    swarm: Swarm,
-    scenario: Scenario,
-    geometry: ObstacleGeometry,
+    swarm: SwarmBlock,
+    around: Surroundings,
     occupied: _Occupancy,
     rng: np.random.Generator,
     where: str,
 ) -> list[tuple[float, float]]:
-    bounds = scenario.bounds
+    bounds = around.bounds
+    geometry = around.geometry
     placement = swarm.placement
     r = swarm.radius
-    gx, gy = scenario.goal.start
-    keep_from_goal = scenario.capture_radius + r + GAP
+    gx, gy = around.goal
+    keep_from_goal = around.capture_radius + r + GAP
 
     def ok(x: float, y: float) -> bool:
         if bounds is not None and not (

@@ -579,7 +579,7 @@ class World:
         return np.hypot(gx - self._pm[:, 1], gy - self._pm[:, 2])
 
     def summary(self, wall_time: float) -> dict[str, Any]:
-        """The SPEC section 6 summary; `wall_time` (s) is the caller's measurement.
+        """The docs/INTERFACES.md §4 summary; `wall_time` (s) is the caller's measurement.
 
         A captured robot's `final_range` is its range at capture; others' the range now.
         """

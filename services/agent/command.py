@@ -1,4 +1,4 @@
-"""`pursuit agent --robot ID`: one pursuer as its own process (SPEC sections 3 and 6).
+"""`pursuit agent --robot ID`: one pursuer as its own process (docs/INTERFACES.md §1, §4).
 
 It asks the world for the Map (retrying until a world answers), keeps only the newest
 observation of its robot (a slot of one), runs the scalar `Pursuer` on it and puts the

@@ -5,7 +5,7 @@ Modules: `geometry` (angles, LOS, eq. 11), `laws` (VPGL, DPGL, PN and the regist
 `polar_diagram` (beams, H1, H2, H as exact unions of arcs), `avoidance` (mode decision,
 eq. 45, point A), `pursuer` (one robot), `batch` (N robots), `types`, `errors`.
 
-Choices where SPEC section 1 leaves room:
+Choices where docs/METHOD.md leaves room:
 - λ̇ is wrap(λ_k − λ_{k−1}) / (stamp_k − stamp_{k−1}); on a robot's first step, or when the
   stamp does not advance, eq. 11 with the observed goal velocity and the robot's nominal
   speed and current heading, or 0 when the goal velocity is not observed.

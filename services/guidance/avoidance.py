@@ -1,4 +1,4 @@
-"""Obstacle avoidance mode of SPEC 1.3: blocking test, detour side (eq. 45), point A.
+"""Obstacle avoidance mode of docs/METHOD.md §3: blocking test, detour side (eq. 45), point A.
 
 `assess()` is the single source of truth for the mode decision near obstacles; the scalar
 `Pursuer` and the numpy `BatchPursuer` both call it for every robot that may be blocked, so
@@ -156,7 +156,7 @@ def diagram_at(
 def escape_plan(
     x: float, y: float, heading: float, circle: Circle, r: float, side: str | None
 ) -> AvoidancePlan:
-    """Inside an enlarged obstacle: steer straight away from its centre (SPEC 1.3)."""
+    """Inside an enlarged obstacle: steer straight away from its centre (docs/METHOD.md §3)."""
     cx, cy, d = circle
     away = math.atan2(y - cy, x - cx) if r > 0.0 else heading
     exit_point = (cx + d * math.cos(away), cy + d * math.sin(away))
@@ -177,7 +177,7 @@ def assess(
     margin: float,
     turn_room: float = 0.0,
 ) -> Assessment:
-    """Decide pursuit or avoidance at pose (x, y, θ) (SPEC 1.3).
+    """Decide pursuit or avoidance at pose (x, y, θ) (docs/METHOD.md §3).
 
     Pursuit while θ* is free up to the look-ahead L: no beam with l_i < L contains it.
     Otherwise detour around the merged sector [ρ1, ρ2] containing θ*, on the side chosen by

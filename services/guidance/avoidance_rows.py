@@ -1,4 +1,4 @@
-"""Avoidance mode of SPEC 1.3 for many robots at once: `avoidance.assess` on numpy arrays.
+"""Avoidance mode of docs/METHOD.md §3 for many robots at once: `avoidance.assess` on numpy arrays.
 
 `plan_rows` takes every (row, circle) pair of the rows that may be blocked and returns what
 `assess` would decide for each row: pursuit, or avoidance with its heading θ*, feed-forward

@@ -13,7 +13,7 @@ class GuidanceError(PursuitError):
 
 
 class InvalidDeviationError(GuidanceError):
-    """A DPGL deviation α₀ outside (−π/2, π/2) (SPEC 1.2)."""
+    """A DPGL deviation α₀ outside (−π/2, π/2) (docs/METHOD.md §2)."""
 
     def __init__(self, alpha: float) -> None:
         super().__init__(

@@ -45,12 +45,12 @@ def angle_in_arc(angle: float, start: float, width: float) -> bool:
 
 
 def los_angle(robot: Sequence[float], goal: Sequence[float]) -> float:
-    """Line-of-sight angle λ from robot (x, y) to goal (x, y), rad (SPEC 1.1)."""
+    """Line-of-sight angle λ from robot (x, y) to goal (x, y), rad (docs/METHOD.md §1)."""
     return math.atan2(goal[1] - robot[1], goal[0] - robot[0])
 
 
 def range_and_los(robot: Sequence[float], goal: Sequence[float]) -> tuple[float, float]:
-    """Range r = |P_G − P_R| and LOS angle λ (SPEC 1.1)."""
+    """Range r = |P_G − P_R| and LOS angle λ (docs/METHOD.md §1)."""
     dx = goal[0] - robot[0]
     dy = goal[1] - robot[1]
     return math.hypot(dx, dy), math.atan2(dy, dx)

@@ -1,4 +1,4 @@
-"""Guidance laws behind one interface, picked by name from `LAWS` (SPEC 1.2).
+"""Guidance laws behind one interface, picked by name from `LAWS` (docs/METHOD.md §2).
 
 A law maps the LOS angle λ, its rate λ̇ and the robot heading θ to a desired heading θ* and
 an unsaturated turn rate w. Each law has `reset()`, `compute()` on Python floats (the scalar
@@ -30,7 +30,7 @@ def saturate(w: float, max_turn_rate: float) -> float:
 
 
 def check_deviation(alpha: float) -> float:
-    """Return α₀ if −π/2 < α₀ < π/2, else raise `InvalidDeviationError` (SPEC 1.2)."""
+    """Return α₀ if −π/2 < α₀ < π/2, else raise `InvalidDeviationError` (docs/METHOD.md §2)."""
     if not (math.isfinite(alpha) and abs(alpha) < 0.5 * math.pi):
         raise InvalidDeviationError(alpha)
     return alpha
@@ -52,7 +52,7 @@ class GuidanceLaw(Protocol):
 
 
 class DeviatedPursuit:
-    """DPGL: θ* = λ + α₀ (SPEC 1.2), w = λ̇ + k_θ wrap(θ* − θ) (eq. 29 plus feedback)."""
+    """DPGL: θ* = λ + α₀ (docs/METHOD.md §2), w = λ̇ + k_θ wrap(θ* − θ) (eq. 29 plus feedback)."""
 
     name: ClassVar[str] = "dpgl"
 
@@ -82,7 +82,8 @@ class DeviatedPursuit:
 
 
 class VelocityPursuit(DeviatedPursuit):
-    """VPGL: θ* = λ (SPEC 1.2), w = λ̇ + k_θ wrap(θ* − θ) (eq. 16 plus feedback); α is ignored."""
+    """VPGL: θ* = λ (docs/METHOD.md §2), w = λ̇ + k_θ wrap(θ* − θ) (eq. 16 plus feedback); α is
+    ignored."""
 
     name: ClassVar[str] = "vpgl"
 

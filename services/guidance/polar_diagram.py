@@ -1,4 +1,4 @@
-"""The polar diagram of SPEC 1.3: obstacle beams H1, the escape half H2, and H = H1 ∪ H2.
+"""The polar diagram of docs/METHOD.md §3: obstacle beams H1, the escape half H2, and H = H1 ∪ H2.
 
 Sectors are held exactly, as unions of circular arcs: an `Arc` is a ccw arc from `start`
 spanning `width` ∈ [0, 2π] rad. Overlapping beams are merged into one sector.
@@ -22,7 +22,7 @@ ESCAPE_EDGE = -1
 
 
 class Beam(NamedTuple):
-    """Beam of one enlarged obstacle O_i = (x_i, y_i, d_i) seen from the robot (SPEC 1.3;
+    """Beam of one enlarged obstacle O_i = (x_i, y_i, d_i) seen from the robot (docs/METHOD.md §3;
     β_i is eq. 40 corrected to the exact tangent angle)."""
 
     direction: float  # λ_i, rad: direction of the obstacle's centre
@@ -150,7 +150,7 @@ class FreeDirection(NamedTuple):
 
 
 class PolarDiagram:
-    """H1 from the given beams, H2 from the LOS, H = H1 ∪ H2 (SPEC 1.3)."""
+    """H1 from the given beams, H2 from the LOS, H = H1 ∪ H2 (docs/METHOD.md §3)."""
 
     def __init__(self, los: float, beams: Sequence[Beam]) -> None:
         self.los = los

@@ -95,7 +95,7 @@ class Pursuer:
         self.law.reset()
 
     def step(self, p: Perception) -> Decision:
-        """One guidance step at `p.stamp` (SPEC 1.2, 1.3)."""
+        """One guidance step at `p.stamp` (docs/METHOD.md §2, §3)."""
         x, y, heading = p.pose
         gx, gy = p.goal
         stamp = p.stamp

@@ -3,7 +3,7 @@
 Every process logs in to the router with its own user name and a random password (zenoh's
 `usrpwd` authentication against a dictionary file that only the router reads). The router's
 access control (`access_control`, default deny) then lets each user do exactly what its role
-needs, on the keys of SPEC section 3:
+needs, on the keys of docs/INTERFACES.md §1:
 
 - `world`: puts the map, the state, the events and every robot's obs, answers map queries,
   holds its token; hears every robot's cmd and every liveliness token.
@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import secrets
 import shutil
 import sys
@@ -40,6 +39,7 @@ from typing import Any
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
+from services.launch.private_files import write_private
 
 Rule = dict[str, Any]
 
@@ -82,7 +82,7 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
     """(flow, messages, key expressions) that principal `p` is allowed."""
     map_key, state, events = keys.map_key(world), keys.state_key(world), keys.events_key(world)
     world_token = keys.alive_key(world, "world", world)
-    alive = f"{keys.PREFIX}/{world}/alive/**"
+    alive = keys.alive_tree(world)
     if p.role == "world":
         mine = [map_key, state, events, keys.all_obs_keys(world)]
         cmds = keys.all_cmd_keys(world)
@@ -153,14 +153,6 @@ def access_control(world: str, principals: Sequence[Principal]) -> dict[str, Any
 
 
 NO_MULTICAST = {"multicast": {"enabled": False}}
-
-
-def write_private(path: Path, data: bytes) -> None:
-    """Create `path` readable by its owner only (0600), then write `data`."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    os.fchmod(fd, 0o600)  # also when the file was there before
-    with os.fdopen(fd, "wb") as out:
-        out.write(data)
 
 
 @dataclass(frozen=True)

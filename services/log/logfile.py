@@ -1,9 +1,10 @@
-"""MCAP I/O for every pursuit log (SPEC section 7): a writer with a bounded loss window, a reader
+"""MCAP I/O for every pursuit log (docs/INTERFACES.md §5): a writer with a bounded loss window, a
+reader
 that also reads files whose writer was killed, and a recovery tool.
 
 Layout of a log: one channel per key expression (topic = the key), message encoding `json`,
 schema encoding `jsonschema` carrying the pydantic model's JSON Schema (no schema for a topic
-outside SPEC section 3), zstd chunks, metadata records, no attachments. Times are int
+outside docs/INTERFACES.md §1), zstd chunks, metadata records, no attachments. Times are int
 nanoseconds: log time = when the message was received (Unix epoch), publish time = the
 message's own `stamp` (simulated seconds since the world's start) in ns, or the log time when
 the message has no stamp.
@@ -89,7 +90,8 @@ class TopicSchema(NamedTuple):
 
 
 def schema_for_topic(topic: str) -> TopicSchema | None:
-    """The JSON Schema of the model a SPEC key carries, or None for any other topic."""
+    """The JSON Schema of the model a key of docs/INTERFACES.md §1 carries, or None for any other
+    topic."""
     model = codec.model_for_key(topic)
     if model is None:
         return None
@@ -348,7 +350,8 @@ class LogMessage(NamedTuple):
         return json.loads(self.data)
 
     def decode(self) -> Any:
-        """The pydantic model for a SPEC key, else the parsed JSON. Raises DecodeError."""
+        """The pydantic model for a key of docs/INTERFACES.md §1, else the parsed JSON. Raises
+        DecodeError."""
         model = codec.model_for_key(self.topic)
         if model is not None:
             return codec.decode(model, self.data)

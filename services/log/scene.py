@@ -22,6 +22,14 @@ from typing import Any
 from pursuit_msgs.models import BodyState, Map, WorldState
 
 SCHEMA_NAME = "foxglove.SceneUpdate"
+
+PERIOD_S = 0.1
+"""At most one SceneUpdate per 0.1 s of log time (sim time in a headless log, receive time in a
+recording): 10 frames/s draws a chase smoothly at a small fraction of the log's size."""
+
+MAP_PERIOD_S = 1.0
+"""The map's entities (obstacles, bounds) ride along again every second, so a viewer that opens
+a log in the middle still draws them."""
 FRAME_ID = "world"
 
 Json = dict[str, Any]
@@ -378,3 +386,36 @@ def scene_update(
 def encode(update: Json) -> bytes:
     """Compact UTF-8 JSON of an update."""
     return json.dumps(update, separators=(",", ":")).encode()
+
+
+class Cadence:
+    """When a log gets its next SceneUpdate (`PERIOD_S`) and whether it carries the map's
+    entities (`MAP_PERIOD_S`, and at once after a new map). Times are int ns of log time."""
+
+    _SLACK_NS = 1_000  # sim stamps are sums of float steps: 0.1 s may come out 1 ns short
+
+    def __init__(self, period_s: float = PERIOD_S) -> None:
+        self._period_ns = round(period_s * 1e9)
+        self._map_period_ns = round(MAP_PERIOD_S * 1e9)
+        self._last_ns: int | None = None
+        self._last_map_ns: int | None = None
+
+    def due(self, t_ns: int) -> bool:
+        """True when a SceneUpdate should be written at `t_ns`."""
+        return self._last_ns is None or t_ns - self._last_ns >= self._period_ns - self._SLACK_NS
+
+    def sent(self, t_ns: int, *, with_map: bool) -> None:
+        self._last_ns = t_ns
+        if with_map:
+            self._last_map_ns = t_ns
+
+    def map_due(self, t_ns: int) -> bool:
+        """True when the SceneUpdate at `t_ns` should carry the map's entities."""
+        return (
+            self._last_map_ns is None
+            or t_ns - self._last_map_ns >= self._map_period_ns - self._SLACK_NS
+        )
+
+    def new_map(self) -> None:
+        """A new map arrived: draw it with the next SceneUpdate."""
+        self._last_map_ns = None

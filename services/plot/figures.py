@@ -100,7 +100,8 @@ def draw(result: SimResult, title: str, out: Path, **kw: Any) -> None:
 
 
 def vpgl_closed_form(r0: float, alpha_g0: float, v_r: float, v_g: float, eps: float) -> float:
-    """SPEC 1.2: t_f of VPGL against a straight-moving goal, with the robot ending behind the
+    """docs/METHOD.md §2: t_f of VPGL against a straight-moving goal, with the robot ending behind
+    the
     goal (alpha_Gf = 0)."""
     return (r0 * (v_r + v_g * math.cos(alpha_g0)) - eps * (v_r + v_g)) / (v_r**2 - v_g**2)
 

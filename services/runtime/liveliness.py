@@ -1,4 +1,4 @@
-"""Who is alive: liveliness tokens `pursuit/{w}/alive/{role}/{id}` (SPEC section 3).
+"""Who is alive: liveliness tokens `pursuit/{w}/alive/{role}/{id}` (docs/INTERFACES.md §1).
 
 Every process holds one token for its role. A robot is driven when a token
 `alive/agent/{robot_id}` exists: a single agent holds the one of its robot, an agent host holds

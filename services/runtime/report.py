@@ -6,7 +6,7 @@ from typing import Any
 
 
 def robot_table(summary: dict[str, Any]) -> list[str]:
-    """One header line and one line per robot of a SPEC section 6 summary."""
+    """One header line and one line per robot of a docs/INTERFACES.md §4 summary."""
     lines = [
         f"  {'robot':<10} {'law':<5} {'alpha':>8} {'t_capture':>10} {'path':>9} "
         f"{'clearance':>9} {'coll':>4} {'r_final':>8}"

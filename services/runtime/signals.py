@@ -1,5 +1,5 @@
 """SIGINT and SIGTERM as a stop flag, so that every process leaves its loop and closes its zenoh
-session (SPEC section 3: a session left open can hang the interpreter at exit)."""
+session (docs/INTERFACES.md §1: a session left open can hang the interpreter at exit)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""One place that builds every process's zenoh config (SPEC section 3).
+"""One place that builds every process's zenoh config (docs/INTERFACES.md §1).
 
 Order, as in zenoh-python's examples: the config file first (`--zenoh-config`, JSON5), then the
 command-line flags (`--mode`, `--connect`, `--listen`), then the rules that always hold here:

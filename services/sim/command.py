@@ -85,7 +85,7 @@ def simulate(
     progress: Callable[[World], None] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
 ) -> SimResult:
-    """Run `scenario` to its end condition and return its summary (SPEC section 6)."""
+    """Run `scenario` to its end condition and return its summary (docs/INTERFACES.md §4)."""
     started = time.perf_counter()
     world = World(scenario, seed=seed)
     specs = robot_specs(world)

@@ -33,7 +33,6 @@ from services.log.logfile import LogWriter, TopicSchema, stamp_ns
 from sim_world.scenario import Scenario
 from sim_world.world import World, WorldEvent
 
-SCENE_PERIOD_S = 0.1
 """Sim seconds between two Foxglove scene updates (10 Hz is smooth enough to watch)."""
 
 
@@ -68,7 +67,7 @@ class SimLogSink:
         )
         self._specs: list[RobotSpec] = []
         self._map: Any = None
-        self._next_scene = 0.0
+        self._cadence = scene.Cadence()
 
     def on_start(self, world: World) -> None:
         self._specs = robot_specs(world)
@@ -96,10 +95,11 @@ class SimLogSink:
             self.writer.write_model(
                 keys.status_key(w, spec.id), decision_to_status(spec, tick, stamp, d), t_ns, t_ns
             )
-        if stamp >= self._next_scene - 1e-9:
-            self._next_scene = stamp + SCENE_PERIOD_S
-            update = scene.scene_update(state, self._map, include_map=tick == 0)
+        if self._cadence.due(t_ns):
+            with_map = self._cadence.map_due(t_ns)
+            update = scene.scene_update(state, self._map, include_map=with_map)
             self.writer.write(keys.scene_key(w), scene.encode(update), t_ns, t_ns)
+            self._cadence.sent(t_ns, with_map=with_map)
 
     def on_events(self, world: World, events: Sequence[WorldEvent]) -> None:
         t_ns = stamp_ns(world.time)

@@ -28,6 +28,7 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError
+from services.log import scene
 from services.log.logfile import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
@@ -66,7 +67,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="also write a Foxglove SceneUpdate channel pursuit/WORLD/scene",
     )
     parser.add_argument(
-        "--scene-rate", type=float, default=20.0, metavar="HZ", help="scene messages per second"
+        "--scene-rate",
+        type=float,
+        default=1.0 / scene.PERIOD_S,
+        metavar="HZ",
+        help="scene messages per second",
     )
     parser.add_argument(
         "--chunk-age", type=float, default=0.5, metavar="S", help="close chunks this old (s)"
@@ -193,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
 def _query_maps(session: zenoh.Session, exprs: list[str], world: str, rec: Recording) -> None:
     """Ask the world's map queryable for the current Map (a recorder may start late)."""
     wanted = [zenoh.KeyExpr(e) for e in exprs]
-    map_expr = f"{keys.PREFIX}/{world}/map"
+    map_expr = keys.map_pattern(world)
     if not any(w.intersects(zenoh.KeyExpr(map_expr)) for w in wanted):
         return
     for reply in session.get(map_expr, timeout=1.0):

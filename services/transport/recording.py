@@ -71,9 +71,7 @@ class Recording:
         self.world = world
         self.inbox: BoundedFifo[Item] = BoundedFifo(capacity)
         self._publish = publish
-        self._scene_period_ns = None if not scene_rate_hz else round(1e9 / scene_rate_hz)
-        self._last_scene_ns = -(2**63)
-        self._last_map_in_scene_ns = -(2**63)
+        self._cadence = None if not scene_rate_hz else scene.Cadence(1.0 / scene_rate_hz)
         self._maps: dict[str, tuple[bytes, int]] = {}
         self._map_models: dict[str, Map] = {}
         self.reported_drops = 0
@@ -81,7 +79,7 @@ class Recording:
         self.last_stamp = 0.0
         self.error: BaseException | None = None
         out.on_open = self.rewrite_maps
-        if self._scene_period_ns is not None:
+        if self._cadence is not None:
             out.register_topic(
                 keys.scene_key(world),
                 TopicSchema(scene.SCHEMA_NAME, "jsonschema", scene.schema_bytes()),
@@ -103,24 +101,24 @@ class Recording:
         kind = keys.topic_kind(key)
         if kind == "map":
             self._maps[key] = (payload, log_ns)
-            if self._scene_period_ns is not None:
+            if self._cadence is not None:
                 self._keep_map(key, payload)
         elif kind == "state":
             if tick is not None and stamp is not None:
                 self.last_tick, self.last_stamp = tick, stamp
-            if self._scene_period_ns is not None:
-                self._scene(key, payload, log_ns)
+            if self._cadence is not None:
+                self._scene(key, payload, log_ns, self._cadence)
 
     def _keep_map(self, key: str, payload: bytes) -> None:
         try:
             self._map_models[key.split("/")[1]] = codec.decode(Map, payload)
-            self._last_map_in_scene_ns = -(2**63)  # draw the new map with the next scene
+            if self._cadence is not None:
+                self._cadence.new_map()
         except DecodeError:
             pass
 
-    def _scene(self, key: str, payload: bytes, log_ns: int) -> None:
-        period = self._scene_period_ns or 0
-        if log_ns - self._last_scene_ns < period:
+    def _scene(self, key: str, payload: bytes, log_ns: int, cadence: scene.Cadence) -> None:
+        if not cadence.due(log_ns):
             return
         world = key.split("/")[1]
         try:
@@ -128,12 +126,10 @@ class Recording:
         except DecodeError:
             return
         world_map = self._map_models.get(world)
-        with_map = log_ns - self._last_map_in_scene_ns >= 1_000_000_000
+        with_map = cadence.map_due(log_ns)
         update = scene.scene_update(state, world_map, include_map=with_map)
         self.out.write(keys.scene_key(world), scene.encode(update), log_ns, stamp_ns(state.stamp))
-        self._last_scene_ns = log_ns
-        if with_map and world_map is not None:
-            self._last_map_in_scene_ns = log_ns
+        cadence.sent(log_ns, with_map=with_map and world_map is not None)
 
     def report_drops(self) -> None:
         dropped = self.inbox.dropped

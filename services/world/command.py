@@ -1,8 +1,8 @@
-"""`pursuit world SCENARIO`: the physics world as a zenoh process (SPEC sections 3 and 4).
+"""`pursuit world SCENARIO`: the physics world as a zenoh process (docs/INTERFACES.md §1, §2).
 
 It opens a router session (listening on tcp/127.0.0.1:7447 unless told otherwise), publishes
 the map, the state and one observation per robot each tick, takes the agents' commands, and
-ends on the scenario's end condition with an `end` Event and the summary (SPEC section 6).
+ends on the scenario's end condition with an `end` Event and the summary (docs/INTERFACES.md §4).
 The loop and its timing rules are in services/world/runner.py.
 """
 

@@ -1,4 +1,4 @@
-"""The world's inbox of velocity commands: input hygiene and the watchdog (SPEC section 4).
+"""The world's inbox of velocity commands: input hygiene and the watchdog (docs/INTERFACES.md §2).
 
 Nothing reaches the physics unchecked. A command is dropped, counted under one reason and
 reported (rate-limited) when it

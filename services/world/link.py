@@ -1,4 +1,4 @@
-"""The world's zenoh endpoints (SPEC section 3), opened and closed together.
+"""The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
 Observation per robot, Events. Takes: every robot's commands (into a bounded FIFO) and the
@@ -86,7 +86,7 @@ class WorldLink:
         alive = self.liveliness
         enter(
             session.liveliness().declare_subscriber(
-                f"{keys.PREFIX}/{world}/alive/**",
+                keys.alive_tree(world),
                 lambda s: alive.push(received(s)),
                 history=True,
             )

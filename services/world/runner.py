@@ -1,4 +1,4 @@
-"""The world server's loop: publish a tick, gather commands, step (SPEC section 4).
+"""The world server's loop: publish a tick, gather commands, step (docs/INTERFACES.md §2).
 
 Lockstep: publish tick k, then wait until every robot with a live agent has a command for tick
 k, or `command_timeout` wall seconds pass; a robot without one steps with v = w = 0. The

@@ -1,4 +1,5 @@
-"""Obstacle avoidance (SPEC 1.3): mode switching, eq. 45, hysteresis, escape, random fields."""
+"""Obstacle avoidance (docs/METHOD.md §3): mode switching, eq. 45, hysteresis, escape, random
+fields."""
 
 from __future__ import annotations
 

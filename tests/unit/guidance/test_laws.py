@@ -1,4 +1,4 @@
-"""Guidance laws against the paper's analytic results (SPEC 1.2)."""
+"""Guidance laws against the paper's analytic results (docs/METHOD.md §2)."""
 
 from __future__ import annotations
 
@@ -99,7 +99,7 @@ def test_prop4_mirror_symmetry_about_initial_los() -> None:
 
 
 def _closed_form_vpgl(r0: float, ag0: float, agf: float, vg: float) -> float:
-    # SPEC 1.2: t_f = (r₀ (v_R + v_G cos α_G0) − ε (v_R + v_G cos α_Gf)) / (v_R² − v_G²)
+    # docs/METHOD.md §2: t_f = (r₀ (v_R + v_G cos α_G0) − ε (v_R + v_G cos α_Gf)) / (v_R² − v_G²)
     return (r0 * (V_R + vg * math.cos(ag0)) - EPS * (V_R + vg * math.cos(agf))) / (V_R**2 - vg**2)
 
 

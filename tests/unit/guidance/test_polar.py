@@ -1,4 +1,4 @@
-"""Polar diagram geometry on hand-computed cases (SPEC 1.3), and geometry helpers."""
+"""Polar diagram geometry on hand-computed cases (docs/METHOD.md §3), and geometry helpers."""
 
 from __future__ import annotations
 

@@ -350,7 +350,7 @@ def test_paper_s2_vpgl_closed_form() -> None:
     data["robots"][0]["max_turn_rate"] = 100.0
     w = World(parse_scenario(data))
     ideal_vpgl(w)
-    # SPEC 1.2: t_f = (r0 (vR + vG cos αG0) − ε (vR + vG cos αGf)) / (vR² − vG²), αGf ≈ 0
+    # docs/METHOD.md §2: t_f = (r0 (vR + vG cos αG0) − ε (vR + vG cos αGf)) / (vR² − vG²), αGf ≈ 0
     r0, v_r, v_g, eps = math.hypot(50, 50), 1.25, 1.0, 1.0
     cos0 = math.cos(math.pi / 2 - math.pi / 4)
     t_f = (r0 * (v_r + v_g * cos0) - eps * (v_r + v_g)) / (v_r**2 - v_g**2)
