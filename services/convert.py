@@ -231,9 +231,7 @@ def event_from(event: WorldEvent, tick: int, stamp: float) -> Event | None:
 
 def robot_specs(world: World) -> list[RobotSpec]:
     """The guidance specs of the world's robots, in robot order."""
-    return [
-        RobotSpec(s.id, s.law, s.alpha, s.speed, s.max_turn_rate, s.radius) for s in world.specs
-    ]
+    return list(world.specs)
 
 
 def guidance_params(scenario: Scenario) -> GuidanceParams:

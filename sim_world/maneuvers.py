@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from services.guidance.geometry import wrap_angle
 from sim_world.scenario import (
     Bounds,
     Circle,
@@ -35,11 +36,6 @@ from sim_world.scenario import (
 
 Pose = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (−π, π]."""
-    return math.pi - (math.pi - a) % TWO_PI
 
 
 class Maneuver:

@@ -40,9 +40,13 @@ import pymunk
 import pymunk.batch
 
 from pursuit_msgs.errors import PursuitError
+from services.guidance.geometry import wrap_angle
+
+# The one robot type of the core: the world runs the same spec that guidance steers.
+from services.guidance.types import RobotSpec
 from sim_world.clearance import ClearanceTracker
 from sim_world.geometry import FloatArray, IntArray
-from sim_world.maneuvers import Maneuver, make_maneuver, wrap_angle
+from sim_world.maneuvers import Maneuver, make_maneuver
 from sim_world.scenario import Bounds, Scenario
 
 ROBOT_TYPE = 1
@@ -65,17 +69,6 @@ class WorldEvent(NamedTuple):
     kind: str
     robot_id: str | None
     detail: str
-
-
-class RobotSpec(NamedTuple):
-    """A robot as the world runs it (the fields of guidance's RobotSpec)."""
-
-    id: str
-    law: str
-    alpha: float
-    speed: float
-    max_turn_rate: float
-    radius: float
 
 
 class ObstacleRecord(NamedTuple):
