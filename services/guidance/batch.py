@@ -31,7 +31,6 @@ from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray, wrap_angle
 from services.guidance.laws import LawClass, law_class, make_law
 from services.guidance.polar_diagram import escape_sector
-from services.guidance.velocity_obstacle import apexes, velocity_beams
 from services.guidance.types import (
     LEFT,
     MODE_CAPTURED,
@@ -43,6 +42,7 @@ from services.guidance.types import (
     validate_params,
     validate_spec,
 )
+from services.guidance.velocity_obstacle import apexes, velocity_beams
 
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
@@ -281,7 +281,9 @@ class _StepContext:
         self.pursuer = pursuer
         self.sets = sets
 
-    def pairs(self, wanted: BoolArray) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, VelocityBeams]:
+    def pairs(
+        self, wanted: BoolArray
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, VelocityBeams]:
         """(row, dx, dy, d, velocity-obstacle beams) of the wanted rows' pairs, sorted by row,
         static obstacles before robots, each family in its order: the order `Pursuer` lists a
         robot's circles."""

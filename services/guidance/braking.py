@@ -25,9 +25,7 @@ import numpy as np
 from services.guidance.geometry import FloatArray
 
 
-def contact_time(
-    dx: float, dy: float, rho: float, ux: float, uy: float
-) -> float:
+def contact_time(dx: float, dy: float, rho: float, ux: float, uy: float) -> float:
     """Time (s) until a point at the robot, moving at (ux, uy) m/s relative to a circle with
     centre (dx, dy) m from the robot and radius `rho` m, reaches the circle; 0 if it is
     inside and closing in, inf if it never does."""

@@ -203,16 +203,13 @@ class Pursuer:
             blocked,
         )
 
-
     def _braked(self, x: float, y: float, heading: float, circles: list[Circle]) -> float:
         """The speed (m/s): full, or braked before contact (`braking`) with 'velocity'."""
         speed = self.spec.speed
         if not self._moving_neighbors:
             return speed
         p = self.params
-        factor = brake_factor(
-            x, y, heading, speed, circles, 0.5 * p.safety_margin, p.brake_horizon
-        )
+        factor = brake_factor(x, y, heading, speed, circles, 0.5 * p.safety_margin, p.brake_horizon)
         return speed * factor
 
 

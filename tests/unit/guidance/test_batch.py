@@ -73,7 +73,10 @@ def _run_both(
         active = rng.random(n) > 0.05
         others = np.vstack([parked, np.column_stack([poses[:, :2], radii])])
         velocity = np.vstack(
-            [[[0.0, 0.0], [0.4, -0.3]], np.column_stack([v_prev * np.cos(poses[:, 2]), v_prev * np.sin(poses[:, 2])])]
+            [
+                [[0.0, 0.0], [0.4, -0.3]],
+                np.column_stack([v_prev * np.cos(poses[:, 2]), v_prev * np.sin(poses[:, 2])]),
+            ]
         )
         out = batch.step(
             t, poses, goals, obstacles, others, self_index, gv, active, other_velocity=velocity

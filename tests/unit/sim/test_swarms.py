@@ -105,7 +105,8 @@ def test_robots_starting_overlapping_or_inside_an_obstacle_separate(guidance: st
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name", ["fig3-g1", "fig3-g2", "fig4", "paper-s1", "paper-s2", "paper-s2-ne", "paper-s3", "paper-s4"]
+    "name",
+    ["fig3-g1", "fig3-g2", "fig4", "paper-s1", "paper-s2", "paper-s2-ne", "paper-s3", "paper-s4"],
 )
 def test_the_papers_runs_are_unchanged_by_the_swarm_avoidance(name: str) -> None:
     # One robot against static obstacles (or side by side, independent): the velocity
