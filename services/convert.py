@@ -21,6 +21,7 @@ as the scenario says.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, get_args
 
@@ -28,7 +29,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import to_json
 
+from pursuit_msgs.codec import encode
 from pursuit_msgs.models import (
+    ROBOT_ID_PATTERN,
     AgentStatus,
     BodyState,
     CircleObstacle,
@@ -42,6 +45,8 @@ from pursuit_msgs.models import (
 )
 from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
 from services.guidance.errors import InvalidParameterError
+
+ROBOT_ID = re.compile(ROBOT_ID_PATTERN)
 
 if TYPE_CHECKING:
     from sim_world.scenario import Scenario
@@ -259,7 +264,8 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
-        velocities = robot_velocity_vectors(world)[neighbor_idx]
+        speeds = world.robot_velocities()[neighbor_idx, 0]
+        velocities = _velocities(speeds, poses[neighbor_idx, 2])
     else:
         neighbors = np.zeros((0, 3))
         velocities = np.zeros((0, 2))
@@ -353,6 +359,43 @@ def _number(field: str, value: float | str) -> float:
 def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> VelocityCommand:
     """The command answering observation `tick`."""
     return VelocityCommand(robot_id=robot_id, tick=tick, stamp=stamp, v=d.v, w=d.w)
+
+
+def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
+    """`encode(decision_to_command(...))` without building the model when the numbers are
+    finite (guidance's always are): the headless log's hot path. Same bytes (tested)."""
+    if not (math.isfinite(stamp) and math.isfinite(d.v) and math.isfinite(d.w)):
+        return encode(decision_to_command(robot_id, tick, stamp, d))
+    return to_json({"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w})
+
+
+def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
+    """`encode(decision_to_status(...))` without building the model when the numbers are
+    finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
+    numbers = [stamp, spec.alpha, d.range, d.los, d.los_rate, d.theta_star]
+    if d.waypoint is not None:
+        numbers += d.waypoint
+    for sector in d.blocked:
+        numbers += sector
+    if not all(math.isfinite(x) for x in numbers) or not ROBOT_ID.fullmatch(spec.id):
+        return encode(decision_to_status(spec, tick, stamp, d))
+    return to_json(
+        {
+            "robot_id": spec.id,
+            "tick": tick,
+            "stamp": stamp,
+            "mode": d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting",
+            "law": spec.law,
+            "alpha": spec.alpha,
+            "detour": d.detour if d.detour in ("left", "right") else None,
+            "waypoint": d.waypoint,
+            "range": max(0.0, d.range),
+            "los": d.los,
+            "los_rate": d.los_rate,
+            "theta_star": d.theta_star,
+            "blocked": d.blocked,
+        }
+    )
 
 
 def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:

@@ -55,8 +55,8 @@ class Tally:
         return (
             f"  {mode:8s}: runs with a collision {self.collided}/{self.runs} "
             f"({100.0 * self.collided / max(1, self.runs):.2f} %), collisions {self.collisions}, "
-            f"captured {self.captured}/{self.runs} ({100.0 * self.captured / max(1, self.runs):.2f} %)"
-            f", mean capture time {mean:.2f} s"
+            f"captured {self.captured}/{self.runs} "
+            f"({100.0 * self.captured / max(1, self.runs):.2f} %), mean capture time {mean:.2f} s"
         )
 
 

@@ -14,6 +14,7 @@ from pursuit_msgs.codec import decode, encode
 from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldState
 from services.convert import (
     WorldMap,
+    command_payload,
     decision_to_command,
     decision_to_status,
     event_from,
@@ -26,6 +27,7 @@ from services.convert import (
     perception_from_observation,
     robot_specs,
     spec_from_info,
+    status_payload,
     world_state_from,
     world_state_payload,
 )
@@ -44,6 +46,9 @@ def same(a: Perception, b: Perception) -> None:
     np.testing.assert_array_equal(a.obstacles, b.obstacles)
     np.testing.assert_array_equal(a.neighbors, b.neighbors)
     assert a.obstacles.shape[1:] == (3,) and a.neighbors.shape[1:] == (3,)
+    assert a.neighbor_velocities is not None and b.neighbor_velocities is not None
+    np.testing.assert_array_equal(a.neighbor_velocities, b.neighbor_velocities)
+    assert a.neighbor_velocities.shape == (len(a.neighbors), 2)
 
 
 def swarm_world(seed: int) -> World:
@@ -137,3 +142,23 @@ def test_world_events_map_to_wire_events() -> None:
     e = event_from(WorldEvent("captured", "r0", "r0 captured the goal"), 10, 0.1)
     assert e is not None and e.kind == "captured" and e.robot_id == "r0"
     assert event_from(WorldEvent("something_new", None, ""), 1, 0.0) is None
+
+
+def test_command_and_status_payloads_are_the_models_bytes() -> None:
+    world = swarm_world(4)
+    specs = robot_specs(world)
+    pursuers = [Pursuer(s, guidance_params(world.scenario)) for s in specs]
+    modes = set()
+    for _ in range(200):
+        goals = world.observed_goals()
+        decisions = [p.step(perception_for(world, i, goals[i])) for i, p in enumerate(pursuers)]
+        for spec, d in zip(specs, decisions, strict=True):
+            modes.add(d.mode)
+            cmd = command_payload(spec.id, world.tick, world.time, d)
+            assert cmd == encode(decision_to_command(spec.id, world.tick, world.time, d))
+            status = status_payload(spec, world.tick, world.time, d)
+            assert status == encode(decision_to_status(spec, world.tick, world.time, d))
+        world.step([d.v for d in decisions], [d.w for d in decisions])
+        if world.done:
+            break
+    assert "avoidance" in modes

@@ -106,6 +106,17 @@ def test_out_writes_the_recorder_channels(tmp_path: Path) -> None:
     assert counts["pursuit/default/events"] >= 3  # a capture per robot, then the end
 
 
+def test_out_writes_the_same_file_for_the_same_run(tmp_path: Path) -> None:
+    # Long enough for several chunks: their boundaries follow sim time, not the wall clock.
+    args = ["sim", str(SCENARIOS / "paper-s1.yaml"), "--quiet", "--out"]
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    assert main([*args, str(a)]) == 0
+    assert main([*args, str(b)]) == 0
+    with LogReader(a) as reader:
+        assert reader.info().chunk_count > 1
+    assert a.read_bytes() == b.read_bytes()
+
+
 @pytest.mark.parametrize(
     ("text", "field"),
     [
