@@ -1,7 +1,7 @@
 """`pursuit bench swarms`: collisions and captures of swarms, with the avoidance of moving
 neighbours (velocity obstacles and braking) and without it (every robot a fixed circle).
 
-Prints, for the shipped swarm scenarios, the capture time and the collisions of both; then
+Prints, for the shipped swarm scenarios (`swarm-20`, `swarm-chase`), the capture time and the collisions of both; then
 runs `--runs` seeded random swarms (`sim_world.random_swarm`) both ways and prints the share
 of runs with a collision, the share captured, and the mean capture time. The runs without
 the new avoidance are the baseline, measured in the same run.
@@ -21,12 +21,13 @@ from sim_world.random_swarm import random_swarm
 from sim_world.scenario import Scenario, load_scenario
 
 MODES = ("velocity", "static")
-SHIPPED = ("swarm-20", "swarm-chase", "swarm-1000")
+SHIPPED = ("swarm-20", "swarm-chase")
+"""The shipped swarm scenarios (`swarm-1000` measures throughput: `pursuit bench sim`)."""
 
 
 @dataclass(frozen=True)
 class SwarmBenchOptions:
-    """runs: random swarms per mode; quick: a few runs and no `swarm-1000`."""
+    """runs: random swarms per mode; quick: a few runs."""
 
     scenarios: Any  # Path of the scenario directory
     runs: int
@@ -68,8 +69,7 @@ def with_avoidance(scenario: Scenario, mode: str) -> Scenario:
 
 
 def shipped(options: SwarmBenchOptions) -> Iterable[str]:
-    names = SHIPPED[:-1] if options.quick else SHIPPED
-    for name in names:
+    for name in SHIPPED:
         base = load_scenario(options.scenarios / f"{name}.yaml")
         for mode in MODES:
             t0 = time.perf_counter()

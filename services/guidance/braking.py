@@ -1,4 +1,4 @@
-"""Time-to-contact braking (beyond the paper): the robot slows down before it touches anything.
+"""Time-to-contact braking (docs/METHOD.md §5): the robot slows down before it touches anything.
 
 The paper's robot keeps its speed. A unicycle that starts next to an obstacle, or that meets
 another robot head on, cannot always turn away in time at full speed, whatever its heading

@@ -1,4 +1,4 @@
-"""Beams of moving neighbours (beyond the paper): reciprocal velocity obstacles as headings.
+"""Beams of moving neighbours (docs/METHOD.md §5): reciprocal velocity obstacles as headings.
 
 The paper's polar diagram treats every obstacle as a fixed circle: its beam is the cone of
 directions (λ_i ± β_i, β_i = asin(d_i/r_i)) that hit it. Another robot moves, so the headings
