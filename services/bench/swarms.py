@@ -1,10 +1,10 @@
 """`pursuit bench swarms`: collisions and captures of swarms, with the avoidance of moving
 neighbours (velocity obstacles and braking) and without it (every robot a fixed circle).
 
-Prints, for the shipped swarm scenarios (`swarm-20`, `swarm-chase`), the capture time and the
-collisions of both; then runs `--runs` seeded random swarms (`sim_world.random_swarm`) both
-ways and prints the share of runs with a collision, the share captured, and the mean capture time. The runs without
-the new avoidance are the baseline, measured in the same run.
+Prints, for the shipped swarm scenarios (`swarm-20`, `swarm-chase`), the capture time and
+the collisions of both; then runs `--runs` seeded random swarms (`sim_world.random_swarm`)
+both ways and prints the share of runs with a collision, the share captured, and the mean
+capture time. The runs without the new avoidance are the baseline, measured in the same run.
 """
 
 from __future__ import annotations
