@@ -94,6 +94,33 @@ def swarm_rate(scenario: Scenario, seconds: float, budget: int) -> tuple[float, 
     return steps * n / wall, 1e6 * t_guidance / per, 1e6 * (wall - t_guidance) / per
 
 
+class TimedSink:
+    """A `TickSink` that passes every call on to `inner` and adds up the CPU time it takes
+    (s): the log's own cost, apart from the run's, and less skewed by a loaded machine than
+    wall time."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.seconds = 0.0
+
+    def _call(self, name: str, *args: Any) -> None:
+        t0 = time.process_time()
+        getattr(self.inner, name)(*args)
+        self.seconds += time.process_time() - t0
+
+    def on_start(self, world: World) -> None:
+        self._call("on_start", world)
+
+    def on_observe(self, world: World, goals: Any, decisions: Any) -> None:
+        self._call("on_observe", world, goals, decisions)
+
+    def on_events(self, world: World, events: Any) -> None:
+        self._call("on_events", world, events)
+
+    def on_end(self, world: World, summary: dict[str, Any]) -> None:
+        self._call("on_end", world, summary)
+
+
 def _timed(scenario: Scenario, **kw: Any) -> tuple[float, dict[str, Any]]:
     t0 = time.perf_counter()
     summary = simulate(scenario, trace_every=10**9, **kw).summary
@@ -147,16 +174,16 @@ def bench(args: argparse.Namespace) -> int:
     from services.sim.log_sink import SimLogSink
 
     with tempfile.TemporaryDirectory() as tmp:
-        sink = SimLogSink(Path(tmp) / "chase.mcap", chase)
+        sink = TimedSink(SimLogSink(Path(tmp) / "chase.mcap", chase))
         try:
             logged, _ = _timed(chase, sink=sink)
         finally:
-            sink.close()
-        count = sink.writer.message_count
-    extra = max(logged - wall, 1e-9)
+            sink.inner.close()
+        count = sink.inner.writer.message_count
     print(
-        f"swarm-chase with its log: {logged:.2f} s against {wall:.2f} s, {count} messages: "
-        f"{count / extra:,.0f} messages/s for the log alone (target 150,000)"
+        f"swarm-chase with its log: {logged:.2f} s against {wall:.2f} s, {count} messages, "
+        f"{sink.seconds:.2f} s CPU of it writing the log: {count / sink.seconds:,.0f} messages/s "
+        "(target 150,000)"
     )
 
     world = World(big)
