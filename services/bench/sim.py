@@ -1,5 +1,7 @@
 """`pursuit bench sim`: the headless engine's throughput, each figure beside a baseline
-measured in the same run (the machine may be loaded: read the ratios).
+measured in the same run (the machine may be loaded: read the ratios). Times are the
+process's CPU time, which a machine shared with other jobs skews far less than wall time;
+on an idle machine the two agree.
 
 - paper scenario 2 with one robot: ticks/s.
 - swarms of 100, 1000 and 5000 robots (`swarm-1000`'s density of robots, its obstacles
@@ -76,20 +78,20 @@ def swarm_rate(scenario: Scenario, seconds: float, budget: int) -> tuple[float, 
     radii = world.robot_radii()
     steps = 0
     t_guidance = 0.0
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < seconds and not world.done and steps < budget:
+    t0 = time.process_time()
+    while time.process_time() - t0 < seconds and not world.done and steps < budget:
         goals = world.observed_goals()
         poses = world.robot_poses()
         others = np.column_stack([poses[:, :2], radii])
-        g0 = time.perf_counter()
+        g0 = time.process_time()
         velocity = robot_velocity_vectors(world)
         out = batch.step(
             world.time, poses, goals, obstacles, others, self_index, other_velocity=velocity
         )
-        t_guidance += time.perf_counter() - g0
+        t_guidance += time.process_time() - g0
         world.step(out.v, out.w)
         steps += 1
-    wall = time.perf_counter() - t0
+    wall = time.process_time() - t0
     per = max(1, steps * n)
     return steps * n / wall, 1e6 * t_guidance / per, 1e6 * (wall - t_guidance) / per
 
@@ -122,9 +124,9 @@ class TimedSink:
 
 
 def _timed(scenario: Scenario, **kw: Any) -> tuple[float, dict[str, Any]]:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     summary = simulate(scenario, trace_every=10**9, **kw).summary
-    return time.perf_counter() - t0, summary
+    return time.process_time() - t0, summary
 
 
 def bench(args: argparse.Namespace) -> int:
@@ -194,23 +196,23 @@ def bench(args: argparse.Namespace) -> int:
     batch = BatchPursuer(specs, params)
     goals = world.observed_goals()
     perceptions = [perception_for(world, i, goals[i]) for i in range(n)]
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     rounds = 0
-    while time.perf_counter() - t0 < min(options.seconds, 1.0) or rounds == 0:
+    while time.process_time() - t0 < min(options.seconds, 1.0) or rounds == 0:
         for pursuer, p in zip(scalar, perceptions, strict=True):
             pursuer.step(p)
         rounds += 1
-    per_scalar = (time.perf_counter() - t0) / (rounds * n)
+    per_scalar = (time.process_time() - t0) / (rounds * n)
     poses = world.robot_poses()
     others = np.column_stack([poses[:, :2], world.robot_radii()])
     obstacles = world.obstacle_circles()
     velocity = robot_velocity_vectors(world)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     rounds = 0
-    while time.perf_counter() - t0 < min(options.seconds, 1.0) or rounds == 0:
+    while time.process_time() - t0 < min(options.seconds, 1.0) or rounds == 0:
         batch.step(world.time, poses, goals, obstacles, others, np.arange(n), None, None, velocity)
         rounds += 1
-    per_batch = (time.perf_counter() - t0) / (rounds * n)
+    per_batch = (time.process_time() - t0) / (rounds * n)
     print(
         f"guidance per robot: scalar Pursuer {1e6 * per_scalar:.2f} µs, "
         f"BatchPursuer {1e6 * per_batch:.2f} µs (x{per_scalar / per_batch:.1f})"
