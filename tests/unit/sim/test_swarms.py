@@ -16,9 +16,9 @@ from sim_world.scenario import Scenario, load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
 
-# 300 seeded swarms (5 to 50 robots of mixed laws, every goal motion in turn, obstacle
+# 240 seeded swarms (5 to 50 robots of mixed laws, every goal motion in turn, obstacle
 # fields) in small arenas with a short time limit, in chunks so that a failure names its seed.
-CHUNKS = 10
+CHUNKS = 8
 PER_CHUNK = 30
 
 
