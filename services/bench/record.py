@@ -24,7 +24,8 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import BodyState, Observation, Pose2D, Twist2D, VelocityCommand, WorldState
-from services.log.logfile import LogReader, LogWriter
+from services.log.reader import LogReader
+from services.log.writer import LogWriter
 from services.runtime.children import Children, pursuit_argv
 from services.runtime.zenoh_config import (
     ZenohOptions,

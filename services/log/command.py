@@ -25,7 +25,9 @@ from typing import TextIO
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError, DecodeError
 from pursuit_msgs.models import Event, WorldState
-from services.log.logfile import LogError, LogInfo, LogReader, recover
+from services.log.errors import LogError
+from services.log.reader import LogInfo, LogReader
+from services.log.recovery import recover
 
 _DROPPED = re.compile(r"^(\d+) messages dropped")
 

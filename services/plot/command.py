@@ -106,7 +106,7 @@ def _xy_lists() -> tuple[list[float], list[float], list[float]]:
 def load_run(path: Path, world: str | None = None, statuses: bool = True) -> LogRun:
     """Trajectories, map, captures and agent statuses of one world in a log (the first world
     with states when `world` is None)."""
-    from services.log.logfile import LogReader
+    from services.log.reader import LogReader
 
     goal: tuple[list[float], list[float], list[float]] = _xy_lists()
     robots: dict[str, tuple[list[float], list[float], list[float]]] = {}
@@ -416,7 +416,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from services.log.logfile import LogError
+    from services.log.errors import LogError
 
     if not args.file.is_file():
         raise ConfigError(f"{args.file}: no such file")

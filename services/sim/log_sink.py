@@ -29,7 +29,8 @@ from services.convert import (
 )
 from services.guidance import Decision, RobotSpec
 from services.log import scene
-from services.log.logfile import LogWriter, TopicSchema, stamp_ns
+from services.log.profile import TopicSchema, stamp_ns
+from services.log.writer import LogWriter
 from sim_world.scenario import Scenario
 from sim_world.world import World, WorldEvent
 

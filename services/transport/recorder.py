@@ -28,7 +28,7 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError
-from services.log.logfile import SplitLogWriter
+from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session

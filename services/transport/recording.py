@@ -16,7 +16,8 @@ from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import Event, Map, WorldState
 from services.log import scene
-from services.log.logfile import LogWriter, SplitLogWriter, TopicSchema, stamp_ns
+from services.log.profile import TopicSchema, stamp_ns
+from services.log.writer import LogWriter, SplitLogWriter
 from services.runtime.mailbox import BoundedFifo
 
 QUEUE_CAPACITY = 200_000

@@ -22,7 +22,8 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError
-from services.log.logfile import LogError, LogInfo, LogMessage, LogReader
+from services.log.errors import LogError
+from services.log.reader import LogInfo, LogMessage, LogReader
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import StopFlag, exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session

@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from pursuit_msgs import keys
-from services.log.logfile import LogReader, recover
+from services.log.reader import LogReader
+from services.log.recovery import recover
 from services.runtime.children import Children, pursuit_argv
 from tests.support.processes import REPO, processes_matching, wait_until
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from pursuit_msgs import keys
-from services.log.logfile import LogReader
+from services.log.reader import LogReader
 from tests.support.bus import watching
 from tests.support.processes import REPO, Procs
 

@@ -68,7 +68,7 @@ def test_agent_hosts_give_the_same_run(procs: Procs, free_port: int, tmp_path: P
 def test_the_log_has_every_message_the_world_reports(
     procs: Procs, free_port: int, tmp_path: Path
 ) -> None:
-    from services.log.logfile import LogReader
+    from services.log.reader import LogReader
 
     scenario = REPO / "tests" / "data" / "e2e-small.yaml"
     log = tmp_path / "run.mcap"

@@ -16,7 +16,9 @@ import zenoh
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import BodyState, CircleObstacle, Map, Pose2D, VelocityCommand, WorldState
 from services.log import scene
-from services.log.logfile import LogReader, SplitLogWriter, part_path, recover
+from services.log.reader import LogReader
+from services.log.recovery import recover
+from services.log.writer import SplitLogWriter, part_path
 from services.runtime.children import Child
 from services.runtime.zenoh_config import ZenohOptions, build_config
 from services.transport.recording import Recording, _stamp_of

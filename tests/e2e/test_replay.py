@@ -13,7 +13,9 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import Map, VelocityCommand
-from services.log.logfile import LogReader, LogWriter, stamp_ns
+from services.log.profile import stamp_ns
+from services.log.reader import LogReader
+from services.log.writer import LogWriter
 from services.runtime.signals import StopFlag
 from services.runtime.zenoh_config import ZenohOptions, build_config
 from services.transport.replay import Selection, replay_once

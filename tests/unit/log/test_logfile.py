@@ -23,15 +23,11 @@ from pursuit_msgs.models import (
     VelocityCommand,
     WorldState,
 )
-from services.log.logfile import (
-    LogError,
-    LogReader,
-    LogWriter,
-    NotALog,
-    recover,
-    schema_for_topic,
-    stamp_ns,
-)
+from services.log.errors import LogError, NotALog
+from services.log.profile import schema_for_topic, stamp_ns
+from services.log.reader import LogReader
+from services.log.recovery import recover
+from services.log.writer import LogWriter
 
 
 class FakeClock:

@@ -19,7 +19,9 @@ from pursuit_msgs.models import (
     WorldState,
 )
 from services.log import scene
-from services.log.logfile import LogReader, LogWriter, TopicSchema
+from services.log.profile import TopicSchema
+from services.log.reader import LogReader
+from services.log.writer import LogWriter
 
 
 def world() -> tuple[WorldState, Map]:

@@ -20,7 +20,7 @@ from pursuit_msgs.models import (
     Pose2D,
     WorldState,
 )
-from services.log.logfile import LogWriter
+from services.log.writer import LogWriter
 from services.plot import command as plot
 
 MAP = Map(

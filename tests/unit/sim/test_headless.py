@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from services.cli import main
-from services.log.logfile import LogReader
+from services.log.reader import LogReader
 from services.sim.command import simulate
 from sim_world.scenario import load_scenario
 
