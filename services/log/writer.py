@@ -6,7 +6,7 @@ expression, `jsonschema` schemas, zstd chunks, metadata records, no attachments.
 
 mcap's `Writer` closes a chunk only when it is full or at `finish()`, so a killed writer would
 lose everything since the last full chunk. `LogWriter` gives the mcap writer an unbounded chunk
-size and closes chunks itself with `Writer.flush()` (mcap >= 1.6): once the open chunk holds
+size and closes chunks itself with `Writer.flush()` (mcap >= 1.5): once the open chunk holds
 `chunk_size` uncompressed bytes, or once it is `max_chunk_age_s` old (checked on each write and
 by `flush_due()`, which the owner calls from its idle loop). A killed writer thus loses at most
 `max_chunk_age_s` plus the owner's polling period. That `flush()` writes the chunk out at once
