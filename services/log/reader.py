@@ -154,9 +154,7 @@ class RecordScan:
                     self.stop_reason = f"corrupt chunk at byte {self.good_end}: {_text(exc)}"
                     return
                 yield record
-                for item in inner:
-                    if isinstance(item, Message | Channel | Schema):
-                        yield item
+                yield from inner  # only Channel, Schema and Message records: mcap skips others
             elif isinstance(record, Message | Channel | Schema | Metadata):
                 yield record
             elif isinstance(record, DataEnd):
