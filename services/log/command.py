@@ -5,11 +5,15 @@
   summary; `--scan` (or a file without a summary) reads every record.
 - `recover F.mcap -o G.mcap`: copy every complete chunk of a damaged or unfinalized log into a
   new finalized one, and say what was lost.
-- `verify F.mcap [--scenario S.yaml]`: every message on a SPEC key decodes as its model, world
-  ticks never go backwards, the recorder dropped nothing; with a scenario, the recorded world
-  states also match a headless run of it (`services.sim.command.simulate`, same seed) to within
-  `--tolerance` metres at every recorded tick: a lockstep run over zenoh is deterministic, so
-  it must agree with the in-process one. Exit status 1 if any check fails.
+- `verify F.mcap [--scenario S.yaml]`: every message on a wire key (docs/INTERFACES.md)
+  decodes as its model, world ticks never go backwards, the recorder dropped nothing; with a
+  scenario, the recorded world states also match a headless run of it
+  (`services.sim.command.simulate`, same seed) to within `--tolerance` metres at every recorded
+  tick: a lockstep run over zenoh is deterministic, so it must agree with the in-process one.
+  Exit status 1 if any check fails.
+
+Reading goes through `services.log.reader` (LogReader), repair through
+`services.log.recovery.recover`.
 """
 
 from __future__ import annotations
