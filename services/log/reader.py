@@ -21,7 +21,7 @@ import os
 import struct
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass, field
-from typing import IO, Any, NamedTuple
+from typing import IO, Any, NamedTuple, cast
 
 import zstandard
 from mcap.exceptions import EndOfFile, McapError
@@ -154,7 +154,9 @@ class RecordScan:
                     self.stop_reason = f"corrupt chunk at byte {self.good_end}: {_text(exc)}"
                     return
                 yield record
-                yield from inner  # only Channel, Schema and Message records: mcap skips others
+                # breakup_chunk returns only Channel, Schema and Message records (it skips
+                # any other kind), so they need no second look here.
+                yield from cast(list[Channel | Schema | Message], inner)
             elif isinstance(record, Message | Channel | Schema | Metadata):
                 yield record
             elif isinstance(record, DataEnd):

@@ -28,7 +28,6 @@ from pydantic import BaseModel
 from pursuit_msgs import codec
 from services.log.errors import LogError
 from services.log.profile import (
-    MAX_TIME_NS,
     MESSAGE_ENCODING,
     METADATA_NAME,
     TopicSchema,
@@ -39,6 +38,9 @@ from services.log.profile import (
 
 DEFAULT_CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per chunk before it is closed for size (1 MiB, mcap's default)."""
+
+_NO_SIZE_LIMIT = 2**64 - 1
+"""The chunk size (bytes) given to mcap's Writer: more than any chunk holds."""
 
 _MESSAGE_OVERHEAD = 9 + 22
 """Bytes a message record adds to a chunk besides its payload: the record head (opcode u8,
@@ -88,10 +90,10 @@ class LogWriter:
         self._clock = clock
         self._lock = threading.RLock()
         # Chunks are closed here (for size and for age), never by the mcap writer itself, so
-        # that the age of the open chunk is always known.
+        # that the age of the open chunk is always known: see _close_chunk.
         self._writer = Writer(
             self._stream,
-            chunk_size=MAX_TIME_NS,  # never: see _close_chunk
+            chunk_size=_NO_SIZE_LIMIT,
             compression=CompressionType.ZSTD,
             index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA,
         )
