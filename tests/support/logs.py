@@ -24,6 +24,8 @@ from services.log.writer import LogWriter
 
 
 class FakeClock:
+    """A clock (seconds) that moves only when the test sets `now`."""
+
     def __init__(self) -> None:
         self.now = 0.0
 
