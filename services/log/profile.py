@@ -1,8 +1,9 @@
-"""The pursuit profile of MCAP: which channels a log has, with which schemas and times.
+"""The pursuit profile of MCAP (docs/INTERFACES.md §5): which channels a log has, with which
+schemas and times.
 
 - One channel per key expression: the topic is the key, the message encoding `json` (UTF-8
   JSON bytes of the wire model, `pursuit_msgs.codec`).
-- A topic that carries a wire model (docs/INTERFACES.md, the key table) gets a schema named
+- A topic that carries a wire model (the keys of docs/INTERFACES.md §1) gets a schema named
   `pursuit_msgs.<Model>` of encoding `jsonschema`: the pydantic model's JSON Schema. Any other
   topic is schemaless unless its writer registers a schema itself (the Foxglove scene does).
 - Times are int nanoseconds in [0, 2**64): log time = when the message was received (Unix
@@ -41,7 +42,8 @@ class TopicSchema(NamedTuple):
 
 
 def schema_for_topic(topic: str) -> TopicSchema | None:
-    """The JSON Schema of the model a wire key carries, or None for any other topic."""
+    """The JSON Schema of the model a key of docs/INTERFACES.md §1 carries, or None for any other
+    topic."""
     model = codec.model_for_key(topic)
     if model is None:
         return None
@@ -73,7 +75,8 @@ def check_times(topic: str, log_time_ns: int, publish_time_ns: int) -> str | Non
 
 
 def decode_payload(topic: str, data: bytes) -> Any:
-    """The pydantic model for a wire key, else the parsed JSON. Raises DecodeError."""
+    """The pydantic model for a key of docs/INTERFACES.md §1, else the parsed JSON. Raises
+    DecodeError."""
     model = codec.model_for_key(topic)
     if model is not None:
         return codec.decode(model, data)

@@ -59,7 +59,8 @@ class LogMessage(NamedTuple):
         return json.loads(self.data)
 
     def decode(self) -> Any:
-        """The pydantic model for a wire key, else the parsed JSON. Raises DecodeError."""
+        """The pydantic model for a key of docs/INTERFACES.md §1, else the parsed JSON. Raises
+        DecodeError."""
         return decode_payload(self.topic, self.data)
 
 

@@ -1,8 +1,9 @@
 """Writing pursuit logs: `LogWriter` (one MCAP file whose open chunk is closed by age) and
 `SplitLogWriter` (a series of complete files, split by size or duration).
 
-The layout is the pursuit profile (`services.log.profile`): one `json` channel per key
-expression, `jsonschema` schemas, zstd chunks, metadata records, no attachments.
+The layout is the pursuit profile (docs/INTERFACES.md §5, `services.log.profile`): one `json`
+channel per key expression, `jsonschema` schemas, zstd chunks, metadata records, no
+attachments.
 
 mcap's `Writer` closes a chunk only when it is full or at `finish()`, so a killed writer would
 lose everything since the last full chunk. `LogWriter` gives the mcap writer an unbounded chunk
