@@ -35,6 +35,7 @@ from services.agent.core import (
     status_period,
 )
 from services.guidance import BatchPursuer, GuidanceError, GuidanceParams, Pursuer, RobotSpec
+from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import LatestByKey, Received, received
@@ -43,8 +44,6 @@ from services.runtime.zenoh_config import config_from_args, open_session
 
 GATHER_S = 0.002
 """wall s to wait after the first observation of a round for the other robots' ones"""
-BATCH_FROM = 64
-"""with --guidance auto, this many robots or more go through BatchPursuer"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -56,7 +55,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
     parser.add_argument(
         "--guidance",
-        choices=("auto", "scalar", "batch"),
+        choices=CHOICES,
         default="auto",
         help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
     )
@@ -176,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
             return exit_status(stop)
         ids = wanted if wanted is not None else [r.id for r in world_map.robots]
         specs, params = resolve_specs(world_map, ids, args.scenario)
-        batch = args.guidance == "batch" or (args.guidance == "auto" and len(specs) >= BATCH_FROM)
+        batch = uses_batch(args.guidance, len(specs))
         decider = HostDecider(specs, params, batch=batch)
         with AgentHostIO(session, world, specs, host, slots, period) as io:
             log.say(f"steering {len(specs)} robots")

@@ -22,13 +22,11 @@ import numpy as np
 
 from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
 from services.guidance import BatchPursuer, Decision, Pursuer
+from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
 from services.runtime.report import robot_table
 from services.runtime.signals import stop_on_signals
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World, WorldEvent
-
-BATCH_THRESHOLD = 64
-"""With `--guidance auto`, this many robots or more go through BatchPursuer."""
 
 
 class TickSink(Protocol):
@@ -90,7 +88,7 @@ def simulate(
     world = World(scenario, seed=seed)
     specs = robot_specs(world)
     params = guidance_params(scenario)
-    batch = guidance == "batch" or (guidance == "auto" and len(specs) >= BATCH_THRESHOLD)
+    batch = uses_batch(guidance, len(specs))
     scalar = [Pursuer(spec, params) for spec in specs] if not batch else []
     group = BatchPursuer(specs, params) if batch else None
     trace = Trace(every=max(1, trace_every))
@@ -157,9 +155,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument(
         "--guidance",
-        choices=("auto", "scalar", "batch"),
+        choices=CHOICES,
         default="auto",
-        help=f"scalar Pursuer per robot, or BatchPursuer (auto: batch from {BATCH_THRESHOLD})",
+        help=f"scalar Pursuer per robot, or BatchPursuer (auto: batch from {BATCH_FROM})",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress or table")
 
