@@ -604,18 +604,23 @@ class BatchPursuer:
         static = self._scan(obs, None, x, y, cos_t, sin_t, look_ahead, flagged)
         robots = self._scan(oth, own, x, y, cos_t, sin_t, look_ahead, flagged)
         if oth_v is not None:
-            robots.velocity = oth_v
-            self._velocity_beams(robots, heading, theta_star, flagged)
+            self._velocity_beams(robots, oth_v, heading, theta_star, flagged)
         return flagged & live, (static, robots)
 
     def _velocity_beams(
-        self, cs: _CircleSet, heading: FloatArray, theta_star: FloatArray, flagged: BoolArray
+        self,
+        cs: _CircleSet,
+        velocity: FloatArray,
+        heading: FloatArray,
+        theta_star: FloatArray,
+        flagged: BoolArray,
     ) -> None:
-        """The velocity-obstacle beams of the moving circles' pairs (outside the circle), and
-        the rows whose θ* one of them may contain, ORed into `flagged`."""
-        assert cs.velocity is not None
-        cs.vx = cs.velocity[cs.cols, 0]
-        cs.vy = cs.velocity[cs.cols, 1]
+        """Give `cs` its circles' `velocity` (K, 2) m/s and the velocity-obstacle beams of its
+        moving circles' pairs (outside the circle); OR the rows whose θ* one of them may
+        contain into `flagged`."""
+        cs.velocity = velocity
+        cs.vx = velocity[cs.cols, 0]
+        cs.vy = velocity[cs.cols, 1]
         r = np.hypot(cs.dx, cs.dy)
         sel = np.flatnonzero(((cs.vx != 0.0) | (cs.vy != 0.0)) & (r > cs.d))
         if len(sel) == 0:
