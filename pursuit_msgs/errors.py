@@ -9,12 +9,34 @@ class PursuitError(Exception):
 
 
 class DecodeError(PursuitError):
-    """A payload that is not a valid message of the expected type."""
+    """A payload that is not a valid message of the expected type.
+
+    `category` names the rejection reason a receiver counts it under: `invalid` here, a
+    narrower one in each subclass. Receivers branch on it, never on the message text."""
+
+    category: str = "invalid"
 
     def __init__(self, what: str, reason: str) -> None:
         super().__init__(f"invalid {what}: {reason}")
         self.what = what
         self.reason = reason
+
+
+class NonFiniteError(DecodeError):
+    """A payload that would be valid but carries NaN or an infinity (1e999 included)."""
+
+    category = "non_finite"
+
+
+class OversizedError(DecodeError):
+    """A payload larger than its message type's byte limit (pursuit_msgs/codec.py)."""
+
+    category = "oversized"
+
+    def __init__(self, what: str, size: int, limit: int) -> None:
+        super().__init__(what, f"payload of {size} bytes is over the limit of {limit}")
+        self.size = size
+        self.limit = limit
 
 
 class KeyError_(PursuitError):

@@ -32,7 +32,7 @@ from services.log.logfile import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
-from services.transport.recording import QUEUE_CAPACITY, Recording, package_versions
+from services.transport.recording import QUEUE_BYTES, QUEUE_CAPACITY, Recording, package_versions
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -74,6 +74,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--queue", type=int, default=QUEUE_CAPACITY, metavar="N", help="FIFO capacity (messages)"
     )
+    parser.add_argument(
+        "--queue-mb",
+        type=float,
+        default=QUEUE_BYTES / 1e6,
+        metavar="MB",
+        help=f"FIFO capacity in payload megabytes (default {QUEUE_BYTES / 1e6:.0f})",
+    )
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
     parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
     add_zenoh_arguments(parser)
@@ -97,6 +104,7 @@ def _start_metadata(args: argparse.Namespace, exprs: list[str], ident: str) -> d
         "start_time_ns": str(time.time_ns()),
         "chunk_age_s": str(args.chunk_age),
         "queue_capacity": str(args.queue),
+        "queue_mb": str(args.queue_mb),
         **package_versions(),
     }
 
@@ -114,8 +122,8 @@ def _progress(rec: Recording, since: float, count_before: int, now: float) -> st
 def run(args: argparse.Namespace) -> int:
     if args.split_size is not None and args.split_size <= 0:
         raise ConfigError("--split-size must be positive (MB)")
-    if not args.chunk_age > 0 or args.queue < 1:
-        raise ConfigError("--chunk-age must be positive and --queue at least 1")
+    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
+        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
     world = args.world or keys.DEFAULT_WORLD
     ident = args.id or process_ident("rec-")
     token_key = keys.alive_key(world, "recorder", ident)
@@ -144,12 +152,17 @@ def run(args: argparse.Namespace) -> int:
             out,
             world=world,
             capacity=args.queue,
+            max_bytes=round(args.queue_mb * 1e6),
             scene_rate_hz=args.scene_rate if args.scene else None,
             publish=lambda _topic, payload: publisher.put(payload),
         )
 
         def on_sample(sample: zenoh.Sample) -> None:
-            rec.push(str(sample.key_expr), sample.payload.to_bytes())
+            payload = sample.payload
+            if len(payload) > codec.MAX_PAYLOAD_BYTES:  # not copied out of zenoh at all
+                rec.drop_oversized()
+            else:
+                rec.push(str(sample.key_expr), payload.to_bytes())
 
         writer = threading.Thread(target=rec.run, args=(writer_stop,), name="mcap-writer")
         writer.start()

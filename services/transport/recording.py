@@ -21,6 +21,9 @@ from services.runtime.mailbox import BoundedFifo
 
 QUEUE_CAPACITY = 200_000
 """Messages the FIFO holds between the zenoh callback and the writer thread."""
+QUEUE_BYTES = 64 * 1024 * 1024
+"""Payload bytes the FIFO holds: a flood of large messages fills this long before the count
+(200 000 messages of the 512 KiB codec limit would be 100 GB)."""
 
 POLL_S = 0.05
 """The writer thread's longest sleep: how often it checks chunk age and drops."""
@@ -31,6 +34,10 @@ _HEAD = 512  # `tick` and `stamp` come first in every stamped message (after a r
 
 Item = tuple[str, bytes, int]
 """(key, payload, receive time in Unix ns)"""
+
+
+def _size(item: Item) -> int:
+    return len(item[1])
 
 
 def _stamp_of(payload: bytes) -> tuple[int | None, float | None]:
@@ -64,12 +71,15 @@ class Recording:
         *,
         world: str,
         capacity: int = QUEUE_CAPACITY,
+        max_bytes: int = QUEUE_BYTES,
         scene_rate_hz: float | None = None,
         publish: Callable[[str, bytes], None] | None = None,
     ) -> None:
         self.out = out
         self.world = world
-        self.inbox: BoundedFifo[Item] = BoundedFifo(capacity)
+        self.inbox: BoundedFifo[Item] = BoundedFifo(capacity, max_bytes=max_bytes, size=_size)
+        self.oversized = 0
+        """payloads over the codec's limit, dropped unread by `push_sample` (also in `dropped`)"""
         self._publish = publish
         self._scene_period_ns = None if not scene_rate_hz else round(1e9 / scene_rate_hz)
         self._last_scene_ns = -(2**63)
@@ -90,6 +100,12 @@ class Recording:
     def push(self, key: str, payload: bytes) -> None:
         """Called on zenoh's thread: copy and return."""
         self.inbox.push((key, payload, time.time_ns()))
+
+    def drop_oversized(self) -> None:
+        """Called on zenoh's thread for a payload over the codec's limit, instead of copying
+        it: counted, and reported with the queue's drops."""
+        self.oversized += 1
+        self.inbox.count_drop()
 
     def rewrite_maps(self, writer: LogWriter) -> None:
         """`on_open` of every part after the first: the latest Map of each world first."""
@@ -144,8 +160,9 @@ class Recording:
             tick=self.last_tick,
             stamp=self.last_stamp,
             kind="recorder_dropped",
-            detail=f"{new} messages dropped (total {dropped}): the recorder's queue of "
-            f"{self.inbox.capacity} was full",
+            detail=f"{new} messages dropped (total {dropped}, {self.oversized} over "
+            f"{codec.MAX_PAYLOAD_BYTES} bytes): the recorder's queue of {self.inbox.capacity} "
+            f"messages or {self.inbox.max_bytes} bytes was full",
         )
         payload = codec.encode(event)
         topic = keys.events_key(self.world)

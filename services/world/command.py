@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,13 @@ from pursuit_msgs.errors import ConfigError
 from services.convert import guidance_params, map_from
 from services.runtime.report import robot_table
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.runtime.zenoh_config import (
+    ZenohOptions,
+    add_zenoh_arguments,
+    build_config,
+    open_session,
+    options_from_args,
+)
 from services.world.command_gate import CommandGate
 from services.world.link import WorldLink
 from services.world.runner import RunOptions, WorldRunner
@@ -93,75 +100,100 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_zenoh_arguments(parser, listens=True)
 
 
-def options_from(args: argparse.Namespace) -> RunOptions:
-    if args.command_timeout is None:
+@dataclass(frozen=True)
+class WorldOptions:
+    """What `pursuit world` was asked to do, checked."""
+
+    scenario: Path
+    world: str
+    seed: int | None
+    summary: Path | None
+    quiet: bool
+    run: RunOptions
+    zenoh: ZenohOptions
+
+
+def options_from(args: argparse.Namespace) -> WorldOptions:
+    timeout = args.command_timeout
+    if timeout is None:
         lockstep = args.mode == "lockstep"
-        args.command_timeout = (
-            LOCKSTEP_COMMAND_TIMEOUT_S if lockstep else REALTIME_COMMAND_TIMEOUT_S
-        )
-    for name in ("rate", "time_scale", "command_timeout", "duration"):
-        value = getattr(args, name)
+        timeout = LOCKSTEP_COMMAND_TIMEOUT_S if lockstep else REALTIME_COMMAND_TIMEOUT_S
+    for name, value in (
+        ("rate", args.rate),
+        ("time-scale", args.time_scale),
+        ("command-timeout", timeout),
+        ("duration", args.duration),
+    ):
         if value is not None and not (np.isfinite(value) and value > 0):
-            raise ConfigError(f"--{name.replace('_', '-')} must be a positive number, not {value}")
+            raise ConfigError(f"--{name} must be a positive number, not {value}")
     if not (np.isfinite(args.wait_agents) and args.wait_agents >= 0):
         raise ConfigError(f"--wait-agents must be >= 0, not {args.wait_agents}")
     for role in args.expect:
         keys.check_chunk(role, "role")
-    return RunOptions(
+    keys.check_chunk(args.world, "world name")
+    run = RunOptions(
         mode=args.mode,
         rate=args.rate,
         time_scale=args.time_scale,
-        command_timeout=args.command_timeout,
+        command_timeout=timeout,
         wait_agents=args.wait_agents,
         expect_roles=tuple(args.expect),
         duration=args.duration,
         progress=not args.quiet,
     )
+    return WorldOptions(
+        scenario=args.scenario,
+        world=args.world,
+        seed=args.seed,
+        summary=args.summary,
+        quiet=args.quiet,
+        run=run,
+        zenoh=options_from_args(args, mode="router"),
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    options = options_from(args)
-    keys.check_chunk(args.world, "world name")
-    scenario = load_scenario(args.scenario, seed=args.seed)
-    world = World(scenario, seed=args.seed)
-    specs = world.specs
-    gate = CommandGate(
-        robot_ids=list(world.robot_ids),
-        speed=np.array([s.speed for s in specs], dtype=float),
-        max_turn_rate=np.array([s.max_turn_rate for s in specs], dtype=float),
-        command_timeout=options.command_timeout,
-    )
-    map_payload = encode(map_from(world, args.world, guidance_params(scenario)))
+    return serve(options_from(args))
+
+
+def serve(opts: WorldOptions) -> int:
+    """Run the world of `opts` to its end; the exit status."""
+    options = opts.run
+    scenario = load_scenario(opts.scenario, seed=opts.seed)
+    world = World(scenario, seed=opts.seed)
+    gate = CommandGate(robot_ids=list(world.robot_ids), command_timeout=options.command_timeout)
+    map_payload = encode(map_from(world, opts.world, guidance_params(scenario)))
     started = time.perf_counter()
-    config = config_from_args(args, mode="router")
-    with stop_on_signals() as stop, open_session(config) as session:
-        capacity = max(1024, 64 * len(world.robot_ids))
-        with WorldLink(
+    config = build_config(opts.zenoh)
+    with (
+        stop_on_signals() as stop,
+        open_session(config) as session,
+        WorldLink(
             session,
-            args.world,
+            opts.world,
             world.robot_ids,
-            inbox_capacity=capacity,
             drop_stale_observations=options.mode == "realtime",
-        ) as link:
-            runner = WorldRunner(world, link, gate, options, map_payload)
-            if not args.quiet:
-                print(
-                    f"pursuit world: {scenario.name}, {len(world.robot_ids)} robots, "
-                    f"{options.mode}; zenoh {session.zid()}",
-                    file=sys.stderr,
-                    flush=True,
-                )
-            reason = runner.run(stop)
-            runner.event("end", None, reason)
-            time.sleep(0.2)  # let the end Event leave before the session closes
+        ) as link,
+    ):
+        runner = WorldRunner(world, link, gate, options, map_payload)
+        if not opts.quiet:
+            print(
+                f"pursuit world: {scenario.name}, {len(world.robot_ids)} robots, "
+                f"{options.mode}; zenoh {session.zid()}",
+                file=sys.stderr,
+                flush=True,
+            )
+        reason = runner.run(stop)
+        runner.event("end", None, reason)
+        time.sleep(0.2)  # let the end Event leave before the session closes
     summary: dict[str, Any] = world.summary(wall_time=time.perf_counter() - started)
     summary["end"] = reason
     summary["final_poses"] = dict(zip(world.robot_ids, world.robot_poses().tolist(), strict=True))
     summary["network"] = runner.network_summary()
-    if args.summary is not None:
-        args.summary.parent.mkdir(parents=True, exist_ok=True)
-        args.summary.write_text(json.dumps(summary, indent=2) + "\n")
-    if not args.quiet:
+    if opts.summary is not None:
+        opts.summary.parent.mkdir(parents=True, exist_ok=True)
+        opts.summary.write_text(json.dumps(summary, indent=2) + "\n")
+    if not opts.quiet:
         print_summary(summary)
     return exit_status(stop)
 

@@ -5,14 +5,19 @@ reported (rate-limited) when it
 
 - `invalid`: does not decode or validate as a VelocityCommand (bad JSON, missing field, ...),
 - `non_finite`: carries NaN or an infinity,
+- `oversized`: is larger than a command can be (`pursuit_msgs.codec.MAX_BYTES`; dropped by the
+  inbox before it is copied, counted here),
 - `unknown_robot`: arrives on the cmd key of a robot the world does not have,
 - `wrong_robot`: names another robot than the one of its key,
 - `stale`: answers a tick older than the one the world waits for (lockstep), older than the
   newest command already taken for that robot, or older than `command_timeout` (realtime),
 - `future`: answers a tick the world has not published yet,
-- `inbox_full`: came while the inbox was full (counted by the inbox, reported here).
+- `inbox_full`: came while its robot's FIFO in the inbox was full, which drops that robot's
+  oldest (counted by the inbox, reported here; a flood on one robot's key drops only that
+  robot's commands).
 
-An accepted command is saturated to the robot's limits (|v| <= speed, |w| <= max_turn_rate).
+An accepted command is kept as sent (finite, by the codec); `World.step` is the one place that
+saturates it to the robot's limits (0 <= v <= speed, |w| <= max_turn_rate).
 
 Watchdog: a robot whose newest accepted command was received more than `command_timeout` wall
 seconds ago (lockstep: that does not answer the tick being stepped), or that never got one,
@@ -23,7 +28,8 @@ the transitions (a robot that never had a command is reported stopped once).
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -33,10 +39,12 @@ from pursuit_msgs.codec import decode
 from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import VelocityCommand
 from services.runtime.mailbox import Received
+from services.runtime.rate_limit import RateLimitedCounter, Report
 
 REASONS = (
     "invalid",
     "non_finite",
+    "oversized",
     "unknown_robot",
     "wrong_robot",
     "stale",
@@ -62,26 +70,12 @@ class _Latest:
 
 
 @dataclass
-class _RejectLog:
-    """Rejections of one (robot, reason) since the last report."""
-
-    since_report: int = 0
-    last_report: float = float("-inf")
-    last_detail: str = ""
-
-
-@dataclass
 class CommandGate:
     robot_ids: list[str]
-    speed: np.ndarray
-    """per robot, m/s"""
-    max_turn_rate: np.ndarray
-    """per robot, rad/s"""
     command_timeout: float
     """wall seconds"""
     report_interval: float = 1.0
     """at most one command_rejected Event per (robot, reason) per this many wall seconds"""
-    rejected: Counter[str] = field(default_factory=Counter)
     accepted: int = 0
     duplicates: int = 0
     """late repeats of an answer already taken (lockstep re-sends): dropped, not reported"""
@@ -90,11 +84,15 @@ class CommandGate:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
         self._latest: list[_Latest | None] = [None] * len(self.robot_ids)
         self.accepted_by_robot = [0] * len(self.robot_ids)
-        self._speed: list[float] = np.asarray(self.speed, dtype=float).tolist()
-        self._turn: list[float] = np.asarray(self.max_turn_rate, dtype=float).tolist()
         self._stopped: list[bool | None] = [None] * len(self.robot_ids)  # None: not yet known
-        self._logs: dict[tuple[str | None, str], _RejectLog] = {}
-        self._inbox_dropped_seen = 0
+        self._counter = RateLimitedCounter(self.report_interval, max_subjects=len(self.robot_ids))
+        self._due: list[Report] = []
+        self._inbox_seen: dict[tuple[str, str | None], int] = {}
+
+    @property
+    def rejected(self) -> Counter[str]:
+        """Commands dropped, per reason."""
+        return self._counter.totals
 
     def offer(self, sample: Received, *, newest_tick: int, oldest_tick: int) -> str | None:
         """Check one received command against the world's published tick `newest_tick` and the
@@ -106,8 +104,7 @@ class CommandGate:
         try:
             cmd = decode(VelocityCommand, sample.payload)
         except DecodeError as exc:
-            reason = "non_finite" if "finite" in exc.reason else "invalid"
-            return self._reject(rid, reason, exc.reason, sample.wall)
+            return self._reject(rid, exc.category, exc.reason, sample.wall)
         if cmd.robot_id != rid:
             return self._reject(rid, "wrong_robot", f"names {cmd.robot_id!r}", sample.wall)
         if cmd.tick > newest_tick:
@@ -121,20 +118,29 @@ class CommandGate:
             return "duplicate"
         if cmd.tick < floor:
             return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", sample.wall)
-        v_max = self._speed[index]
-        w_max = self._turn[index]
-        v = min(max(cmd.v, -v_max), v_max)
-        w = min(max(cmd.w, -w_max), w_max)
-        self._latest[index] = _Latest(cmd.tick, v, w, sample.wall)
+        self._latest[index] = _Latest(cmd.tick, cmd.v, cmd.w, sample.wall)
         self.accepted += 1
         self.accepted_by_robot[index] += 1
         return None
 
-    def note_inbox_drops(self, total_dropped: int, wall: float) -> None:
-        """Account for commands the inbox dropped while full (its running total)."""
-        for _ in range(total_dropped - self._inbox_dropped_seen):
-            self._reject(None, "inbox_full", "command inbox full", wall)
-        self._inbox_dropped_seen = total_dropped
+    def note_inbox_drops(
+        self,
+        full: Mapping[str | None, int],
+        oversized: Mapping[str | None, int],
+        wall: float,
+    ) -> None:
+        """Account for the commands the inbox dropped: its running totals per cmd key (None:
+        keys of no robot) of drops because the key's FIFO was full and of oversized ones."""
+        for reason, totals in (("inbox_full", full), ("oversized", oversized)):
+            for key, total in list(totals.items()):
+                seen = self._inbox_seen.get((reason, key), 0)
+                if total <= seen:
+                    continue
+                self._inbox_seen[(reason, key)] = total
+                rid = keys.robot_id_of(key) if key is not None else None
+                detail = f"{reason.replace('_', ' ')} on {key or 'a cmd key of no robot'}"
+                for _ in range(total - seen):
+                    self._reject(rid, reason, detail, wall)
 
     def last_tick_of(self, key: str) -> int | None:
         """The tick of the newest command taken from the cmd key `key`."""
@@ -188,26 +194,21 @@ class CommandGate:
 
     def reports(self, now: float, *, flush: bool = False) -> list[Notice]:
         """command_rejected notices due at wall time `now` (all pending ones with `flush`)."""
-        out = []
-        for (rid, reason), log in self._logs.items():
-            if log.since_report and (flush or now - log.last_report >= self.report_interval):
-                out.append(
-                    Notice(
-                        "command_rejected",
-                        rid,
-                        f"{reason}: {log.since_report} dropped (total {self.rejected[reason]});"
-                        f" last: {log.last_detail}",
-                    )
-                )
-                log.since_report = 0
-                log.last_report = now
-        return out
+        due, self._due = self._due, []
+        due += self._counter.due(now, flush=flush)
+        return [
+            Notice(
+                "command_rejected",
+                r.subject,
+                f"{r.reason}: {r.since_last} dropped (total {r.total}); last: {r.detail}",
+            )
+            for r in due
+        ]
 
     def _reject(self, rid: str | None, reason: str, detail: str, wall: float) -> str:
-        self.rejected[reason] += 1
-        # Ids of unknown robots come from the sender: bound the log's size.
-        key = (rid if reason != "unknown_robot" else None, reason)
-        log = self._logs.setdefault(key, _RejectLog())
-        log.since_report += 1
-        log.last_detail = detail[:200]
+        # Ids of unknown robots come from the sender: they are all counted under None.
+        subject = rid if reason != "unknown_robot" else None
+        report = self._counter.count(subject, reason, detail, wall)
+        if report is not None:
+            self._due.append(report)
         return reason

@@ -1,7 +1,9 @@
 """The world's zenoh endpoints (SPEC section 3), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
-Observation per robot, Events. Takes: every robot's commands (into a bounded FIFO) and the
+Observation per robot, Events. Takes: every robot's commands (into a FairInbox: a small FIFO
+per robot, bounded in items and bytes, so a flood on one robot's key cannot drop another
+robot's commands, and one shared FIFO for keys of no robot) and the
 liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
 were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
 answered by the main loop.
@@ -16,10 +18,17 @@ from types import TracebackType
 import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import ENCODING
-from services.runtime.mailbox import BoundedFifo, Received, received
+from pursuit_msgs.codec import ENCODING, max_bytes, max_bytes_for_key
+from pursuit_msgs.models import VelocityCommand
+from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
 QUERY_BACKLOG = 256
+COMMANDS_PER_ROBOT = 16
+"""commands one robot's FIFO holds between two drains: a lockstep agent sends one a tick (and
+one per re-send); a real-time one one a period. More than 16 between two drains of the world's
+loop is a flood: the oldest go."""
+OTHER_KEYS_BACKLOG = 64
+"""commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
 
 class WorldLink:
@@ -29,12 +38,18 @@ class WorldLink:
         world: str,
         robot_ids: Iterable[str],
         *,
-        inbox_capacity: int,
         drop_stale_observations: bool = False,
     ) -> None:
         self.session = session
         self.world = world
-        self.commands: BoundedFifo[Received] = BoundedFifo(inbox_capacity)
+        robot_ids = list(robot_ids)
+        self.commands = FairInbox(
+            [keys.cmd_key(world, rid) for rid in robot_ids],
+            per_key=COMMANDS_PER_ROBOT,
+            per_key_bytes=COMMANDS_PER_ROBOT * max_bytes(VelocityCommand),
+            other_capacity=OTHER_KEYS_BACKLOG,
+            max_payload=max_bytes_for_key,
+        )
         self.liveliness: BoundedFifo[Received] = BoundedFifo(4096)
         self.queries: BoundedFifo[zenoh.Query] = BoundedFifo(QUERY_BACKLOG)
         self._map_payload: bytes | None = None
@@ -80,7 +95,7 @@ class WorldLink:
         enter(
             session.declare_subscriber(
                 keys.all_cmd_keys(world),
-                lambda s: commands.push(received(s)),
+                commands.push_sample,
             )
         )
         alive = self.liveliness

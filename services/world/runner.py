@@ -43,7 +43,7 @@ MAP_REPEAT = 2.0
 MAX_LATENCY_SAMPLES = 1_000_000
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunOptions:
     mode: str = "lockstep"
     rate: float = 50.0
@@ -185,7 +185,8 @@ class WorldRunner:
                 rid = keys.robot_id_of(sample.key)
                 if rid is not None and latency <= self.period:
                     self._in_time.add(rid)
-        self.gate.note_inbox_drops(self.link.commands.dropped, now)
+        inbox = self.link.commands
+        self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
         self.notices(self.gate.reports(now))
 
     def unanswered(self) -> list[int]:

@@ -1,5 +1,6 @@
 """The world's command inbox: every kind of bad command is dropped and counted, good ones are
-saturated, the watchdog stops and resumes robots, reports are rate-limited."""
+kept as sent for the world to saturate (one clamp rule), the watchdog stops and resumes
+robots, reports are rate-limited, and a flood on one robot's key drops no other robot's."""
 
 from __future__ import annotations
 
@@ -11,17 +12,29 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pursuit_msgs import keys
-from services.runtime.mailbox import BoundedFifo, LatestByKey, LatestSlot, Received
+from pursuit_msgs.codec import max_bytes_for_key
+from services.runtime.mailbox import BoundedFifo, FairInbox, LatestByKey, LatestSlot, Received
 from services.world.command_gate import CommandGate
+from sim_world.scenario import Scenario
+from sim_world.world import World
 
 
 def gate(timeout: float = 0.5) -> CommandGate:
-    return CommandGate(
-        robot_ids=["r0", "r1"],
-        speed=np.array([1.25, 2.0]),
-        max_turn_rate=np.array([3.0, 1.0]),
-        command_timeout=timeout,
+    return CommandGate(robot_ids=["r0", "r1"], command_timeout=timeout)
+
+
+def two_robot_world() -> World:
+    scenario = Scenario.model_validate(
+        {
+            "name": "two",
+            "goal": {"start": [0, 0]},
+            "robots": [
+                {"id": "r0", "start": [-5, 0], "speed": 1.25, "max_turn_rate": 3.0, "law": "vpgl"},
+                {"id": "r1", "start": [5, 0], "speed": 2.0, "max_turn_rate": 1.0, "law": "vpgl"},
+            ],
+        }
     )
+    return World(scenario)
 
 
 def cmd(
@@ -54,6 +67,7 @@ def raw(robot: str, payload: bytes, wall: float = 0.0) -> Received:
         (cmd("r0", 2), "stale"),
         (cmd("r0", 4), "future"),
         (raw("r0", b"\xff\xfe" * 10), "invalid"),
+        (raw("r0", b" " * 1025), "oversized"),
     ],
 )
 def test_bad_commands_are_dropped_with_their_reason(sample: Received, reason: str) -> None:
@@ -65,14 +79,18 @@ def test_bad_commands_are_dropped_with_their_reason(sample: Received, reason: st
     assert not v.any() and not w.any()
 
 
-def test_commands_are_saturated_to_the_robot_limits() -> None:
+def test_one_clamp_rule_the_worlds() -> None:
+    """The gate keeps a command as sent; `World.step` saturates it: 0 <= v <= speed (a robot
+    never reverses, whatever a command says) and |w| <= max_turn_rate."""
     g = gate()
     assert g.offer(cmd("r0", 0, v=50.0, w=-9.0), newest_tick=0, oldest_tick=0) is None
     assert g.offer(cmd("r1", 0, v=-50.0, w=9.0), newest_tick=0, oldest_tick=0) is None
     v, w, notices = g.velocities(0.1)
-    assert v.tolist() == [1.25, -2.0]
-    assert w.tolist() == [-3.0, 1.0]
+    assert v.tolist() == [50.0, -50.0] and w.tolist() == [-9.0, 9.0]
     assert notices == []
+    world = two_robot_world()
+    world.step(v, w)
+    assert world.robot_velocities().tolist() == [[1.25, -3.0], [0.0, 1.0]]
 
 
 def test_an_older_tick_than_the_newest_taken_is_stale() -> None:
@@ -136,12 +154,13 @@ def test_a_flood_is_counted_in_full_but_reported_at_most_once_a_second() -> None
     for k in range(10_000):
         g.offer(raw("r0", b"junk", wall=k * 1e-4), newest_tick=0, oldest_tick=0)
     assert g.rejected["invalid"] == 10_000
-    first = g.reports(0.0)
-    assert len(first) == 1 and "10000 dropped" in first[0].detail
+    first = g.reports(0.0)  # the first drop is reported at once, the rest wait a second
+    assert len(first) == 1 and "1 dropped (total 1)" in first[0].detail
     assert g.reports(0.5) == []
     g.offer(raw("r0", b"junk"), newest_tick=0, oldest_tick=0)
     assert g.reports(0.9) == []
-    assert len(g.reports(1.0)) == 1
+    later = g.reports(1.0)
+    assert len(later) == 1 and "10000 dropped (total 10001)" in later[0].detail
 
 
 def test_unknown_robot_ids_do_not_grow_the_report_table() -> None:
@@ -152,14 +171,60 @@ def test_unknown_robot_ids_do_not_grow_the_report_table() -> None:
     assert len(reports) == 1 and reports[0].robot_id is None
 
 
-def test_inbox_drops_are_counted_as_rejections() -> None:
+def fair_inbox(per_key: int = 4) -> FairInbox:
+    return FairInbox(
+        [keys.cmd_key("default", r) for r in ("r0", "r1")],
+        per_key=per_key,
+        per_key_bytes=per_key * 1024,
+        other_capacity=8,
+        max_payload=max_bytes_for_key,
+    )
+
+
+def test_inbox_drops_are_counted_as_rejections_of_their_robot() -> None:
     g = gate()
-    inbox: BoundedFifo[int] = BoundedFifo(3)
+    inbox = fair_inbox(per_key=3)
     for k in range(10):
-        inbox.push(k)
-    assert inbox.drain() == [0, 1, 2]
-    g.note_inbox_drops(inbox.dropped, 0.0)
+        inbox.push(cmd("r0", k))
+    inbox.push(cmd("r1", 9))
+    drained = inbox.drain()
+    # r0 keeps its newest three, r1 its one.
+    assert [(keys.robot_id_of(s.key), json.loads(s.payload)["tick"]) for s in drained] == [
+        ("r0", 7), ("r0", 8), ("r0", 9), ("r1", 9),
+    ]  # fmt: skip
+    g.note_inbox_drops(inbox.dropped, inbox.oversized, 0.0)
+    g.note_inbox_drops(inbox.dropped, inbox.oversized, 0.0)  # totals, not increments
     assert g.rejected["inbox_full"] == 7
+    assert [(n.robot_id, n.detail.split(":")[0]) for n in g.reports(0.0)] == [("r0", "inbox_full")]
+
+
+def test_a_flood_on_one_key_drops_no_command_of_another() -> None:
+    inbox = fair_inbox()
+    for k in range(5000):
+        inbox.push(cmd("r0", k))
+        if k % 1250 == 0:
+            inbox.push(cmd("r1", k))
+        inbox.push(cmd(f"x{k}", k))  # keys of no robot share one small FIFO
+    assert inbox.dropped[keys.cmd_key("default", "r1")] == 0
+    assert inbox.dropped[keys.cmd_key("default", "r0")] == 5000 - 4
+    assert inbox.dropped[None] == 5000 - 8
+    assert inbox.queued_bytes() < 16 * 1024
+    r1 = [s for s in inbox.drain() if s.key.endswith("/r1/cmd")]
+    assert len(r1) == 4  # every one of its commands
+
+
+def test_byte_bounds() -> None:
+    inbox = fair_inbox(per_key=4)
+    big = raw("r0", b"x" * 3000)
+    inbox.push(big)
+    inbox.push(big)  # 6000 bytes > 4096: the older one goes
+    assert [len(s.payload) for s in inbox.drain()] == [3000]
+    inbox.push(raw("r0", b"x" * 5000))  # alone over the bound: dropped
+    assert inbox.drain() == [] and inbox.dropped[keys.cmd_key("default", "r0")] == 2
+    fifo: BoundedFifo[bytes] = BoundedFifo(100, max_bytes=10, size=len)
+    assert fifo.push(b"12345") and fifo.push(b"12345") and not fifo.push(b"1")
+    assert fifo.dropped == 1 and fifo.bytes == 10
+    assert fifo.drain() == [b"12345", b"12345"] and fifo.bytes == 0
 
 
 @settings(max_examples=300, deadline=None)
@@ -184,7 +249,10 @@ def test_whatever_is_accepted_is_finite_and_within_limits(v: float, w: float, ti
     g.offer(raw("r1", body.encode()), newest_tick=10, oldest_tick=0)
     out_v, out_w, _ = g.velocities(0.0)
     assert np.isfinite(out_v).all() and np.isfinite(out_w).all()
-    assert abs(out_v[1]) <= 2.0 and abs(out_w[1]) <= 1.0
+    world = two_robot_world()
+    world.step(out_v, out_w)
+    (v0, w0), (v1, w1) = world.robot_velocities().tolist()
+    assert 0.0 <= v1 <= 2.0 and abs(w1) <= 1.0
 
 
 def test_latest_slot_keeps_only_the_newest() -> None:
