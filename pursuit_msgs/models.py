@@ -128,11 +128,14 @@ EventKind = Literal[
     "collision",
     "agent_joined",
     "agent_lost",
+    "agent_unresponsive",
+    "agent_responsive",
     "robot_stopped",
     "robot_resumed",
     "command_rejected",
     "observation_rejected",
     "recorder_dropped",
+    "access_denied",
     "end",
 ]
 

@@ -52,17 +52,20 @@ class RateLimitedCounter:
         self._pending: dict[tuple[str | None, str], _Pending] = {}
         self._subjects: set[str] = set()
 
-    def count(self, subject: str | None, reason: str, detail: str, now: float) -> Report | None:
-        """Count one drop at wall time `now` (s); its report if one is due at once (the first
-        of its kind, or `interval_s` after the previous), else None (it waits for `due`)."""
-        self.totals[reason] += 1
+    def count(
+        self, subject: str | None, reason: str, detail: str, now: float, n: int = 1
+    ) -> Report | None:
+        """Count `n` drops at wall time `now` (s); their report if one is due at once (the
+        first of its kind, or `interval_s` after the previous), else None (it waits for
+        `due`)."""
+        self.totals[reason] += n
         if subject is not None and subject not in self._subjects:
             if len(self._subjects) >= self.max_subjects:
                 subject = None
             else:
                 self._subjects.add(subject)
         pending = self._pending.setdefault((subject, reason), _Pending())
-        pending.since_last += 1
+        pending.since_last += n
         pending.detail = detail[:MAX_DETAIL]
         if now - pending.last_report >= self.interval_s:
             return self._report(subject, reason, pending, now)

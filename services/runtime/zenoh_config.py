@@ -2,8 +2,15 @@
 
 Order, as in zenoh-python's examples: the config file first (`--zenoh-config`, JSON5), then the
 command-line flags (`--mode`, `--connect`, `--listen`), then the rules that always hold here:
-multicast scouting off, and a short lease so that a peer whose link goes silent is seen as lost
-within about a second rather than zenoh's default ten.
+multicast scouting off, a short lease so that a peer whose link goes silent is seen as lost
+within about a second rather than zenoh's default ten, and the limits below (`LIMITS`).
+
+Limits (docs/ROBUSTNESS.md, "Load"): zenoh takes messages of up to 1 GiB by default and
+reassembles a fragmented one whole before anything, its access control included, looks at it;
+here no message may be larger than the protocol's largest (`MAX_MESSAGE_BYTES`). A router also
+drops, on the way in, a put larger than its key's message type allows (`low_pass_filter`), and
+gives a connection that has not finished its handshake and login `ACCEPT_TIMEOUT_MS` instead of
+ten seconds, with room for `ACCEPT_PENDING` of them at once instead of 100.
 """
 
 from __future__ import annotations
@@ -20,7 +27,10 @@ from pathlib import Path
 import json5
 import zenoh
 
+from pursuit_msgs import keys
+from pursuit_msgs.codec import MAX_BYTES, MAX_PAYLOAD_BYTES
 from pursuit_msgs.errors import ConfigError, PursuitError
+from pursuit_msgs.models import AgentStatus, Event, VelocityCommand
 from services.runtime.signals import StopFlag, current_stop_flag
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -42,6 +52,48 @@ RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase
 outage was."""
 
 MODES = ("router", "peer", "client")
+
+MAX_MESSAGE_BYTES = MAX_PAYLOAD_BYTES + 64 * 1024
+"""zenoh's `transport/link/rx/max_message_size`: the codec's largest payload and room for the key
+expression, encoding and framing (zenoh's default: 1 GiB)."""
+ACCEPT_TIMEOUT_MS = 2000
+"""`transport/unicast/accept_timeout`: a connection that has not opened a session (TCP, TLS,
+login) within this long is closed (zenoh's default 10 s). A login on loopback takes a few ms,
+across a loaded network a few hundred."""
+ACCEPT_PENDING = 1000
+"""`transport/unicast/accept_pending`: connections that may be opening at once (default 100);
+beyond it every new connection, a valid login's included, is refused until one is done."""
+MAX_SESSIONS = 1100
+"""`transport/unicast/max_sessions`: open sessions (default 1000): every agent of the largest
+world (`pursuit_msgs.codec.MAX_ROBOTS`), the world, recorders and viewers."""
+
+LIMITS: dict[str, object] = {
+    "transport/link/rx/max_message_size": MAX_MESSAGE_BYTES,
+    "transport/unicast/accept_timeout": ACCEPT_TIMEOUT_MS,
+    "transport/unicast/accept_pending": ACCEPT_PENDING,
+    "transport/unicast/max_sessions": MAX_SESSIONS,
+}
+"""What every config gets (a file's own values are overridden: these are the protocol's)."""
+
+
+def size_filters() -> list[dict[str, object]]:
+    """zenoh's `low_pass_filter` for a router: puts larger than their message type allows are
+    dropped on the way in, before they are routed (the codec's `MAX_BYTES`)."""
+    sized = [
+        ("cmd", keys.robot_keys_of_every_world("cmd"), MAX_BYTES[VelocityCommand]),
+        ("status", keys.robot_keys_of_every_world("status"), MAX_BYTES[AgentStatus]),
+        ("events", keys.events_of_every_world(), MAX_BYTES[Event]),
+    ]
+    return [
+        {
+            "id": f"size-{name}",
+            "flows": ["ingress"],
+            "messages": ["put", "reply"],
+            "key_exprs": [expr],
+            "size_limit": limit,
+        }
+        for name, expr, limit in sized
+    ]
 
 
 class SessionError(PursuitError):
@@ -159,6 +211,10 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
     _insert(config, "scouting/gossip/enabled", True)
     _insert(config, "transport/link/tx/lease", LEASE_MS)
     _insert(config, "transport/link/tx/keep_alive", KEEP_ALIVE)
+    for key, value in LIMITS.items():
+        _insert(config, key, value)
+    if options.mode == "router" and json.loads(config.get_json("low_pass_filter")) == []:
+        _insert(config, "low_pass_filter", size_filters())
     # A client tries its router for a second at a time (`open_session` retries, watching for
     # signals: zenoh.open cannot be interrupted) and, once connected, reconnects by itself
     # when the router goes away and comes back (the world restarted).

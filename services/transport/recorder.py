@@ -17,6 +17,7 @@ written again at the start of every part of a split log (`F-000.mcap`, `F-001.mc
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import threading
@@ -132,8 +133,9 @@ def run(args: argparse.Namespace) -> int:
     except zenoh.ZError as exc:
         reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
         raise ConfigError(f"--keys: not a key expression: {reason}") from None
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     config = config_from_args(args, mode="client")
+    _check_allowed(config, args)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     out = SplitLogWriter(
         args.out,
         split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
@@ -201,6 +203,19 @@ def run(args: argparse.Namespace) -> int:
     print(_progress(rec, started, 0, time.monotonic()), file=sys.stderr)
     print(f"pursuit record: wrote {', '.join(map(str, out.paths))}", file=sys.stderr)
     return exit_status(stop)
+
+
+def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:
+    """Under a login (the secure profile) the router lets a recorder hear `pursuit/WORLD/**`
+    only, and refuses a wider subscription without a word: the log would stay empty. So a
+    recorder that logs in must name its world (or its keys)."""
+    user = json.loads(config.get_json("transport/auth/usrpwd/user"))
+    if user is not None and args.world is None and not args.keys:
+        raise ConfigError(
+            f"logged in as {user!r}: the secure profile allows recording one world only "
+            f"({keys.everything('WORLD')}), and would silently refuse {keys.everything()}; "
+            "pass --world NAME"
+        )
 
 
 def _query_maps(session: zenoh.Session, exprs: list[str], world: str, rec: Recording) -> None:

@@ -12,16 +12,19 @@ import argparse
 import json
 import sys
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import encode
+from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, MAX_ROBOTS, encode
 from pursuit_msgs.errors import ConfigError
-from services.convert import guidance_params, map_from
+from services.convert import guidance_params, map_from, world_state_payload
+from services.runtime.acl_log import DenialWatch
 from services.runtime.report import robot_table
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import (
@@ -163,19 +166,23 @@ def serve(opts: WorldOptions) -> int:
     world = World(scenario, seed=opts.seed)
     gate = CommandGate(robot_ids=list(world.robot_ids), command_timeout=options.command_timeout)
     map_payload = encode(map_from(world, opts.world, guidance_params(scenario)))
+    check_fits(map_payload, world_state_payload(world))
     started = time.perf_counter()
     config = build_config(opts.zenoh)
-    with (
-        stop_on_signals() as stop,
-        open_session(config) as session,
-        WorldLink(
-            session,
-            opts.world,
-            world.robot_ids,
-            drop_stale_observations=options.mode == "realtime",
-        ) as link,
-    ):
-        runner = WorldRunner(world, link, gate, options, map_payload)
+    with ExitStack() as stack:
+        stop = stack.enter_context(stop_on_signals())
+        # A router with access control: count what it refuses (zenoh only logs it).
+        denials = stack.enter_context(DenialWatch()) if has_access_control(config) else None
+        session = stack.enter_context(open_session(config))
+        link = stack.enter_context(
+            WorldLink(
+                session,
+                opts.world,
+                world.robot_ids,
+                drop_stale_observations=options.mode == "realtime",
+            )
+        )
+        runner = WorldRunner(world, link, gate, options, map_payload, denials=denials)
         if not opts.quiet:
             print(
                 f"pursuit world: {scenario.name}, {len(world.robot_ids)} robots, "
@@ -196,6 +203,24 @@ def serve(opts: WorldOptions) -> int:
     if not opts.quiet:
         print_summary(summary)
     return exit_status(stop)
+
+
+def has_access_control(config: zenoh.Config) -> bool:
+    return json.loads(config.get_json("access_control/enabled")) is True
+
+
+def check_fits(map_payload: bytes, state_payload: bytes) -> None:
+    """A world whose map or state would not fit the protocol's byte limit is refused at start
+    (the state is checked at half the limit: its floats grow longer than at tick 0)."""
+    for what, payload, limit in (
+        ("map", map_payload, MAX_PAYLOAD_BYTES),
+        ("state", state_payload, MAX_PAYLOAD_BYTES // 2),
+    ):
+        if len(payload) > limit:
+            raise ConfigError(
+                f"the scenario's {what} is {len(payload)} bytes, over the {limit} the protocol "
+                f"allows (worlds of up to {MAX_ROBOTS} robots fit)"
+            )
 
 
 def print_summary(summary: dict[str, Any]) -> None:

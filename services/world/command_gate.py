@@ -84,6 +84,8 @@ class CommandGate:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
         self._latest: list[_Latest | None] = [None] * len(self.robot_ids)
         self.accepted_by_robot = [0] * len(self.robot_ids)
+        self.heard = [float("-inf")] * len(self.robot_ids)
+        """per robot, wall s of the newest command that named it, of whatever tick"""
         self._stopped: list[bool | None] = [None] * len(self.robot_ids)  # None: not yet known
         self._counter = RateLimitedCounter(self.report_interval, max_subjects=len(self.robot_ids))
         self._due: list[Report] = []
@@ -107,6 +109,7 @@ class CommandGate:
             return self._reject(rid, exc.category, exc.reason, sample.wall)
         if cmd.robot_id != rid:
             return self._reject(rid, "wrong_robot", f"names {cmd.robot_id!r}", sample.wall)
+        self.heard[index] = sample.wall
         if cmd.tick > newest_tick:
             return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", sample.wall)
         latest = self._latest[index]

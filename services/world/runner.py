@@ -1,7 +1,10 @@
 """The world server's loop: publish a tick, gather commands, step (SPEC section 4).
 
 Lockstep: publish tick k, then wait until every robot with a live agent has a command for tick
-k, or `command_timeout` wall seconds pass; a robot without one steps with v = w = 0. The
+k, or `command_timeout` wall seconds pass; a robot without one steps with v = w = 0. An agent
+that let a wait time out is not waited for again until it is heard from and its probation is
+over (services/world/responsiveness.py): a live but silent agent costs one timeout, not one a
+tick. The
 observations of robots still unanswered are put again every `RESEND_INTERVAL` s, so an agent
 that subscribed a moment too late (or a dropped sample) does not cost the timeout. Noise is
 drawn once per tick, the agents run the same guidance as `pursuit sim`, floats cross JSON
@@ -28,12 +31,14 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
 from services.convert import event_from, observation_payload, world_state_payload
+from services.runtime.acl_log import DenialWatch
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
 from services.runtime.liveliness import AliveTracker
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
 from services.world.link import WorldLink
+from services.world.responsiveness import Responsiveness
 from sim_world.world import World
 
 RESEND_INTERVAL = 0.1
@@ -91,6 +96,8 @@ class WorldRunner:
         gate: CommandGate,
         options: RunOptions,
         map_payload: bytes,
+        *,
+        denials: DenialWatch | None = None,
     ) -> None:
         self.world = world
         self.link = link
@@ -99,6 +106,9 @@ class WorldRunner:
         self.alive = AliveTracker()
         self.stats = LinkStats()
         self.ids = list(world.robot_ids)
+        self.responsive = Responsiveness(options.command_timeout)
+        self.denials = denials
+        """the router's access-control refusals, when it has access control"""
         self._map_payload = map_payload
         self._obs_tick = -1
         self._obs_payloads: list[bytes] = []
@@ -188,14 +198,40 @@ class WorldRunner:
         inbox = self.link.commands
         self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
         self.notices(self.gate.reports(now))
+        if self.denials is not None:
+            for line in self.denials.reports(now):
+                self.event("access_denied", None, line)
 
     def unanswered(self) -> list[int]:
-        """Robots with a live agent and no command for the current tick."""
+        """Robots with a live agent that is not absent and no command for the current tick."""
         driven = self.alive.driven_robots()
         tick = self.world.tick
+        waited_for = self.responsive.waited_for
         return [
-            i for i, rid in enumerate(self.ids) if rid in driven and not self.gate.answered(i, tick)
+            i
+            for i, rid in enumerate(self.ids)
+            if rid in driven and waited_for(rid) and not self.gate.answered(i, tick)
         ]
+
+    def timed_out(self, waiting: list[int]) -> None:
+        """The robots `waiting` let this tick's wait time out: absent from now on."""
+        now = time.monotonic()
+        for rid in self.responsive.missed([self.ids[i] for i in waiting], now):
+            self.event(
+                "agent_unresponsive",
+                rid,
+                f"no answer to tick {self.world.tick} within {self.options.command_timeout} s:"
+                f" not waited for until it answers again (absence {self.responsive.absences[rid]})",
+            )
+
+    def check_returning(self) -> None:
+        absent = self.responsive.absent()
+        if not absent:
+            return
+        index = {rid: i for i, rid in enumerate(self.ids)}
+        heard = {rid: self.gate.heard[index[rid]] for rid in absent}
+        for rid in self.responsive.returning(heard, time.monotonic()):
+            self.event("agent_responsive", rid, "answers again: waited for from the next tick")
 
     # -- phases ------------------------------------------------------------------------------
 
@@ -245,6 +281,9 @@ class WorldRunner:
         else:
             self._realtime(stop)
         self.notices(self.gate.reports(time.monotonic(), flush=True))
+        if self.denials is not None:
+            for line in self.denials.reports(time.monotonic(), flush=True):
+                self.event("access_denied", None, line)
         if stop:
             return "interrupted"
         return self._end_reason()
@@ -263,6 +302,7 @@ class WorldRunner:
                     break
                 if now - start >= timeout:
                     self.stats.waits_timed_out += 1
+                    self.timed_out(waiting)
                     break
                 if now >= next_resend:
                     self.resend(waiting)
@@ -272,6 +312,7 @@ class WorldRunner:
             self.notices(notices)
             self._step(v, w)
             self.take_inputs(0.0)
+            self.check_returning()
 
     def _realtime(self, stop: StopFlag) -> None:
         world = self.world
@@ -349,6 +390,8 @@ class WorldRunner:
             "commands_duplicate": self.gate.duplicates,
             "observation_resends": s.resends,
             "lockstep_waits_timed_out": s.waits_timed_out,
+            "agents_unresponsive": dict(self.responsive.absences),
+            "access_denied": {} if self.denials is None else self.denials.by_kind(),
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),
             "loop_latency_ms": latency_figures(s.latencies),

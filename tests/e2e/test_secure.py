@@ -212,6 +212,8 @@ def test_an_agent_cannot_act_for_another_robot(
     assert net["commands_by_robot"]["r2"] > 0.5 * sent, net
     assert net["commands_by_robot"]["r0"] == net["commands_by_robot"]["r1"] == 0, net
     assert net["commands_rejected"] == {}, net  # the others never even reached the gate
+    # ... but the router counted its refusals: an operator sees the attempt.
+    assert net["access_denied"].get("Put (ingress)", 0) >= 2 * sent, net
     assert net["agents_joined"].get("agent") == 1, net  # r2's token only, not the false one
     assert heard.counts[keys.obs_key("default", "r2")] > 10
     assert set(heard.counts) == {keys.obs_key("default", "r2")}, heard.counts
