@@ -40,6 +40,7 @@ from typing import Any
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
+from services.runtime.zenoh_config import limits_tree, merged
 
 Rule = dict[str, Any]
 
@@ -224,12 +225,15 @@ def write_profile(
             "protocols": ["tls"],
             "tls": {"root_ca_certificate": str(files.ca_certificate)},
         }
-    router = {
-        "mode": "router",
-        "scouting": NO_MULTICAST,
-        "transport": {"auth": {"usrpwd": {"dictionary_file": str(dictionary)}}, "link": link},
-        "access_control": access_control(world, principals),
-    }
+    router = merged(
+        {
+            "mode": "router",
+            "scouting": NO_MULTICAST,
+            "transport": {"auth": {"usrpwd": {"dictionary_file": str(dictionary)}}, "link": link},
+            "access_control": access_control(world, principals),
+        },
+        limits_tree(router=True),
+    )
     router_path = _write_json5(
         directory / "router.json5", "pursuit router: logins and access control", router
     )
@@ -238,14 +242,17 @@ def write_profile(
         if p.role == "world" and world_is_router:
             configs[p.user] = router_path
             continue
-        client = {
-            "mode": "client",
-            "scouting": NO_MULTICAST,
-            "transport": {
-                "auth": {"usrpwd": {"user": p.user, "password": passwords[p.user]}},
-                "link": client_link,
+        client = merged(
+            {
+                "mode": "client",
+                "scouting": NO_MULTICAST,
+                "transport": {
+                    "auth": {"usrpwd": {"user": p.user, "password": passwords[p.user]}},
+                    "link": client_link,
+                },
             },
-        }
+            limits_tree(router=False),
+        )
         configs[p.user] = _write_json5(
             directory / f"{p.user}.json5", f"pursuit {p.role} {p.user}: login", client
         )

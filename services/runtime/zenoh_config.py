@@ -23,6 +23,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import json5
 import zenoh
@@ -74,6 +75,31 @@ LIMITS: dict[str, object] = {
     "transport/unicast/max_sessions": MAX_SESSIONS,
 }
 """What every config gets (a file's own values are overridden: these are the protocol's)."""
+
+
+def limits_tree(*, router: bool) -> dict[str, Any]:
+    """`LIMITS` (and a router's `size_filters`) as a nested JSON5 tree, for config files."""
+    tree: dict[str, Any] = {}
+    for path, value in LIMITS.items():
+        node = tree
+        *parents, leaf = path.split("/")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    if router:
+        tree["low_pass_filter"] = size_filters()
+    return tree
+
+
+def merged(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """`base` with `extra` merged in, nested objects key by key (`extra` wins)."""
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merged(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def size_filters() -> list[dict[str, object]]:
