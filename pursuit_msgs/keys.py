@@ -103,11 +103,3 @@ def topic_kind(key: str) -> str | None:
         return parts[4]
     return None
 
-
-def robot_keys_of_every_world(kind: str) -> str:
-    """`pursuit/*/robot/*/{kind}`: one per-robot key (`cmd`, `status`, `obs`) in every world."""
-    return f"{PREFIX}/*/robot/*/{check_chunk(kind, 'key kind')}"
-
-
-def events_of_every_world() -> str:
-    return f"{PREFIX}/*/events"

@@ -2,9 +2,10 @@
 checking observations, putting commands and statuses, holding liveliness tokens.
 
 Hostile or broken observations are dropped: undecodable (`invalid`), non-finite
-(`non_finite`), for another robot than their key (`wrong_robot`), with a magnitude no world
-produces (`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or
-older than the last one answered while the world did not restart (`stale`). The robot keeps its
+(`non_finite`), larger than an observation can be (`oversized`: never copied out of zenoh),
+for another robot than their key (`wrong_robot`), with a magnitude no world produces
+(`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or older than
+the last one answered while the world did not restart (`stale`). The robot keeps its
 last good state and last command, the drop is counted, logged on stderr and reported as an
 `observation_rejected` Event, at most once a second per reason.
 
@@ -44,6 +45,7 @@ from services.convert import (
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
 from services.runtime.mailbox import Received
+from services.runtime.rate_limit import RateLimitedCounter
 from services.runtime.signals import StopFlag
 from services.runtime.zenoh_config import add_zenoh_arguments
 
@@ -106,21 +108,24 @@ class Rejections:
     def __init__(self, name: str, *, quiet: bool = False) -> None:
         self.name = name
         self.quiet = quiet
-        self.counts: Counter[str] = Counter()
-        self._last_report: dict[str, float] = {}
+        self._counter = RateLimitedCounter(REPORT_INTERVAL)
+
+    @property
+    def counts(self) -> Counter[str]:
+        """Rejections per reason."""
+        return self._counter.totals
 
     def say(self, text: str) -> None:
         if not self.quiet:
             print(f"{self.name}: {text}", file=sys.stderr, flush=True)
 
     def count(self, reason: str, detail: str) -> str | None:
-        """Count one rejection; the report line when one is due, else None."""
-        self.counts[reason] += 1
-        now = time.monotonic()
-        if now - self._last_report.get(reason, float("-inf")) < REPORT_INTERVAL:
+        """Count one rejection; the report line when one is due, else None (a later one
+        reports it with its total)."""
+        report = self._counter.count(None, reason, detail, time.monotonic())
+        if report is None:
             return None
-        self._last_report[reason] = now
-        line = f"observation rejected ({reason}, {self.counts[reason]} so far): {detail[:200]}"
+        line = f"observation rejected ({reason}, {report.total} so far): {report.detail}"
         self.say(line)
         return line
 
@@ -237,11 +242,13 @@ class AgentIO:
     def accept(self, sample: Received, log: Rejections) -> Observation | None:
         """The observation in `sample` if it is sound, else None (counted and reported)."""
         rid = keys.robot_id_of(sample.key)
+        if sample.oversized:
+            self.reject(log, rid, "oversized", f"observation of {sample.oversized} bytes")
+            return None
         try:
             obs = decode(Observation, sample.payload)
         except DecodeError as exc:
-            reason = "non_finite" if "finite" in exc.reason else "invalid"
-            self.reject(log, rid, reason, exc.reason)
+            self.reject(log, rid, exc.category, exc.reason)
             return None
         if obs.robot.id != rid or rid not in self._cmd:
             self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")

@@ -30,6 +30,8 @@ from typing import Generic, NamedTuple, TypeVar
 
 import zenoh
 
+from pursuit_msgs.codec import max_bytes_for_key
+
 T = TypeVar("T")
 
 
@@ -42,15 +44,19 @@ class Received(NamedTuple):
     """time.monotonic() when the callback ran, s"""
     put: bool = True
     """False for a DELETE sample (a liveliness token that went away)."""
+    oversized: int = 0
+    """the size of a payload over its key's limit, which was not copied (`payload` is empty)"""
 
 
 def received(sample: zenoh.Sample) -> Received:
-    return Received(
-        str(sample.key_expr),
-        sample.payload.to_bytes(),
-        time.monotonic(),
-        sample.kind == zenoh.SampleKind.PUT,
-    )
+    """The sample's key and bytes; a payload over its key's byte limit
+    (`pursuit_msgs.codec.max_bytes_for_key`) is left in zenoh, its size noted instead."""
+    key = str(sample.key_expr)
+    size = len(sample.payload)
+    put = sample.kind == zenoh.SampleKind.PUT
+    if size > max_bytes_for_key(key):
+        return Received(key, b"", time.monotonic(), put, oversized=size)
+    return Received(key, sample.payload.to_bytes(), time.monotonic(), put)
 
 
 class LatestSlot(Generic[T]):

@@ -18,15 +18,18 @@ from types import TracebackType
 import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import ENCODING, max_bytes, max_bytes_for_key
-from pursuit_msgs.models import VelocityCommand
+from pursuit_msgs.codec import ENCODING, max_bytes_for_key
 from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
 QUERY_BACKLOG = 256
-COMMANDS_PER_ROBOT = 16
-"""commands one robot's FIFO holds between two drains: a lockstep agent sends one a tick (and
-one per re-send); a real-time one one a period. More than 16 between two drains of the world's
-loop is a flood: the oldest go."""
+COMMANDS_PER_ROBOT = 256
+"""commands one robot's FIFO holds between two drains of the world's loop: a lockstep agent
+sends one a tick (and one per re-send), a real-time one one a period; 256 between two drains
+(a quarter of a second of a stalled loop at 1000 commands/s) is a flood: the oldest go."""
+BYTES_PER_ROBOT = 64 * 1024
+"""payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
+With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
+64 MB; with one agent's login, 64 KiB."""
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
@@ -46,7 +49,7 @@ class WorldLink:
         self.commands = FairInbox(
             [keys.cmd_key(world, rid) for rid in robot_ids],
             per_key=COMMANDS_PER_ROBOT,
-            per_key_bytes=COMMANDS_PER_ROBOT * max_bytes(VelocityCommand),
+            per_key_bytes=BYTES_PER_ROBOT,
             other_capacity=OTHER_KEYS_BACKLOG,
             max_payload=max_bytes_for_key,
         )

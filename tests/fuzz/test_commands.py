@@ -24,7 +24,8 @@ import zenoh
 from hypothesis import HealthCheck, given, settings
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import MAX_PAYLOAD_BYTES
+from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, max_bytes
+from pursuit_msgs.models import VelocityCommand
 from tests.support.bus import Bus, watching
 from tests.support.hostile import Hostile, hostile_commands, oversized
 from tests.support.processes import REPO, Procs
@@ -63,8 +64,8 @@ def send_all(session: zenoh.Session, bus: Bus) -> Counter[str]:
         put(item)
 
     fuzz()
-    for _ in range(3):
-        put(oversized("r2", MAX_PAYLOAD_BYTES))
+    for size in (max_bytes(VelocityCommand), MAX_PAYLOAD_BYTES // 2, MAX_PAYLOAD_BYTES):
+        put(oversized("r2", size))
     return sent
 
 
@@ -113,7 +114,7 @@ def test_world_survives_and_counts_hostile_commands(
     assert "Traceback" not in procs.log("world")
     # Every rejection counted under its reason, in the summary and in the Events.
     assert not rejected.get("inbox_full"), rejected
-    for reason in ("invalid", "non_finite", "unknown_robot", "wrong_robot", "future"):
+    for reason in ("invalid", "non_finite", "oversized", "unknown_robot", "wrong_robot", "future"):
         assert rejected.get(reason, 0) == sent[reason], (reason, rejected, dict(sent))
         assert totals.get(reason, 0) == sent[reason], (reason, totals)
     # A huge command whose tick went stale on the way (a lag over the 0.5 s window) is stale.

@@ -122,13 +122,13 @@ def hostile_commands(target: str, other: str, known: frozenset[str]) -> st.Searc
 
 
 def oversized(target: str, size: int) -> Hostile:
-    """A syntactically valid command padded past the codec's size limit."""
+    """A syntactically valid command padded past the codec's size limit for commands."""
     padding = "x" * size
 
     def build(tick: int) -> bytes:
         return json.dumps({**command_fields(target, tick), "pad": padding}).encode()
 
-    return Hostile("invalid", target, build)
+    return Hostile("oversized", target, build)
 
 
 def all_finite(values: list[float]) -> bool:

@@ -251,7 +251,7 @@ def test_whatever_is_accepted_is_finite_and_within_limits(v: float, w: float, ti
     assert np.isfinite(out_v).all() and np.isfinite(out_w).all()
     world = two_robot_world()
     world.step(out_v, out_w)
-    (v0, w0), (v1, w1) = world.robot_velocities().tolist()
+    _, (v1, w1) = world.robot_velocities().tolist()
     assert 0.0 <= v1 <= 2.0 and abs(w1) <= 1.0
 
 
