@@ -103,3 +103,12 @@ def topic_kind(key: str) -> str | None:
         return parts[4]
     return None
 
+
+
+def status_of_every_world() -> str:
+    """`pursuit/*/robot/*/status`: every robot's status in every world (a router's filters)."""
+    return f"{PREFIX}/*/robot/*/status"
+
+
+def events_of_every_world() -> str:
+    return f"{PREFIX}/*/events"

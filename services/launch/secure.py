@@ -232,7 +232,7 @@ def write_profile(
             "transport": {"auth": {"usrpwd": {"dictionary_file": str(dictionary)}}, "link": link},
             "access_control": access_control(world, principals),
         },
-        limits_tree(),
+        limits_tree(router=True),
     )
     router_path = _write_json5(
         directory / "router.json5", "pursuit router: logins and access control", router
@@ -251,7 +251,7 @@ def write_profile(
                     "link": client_link,
                 },
             },
-            limits_tree(),
+            limits_tree(router=False),
         )
         configs[p.user] = _write_json5(
             directory / f"{p.user}.json5", f"pursuit {p.role} {p.user}: login", client

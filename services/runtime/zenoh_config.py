@@ -7,10 +7,13 @@ within about a second rather than zenoh's default ten, and the limits below (`LI
 
 Limits (docs/ROBUSTNESS.md, "Load"): zenoh takes messages of up to 1 GiB by default and
 reassembles a fragmented one whole before anything, its access control included, looks at it;
-here no message may be larger than the protocol's largest (`MAX_MESSAGE_BYTES`). (zenoh's
-`low_pass_filter` could drop smaller ones by key on the way in, but it drops without a trace;
-the receivers drop them instead, counted: services/runtime/mailbox.py.) A connection that has
-not finished its handshake and login gets `ACCEPT_TIMEOUT_MS` instead of ten seconds, with room
+here no message may be larger than the protocol's largest (`MAX_MESSAGE_BYTES`). A router also
+drops, on the way in, statuses and events larger than their type allows (`size_filters`):
+they fan out to every recorder and viewer, and a login that may put them could otherwise make
+the router hold and forward half a megabyte a message. zenoh's filter drops without a trace
+(it is the one drop the project cannot count); commands are left to the world, which drops
+and counts the oversized ones itself (services/runtime/mailbox.py). A connection that has not
+finished its handshake and login gets `ACCEPT_TIMEOUT_MS` instead of ten seconds, with room
 for `ACCEPT_PENDING` of them at once instead of 100.
 """
 
@@ -29,8 +32,10 @@ from typing import Any
 import json5
 import zenoh
 
-from pursuit_msgs.codec import MAX_PAYLOAD_BYTES
+from pursuit_msgs import keys
+from pursuit_msgs.codec import MAX_BYTES, MAX_PAYLOAD_BYTES
 from pursuit_msgs.errors import ConfigError, PursuitError
+from pursuit_msgs.models import AgentStatus, Event
 from services.runtime.signals import StopFlag, current_stop_flag
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -76,8 +81,27 @@ LIMITS: dict[str, object] = {
 """What every config gets (a file's own values are overridden: these are the protocol's)."""
 
 
-def limits_tree() -> dict[str, Any]:
-    """`LIMITS` as a nested JSON5 tree, for config files."""
+def size_filters() -> list[dict[str, object]]:
+    """zenoh's `low_pass_filter` for a router: statuses and events larger than their message
+    type allows (the codec's `MAX_BYTES`) are dropped on the way in, before they are routed."""
+    sized = [
+        ("status", keys.status_of_every_world(), MAX_BYTES[AgentStatus]),
+        ("events", keys.events_of_every_world(), MAX_BYTES[Event]),
+    ]
+    return [
+        {
+            "id": f"size-{name}",
+            "flows": ["ingress"],
+            "messages": ["put"],
+            "key_exprs": [expr],
+            "size_limit": limit,
+        }
+        for name, expr, limit in sized
+    ]
+
+
+def limits_tree(*, router: bool) -> dict[str, Any]:
+    """`LIMITS` (and a router's `size_filters`) as a nested JSON5 tree, for config files."""
     tree: dict[str, Any] = {}
     for path, value in LIMITS.items():
         node = tree
@@ -85,6 +109,8 @@ def limits_tree() -> dict[str, Any]:
         for part in parents:
             node = node.setdefault(part, {})
         node[leaf] = value
+    if router:
+        tree["low_pass_filter"] = size_filters()
     return tree
 
 
@@ -216,6 +242,8 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
     _insert(config, "transport/link/tx/keep_alive", KEEP_ALIVE)
     for key, value in LIMITS.items():
         _insert(config, key, value)
+    if options.mode == "router" and json.loads(config.get_json("low_pass_filter")) == []:
+        _insert(config, "low_pass_filter", size_filters())  # a file's own filters stay
     # A client tries its router for a second at a time (`open_session` retries, watching for
     # signals: zenoh.open cannot be interrupted) and, once connected, reconnects by itself
     # when the router goes away and comes back (the world restarted).

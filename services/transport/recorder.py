@@ -160,11 +160,11 @@ def run(args: argparse.Namespace) -> int:
         )
 
         def on_sample(sample: zenoh.Sample) -> None:
-            payload = sample.payload
-            if len(payload) > codec.MAX_PAYLOAD_BYTES:  # not copied out of zenoh at all
+            key, payload = str(sample.key_expr), sample.payload
+            if len(payload) > codec.max_bytes_for_key(key):  # not copied out of zenoh at all
                 rec.drop_oversized()
             else:
-                rec.push(str(sample.key_expr), payload.to_bytes())
+                rec.push(key, payload.to_bytes())
 
         writer = threading.Thread(target=rec.run, args=(writer_stop,), name="mcap-writer")
         writer.start()

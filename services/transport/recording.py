@@ -79,7 +79,7 @@ class Recording:
         self.world = world
         self.inbox: BoundedFifo[Item] = BoundedFifo(capacity, max_bytes=max_bytes, size=_size)
         self.oversized = 0
-        """payloads over the codec's limit, dropped unread by `push_sample` (also in `dropped`)"""
+        """payloads over their type's byte limit, dropped unread (also in `dropped`)"""
         self._publish = publish
         self._scene_period_ns = None if not scene_rate_hz else round(1e9 / scene_rate_hz)
         self._last_scene_ns = -(2**63)
@@ -102,7 +102,7 @@ class Recording:
         self.inbox.push((key, payload, time.time_ns()))
 
     def drop_oversized(self) -> None:
-        """Called on zenoh's thread for a payload over the codec's limit, instead of copying
+        """Called on zenoh's thread for a payload over its type's byte limit, instead of copying
         it: counted, and reported with the queue's drops."""
         self.oversized += 1
         self.inbox.count_drop()
@@ -160,9 +160,9 @@ class Recording:
             tick=self.last_tick,
             stamp=self.last_stamp,
             kind="recorder_dropped",
-            detail=f"{new} messages dropped (total {dropped}, {self.oversized} over "
-            f"{codec.MAX_PAYLOAD_BYTES} bytes): the recorder's queue of {self.inbox.capacity} "
-            f"messages or {self.inbox.max_bytes} bytes was full",
+            detail=f"{new} messages dropped (total {dropped}, {self.oversized} of them over "
+            f"their type's byte limit, the others because the queue of {self.inbox.capacity} "
+            f"messages or {self.inbox.max_bytes} bytes was full)",
         )
         payload = codec.encode(event)
         topic = keys.events_key(self.world)

@@ -90,6 +90,11 @@ class CommandGate:
         self._counter = RateLimitedCounter(self.report_interval, max_subjects=len(self.robot_ids))
         self._due: list[Report] = []
         self._inbox_seen: dict[tuple[str, str | None], int] = {}
+        self._by_robot: dict[str, Counter[str]] = {rid: Counter() for rid in self.robot_ids}
+
+    def rejected_by_robot(self) -> dict[str, dict[str, int]]:
+        """Commands dropped per robot of the world and reason (robots with none left out)."""
+        return {rid: dict(c) for rid, c in self._by_robot.items() if c}
 
     @property
     def rejected(self) -> Counter[str]:
@@ -211,6 +216,8 @@ class CommandGate:
     def _reject(self, rid: str | None, reason: str, detail: str, wall: float) -> str:
         # Ids of unknown robots come from the sender: they are all counted under None.
         subject = rid if reason != "unknown_robot" else None
+        if subject is not None and subject in self._by_robot:
+            self._by_robot[subject][reason] += 1
         report = self._counter.count(subject, reason, detail, wall)
         if report is not None:
             self._due.append(report)

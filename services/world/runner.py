@@ -387,6 +387,7 @@ class WorldRunner:
             "commands_accepted": self.gate.accepted,
             "commands_by_robot": dict(zip(self.ids, self.gate.accepted_by_robot, strict=True)),
             "commands_rejected": dict(self.gate.rejected),
+            "commands_rejected_by_robot": self.gate.rejected_by_robot(),
             "commands_duplicate": self.gate.duplicates,
             "observation_resends": s.resends,
             "lockstep_waits_timed_out": s.waits_timed_out,

@@ -23,7 +23,7 @@ from pursuit_msgs.models import (
 )
 from services.convert import guidance_params, map_from, world_state_payload
 from services.launch.secure import principals_for, write_profile
-from services.runtime.zenoh_config import LIMITS, ZenohOptions, build_config
+from services.runtime.zenoh_config import LIMITS, ZenohOptions, build_config, size_filters
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 from tests.support.processes import REPO
@@ -78,13 +78,15 @@ def test_decode_errors_are_typed() -> None:
     assert nan.value.category == "non_finite"
 
 
-def carries_limits(data: dict[str, object]) -> None:
+def carries_limits(data: dict[str, object], *, router: bool) -> None:
     for path, value in LIMITS.items():
         node: object = data
         for part in path.split("/"):
             assert isinstance(node, dict) and part in node, path
             node = node[part]
         assert node == value, path
+    if router:
+        assert data["low_pass_filter"] == size_filters()
 
 
 @pytest.mark.parametrize("mode", ["router", "client", "peer"])
@@ -92,6 +94,10 @@ def test_every_built_config_has_the_limits(mode: str) -> None:
     config = build_config(ZenohOptions(mode=mode, listen=("tcp/127.0.0.1:0",)))
     for path, value in LIMITS.items():
         assert json.loads(config.get_json(path)) == value, path
+    filters = json.loads(config.get_json("low_pass_filter"))
+    assert [f["size_limit"] for f in filters] == (
+        [f["size_limit"] for f in size_filters()] if mode == "router" else []
+    )
 
 
 def test_every_shipped_and_written_config_has_the_limits(tmp_path: Path) -> None:
@@ -101,5 +107,5 @@ def test_every_shipped_and_written_config_has_the_limits(tmp_path: Path) -> None
     written = [profile.router_config, *profile.configs.values()]
     for path in [*shipped, *written]:
         data = json5.loads(path.read_text())
-        carries_limits(data)
+        carries_limits(data, router=data["mode"] == "router")
         zenoh.Config.from_file(str(path))
