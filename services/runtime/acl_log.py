@@ -3,16 +3,19 @@
 A router with `access_control` drops what a login may not do without telling anyone: the
 sender gets no error, the receiver never sees it. zenoh reports each decision only in its log,
 at trace level, under the target `ACL_TARGET` ("... is unauthorized to Put (ingress) on KEY";
-allowed messages are logged there too, as "... is authorized to ..."). `DenialWatch` turns that
-log on for this target only, reads it from a pipe on a thread of its own and counts the
-refusals per kind of message, so the process can report them (the world: `access_denied`
-Events, rate-limited, and `access_denied` in its summary).
+allowed messages are logged there too, as "... is authorized to ..."). When zenoh first sees a
+key expression it works out, and logs, the decision for every kind of message on it ("caching
+permissions for `KEY`" and the nine decisions after it): those are not refusals of anything
+sent, and are not counted. `DenialWatch` turns that log on for this target only, reads it from
+a pipe on a thread of its own and counts the refusals per kind of message, so the process can
+report them (the world: `access_denied` Events, rate-limited, and `access_denied` in its
+summary).
 
 zenoh-python writes its log to file descriptor 1. The watch points descriptor 1 at its pipe
 and Python's `sys.stdout` at a copy of the original, so the process's own output is unchanged;
 the log lines that are not access decisions (zenoh's warnings and errors) are passed on to
 stderr. Costs: one formatted log line per message routed (a few microseconds each), counted by
-`bytes.count` on large reads, never parsed line by line but the last one of a read.
+`bytes.count` on large reads (parsed line by line only around a caching line).
 """
 
 from __future__ import annotations
@@ -37,6 +40,10 @@ ALLOWED = b"is authorized to "
 READ_BYTES = 1 << 20
 _ANSI = re.compile(rb"\x1b\[[0-9;]*m")
 _DECISION = re.compile(rb"is unauthorized to (.+?) \((ingress|egress)\) on (\S+)")
+CACHING = b"caching permissions for `"
+_CACHING = re.compile(rb"ACL \((ingress|egress)\): caching permissions for `([^`]*)`")
+CACHE_LINES = 12
+"""decision lines zenoh logs after `CACHING` for one key expression (9 message kinds)"""
 
 
 def log_filter(existing: str | None) -> str:
@@ -54,6 +61,9 @@ class DenialWatch:
         self.denied = 0
         self._counter = RateLimitedCounter(report_interval_s)
         self._due: list[Report] = []
+        self._caching: tuple[bytes, bytes] = (b"", b"")
+        """(b"(flow)", key) whose permissions zenoh is caching"""
+        self._caching_left = 0
         self._lock = threading.Lock()
         self._reader: threading.Thread | None = None
         self._read_fd = -1
@@ -110,6 +120,8 @@ class DenialWatch:
             self._take(lines)
 
     def _take(self, lines: bytes) -> None:
+        if CACHING in lines or self._caching_left:
+            lines = self._without_cache_decisions(_ANSI.sub(b"", lines))
         denied = lines.count(DENIED)
         if denied:
             kinds: Counter[str] = Counter()
@@ -133,6 +145,27 @@ class DenialWatch:
                 if DENIED not in line and ALLOWED not in line
             ]
             os.write(2, b"".join(other))
+
+    def _without_cache_decisions(self, lines: bytes) -> bytes:
+        """`lines` without the decisions zenoh logs while caching a key expression's
+        permissions: after its `caching permissions` line, of the same flow and key, at most
+        `CACHE_LINES` (the state carries over from one read to the next)."""
+        out = []
+        for line in lines.splitlines(keepends=True):
+            started = _CACHING.search(line) if CACHING in line else None
+            if started is not None:
+                flow, key = started.groups()
+                self._caching = (b"(" + flow + b")", key)
+                self._caching_left = CACHE_LINES
+                continue
+            if self._caching_left and b"Using cached result" not in line:
+                flow, key = self._caching
+                decision = DENIED in line or ALLOWED in line
+                if decision and flow in line and line.rstrip().endswith(key):
+                    self._caching_left -= 1
+                    continue
+            out.append(line)
+        return b"".join(out)
 
     def __exit__(
         self,
