@@ -14,6 +14,9 @@ agent for r0 too. The attacked run gives r0's login to the attacker instead, whi
 - floods r1's cmd key (denied: counted by the world's access-control watch),
 - keeps `IDLE_CONNECTIONS` TCP connections to the world's port open without logging in.
 
+The attacker runs in this process, its threads at nice 19: it stands for a process on another
+machine, and takes only the CPU the honest processes leave on this one.
+
 Printed per mode: world and recorder memory growth (peak RSS over the run minus RSS when
 stepping started), the world's ticks per wall second, r1's and r2's commands taken and dropped,
 what the world counted, each as a ratio to the baseline of the same invocation. A benchmark:
@@ -133,6 +136,9 @@ class Attack:
         self, name: str, job: Callable[[zenoh.Session], None]
     ) -> Callable[[zenoh.Session], None]:
         def run(session: zenoh.Session) -> None:
+            # The attacker stands for a process on another machine: on this one it takes
+            # only the CPU the honest processes leave (Linux: nice per thread).
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
             self.sent[name] = 0
             job(session)
 
@@ -176,6 +182,7 @@ class Run:
         self, work: Path, mode: str, seconds: float, attacked: bool, only: tuple[str, ...]
     ) -> None:
         self.only = only
+        self.world_flags: tuple[str, ...] = ()
         self.work = work
         self.mode = mode
         self.seconds = seconds
@@ -207,7 +214,7 @@ class Run:
                 children, "world", "world", str(SCENARIO), "--mode", self.mode,
                 "--listen", endpoint, "--zenoh-config", str(profile.router_config),
                 "--wait-agents", "30", "--expect", "recorder", "--duration", str(self.seconds),
-                "--summary", str(self.summary), *timeout,
+                "--summary", str(self.summary), *timeout, *self.world_flags,
             )  # fmt: skip
             recorder = self.start(
                 children, "recorder", "record", "--out", str(self.work / "run.mcap"),
@@ -312,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
         help=f"comma-separated attacks (default all: {','.join(ATTACKS)}); the silent token "
         "is always held",
     )
+    parser.add_argument(
+        "--no-access-log", action="store_true", help="the world does not count refusals"
+    )
     args = parser.parse_args(argv)
     modes = ("lockstep", "realtime") if args.mode == "both" else (args.mode,)
     only = tuple(a for a in args.only.split(",") if a)
@@ -324,9 +334,9 @@ def main(argv: list[str] | None = None) -> int:
                 work.mkdir()
                 print(f"attack bench: {mode}, {'attacked' if attacked else 'baseline'}...",
                       file=sys.stderr, flush=True)  # fmt: skip
-                runs["attacked" if attacked else "baseline"] = Run(
-                    work, mode, args.seconds, attacked, only
-                ).go()
+                run = Run(work, mode, args.seconds, attacked, only)
+                run.world_flags = ("--no-access-log",) if args.no_access_log else ()
+                runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]
             runs["ratios"] = {
                 "ticks_per_s": ratio(hit["ticks_per_s"], base["ticks_per_s"]),

@@ -31,6 +31,7 @@ from services.runtime.zenoh_config import (
     ZenohOptions,
     add_zenoh_arguments,
     build_config,
+    limit_commands,
     open_session,
     options_from_args,
 )
@@ -100,6 +101,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument("--summary", type=Path, help="write the summary JSON here")
     parser.add_argument("--quiet", action="store_true", help="no progress or table")
+    parser.add_argument(
+        "--no-access-log",
+        action="store_true",
+        help="with access control in the zenoh config: do not count its refusals (counting "
+        "costs one zenoh log line per message routed; docs/ROBUSTNESS.md)",
+    )
     add_zenoh_arguments(parser, listens=True)
 
 
@@ -112,6 +119,8 @@ class WorldOptions:
     seed: int | None
     summary: Path | None
     quiet: bool
+    access_log: bool
+    """count the router's access-control refusals (services/runtime/acl_log.py)"""
     run: RunOptions
     zenoh: ZenohOptions
 
@@ -150,6 +159,7 @@ def options_from(args: argparse.Namespace) -> WorldOptions:
         seed=args.seed,
         summary=args.summary,
         quiet=args.quiet,
+        access_log=not args.no_access_log,
         run=run,
         zenoh=options_from_args(args, mode="router"),
     )
@@ -169,10 +179,12 @@ def serve(opts: WorldOptions) -> int:
     check_fits(map_payload, world_state_payload(world))
     started = time.perf_counter()
     config = build_config(opts.zenoh)
+    limit_commands(config, opts.world, world.robot_ids)
     with ExitStack() as stack:
         stop = stack.enter_context(stop_on_signals())
         # A router with access control: count what it refuses (zenoh only logs it).
-        denials = stack.enter_context(DenialWatch()) if has_access_control(config) else None
+        watch = opts.access_log and has_access_control(config)
+        denials = stack.enter_context(DenialWatch()) if watch else None
         session = stack.enter_context(open_session(config))
         link = stack.enter_context(
             WorldLink(
