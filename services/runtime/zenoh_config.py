@@ -74,6 +74,11 @@ world (`pursuit_msgs.codec.MAX_ROBOTS`), the world, recorders and viewers."""
 
 LIMITS: dict[str, object] = {
     "transport/link/rx/max_message_size": MAX_MESSAGE_BYTES,
+    # zenoh 1.10 hands a message over 3 KB to a process of the same machine through shared
+    # memory: it is never fragmented, so the limit above never applies (an 8 MB put reached
+    # the world whole), and the receiver maps the sender's memory. Off: every byte crosses the
+    # link and is bounded by it.
+    "transport/shared_memory/enabled": False,
     "transport/unicast/accept_timeout": ACCEPT_TIMEOUT_MS,
     "transport/unicast/accept_pending": ACCEPT_PENDING,
     "transport/unicast/max_sessions": MAX_SESSIONS,
