@@ -21,6 +21,7 @@ stderr. Costs: one formatted log line per message routed (a few microseconds eac
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
 import sys
@@ -44,6 +45,10 @@ CACHING = b"caching permissions for `"
 _CACHING = re.compile(rb"ACL \((ingress|egress)\): caching permissions for `([^`]*)`")
 CACHE_LINES = 12
 """decision lines zenoh logs after `CACHING` for one key expression (9 message kinds)"""
+
+
+def has_access_control(config: zenoh.Config) -> bool:
+    return json.loads(config.get_json("access_control/enabled")) is True
 
 
 def log_filter(existing: str | None) -> str:

@@ -18,13 +18,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import zenoh
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, MAX_ROBOTS, encode
 from pursuit_msgs.errors import ConfigError
 from services.convert import guidance_params, map_from, world_state_payload
-from services.runtime.acl_log import DenialWatch
+from services.runtime.acl_log import DenialWatch, has_access_control
 from services.runtime.report import robot_table
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import (
@@ -215,10 +214,6 @@ def serve(opts: WorldOptions) -> int:
     if not opts.quiet:
         print_summary(summary)
     return exit_status(stop)
-
-
-def has_access_control(config: zenoh.Config) -> bool:
-    return json.loads(config.get_json("access_control/enabled")) is True
 
 
 def check_fits(map_payload: bytes, state_payload: bytes) -> None:

@@ -81,6 +81,7 @@ def flood(stop_flag: threading.Event, job: object, *args: object) -> threading.T
 
 
 @pytest.mark.e2e
+@pytest.mark.slow
 @pytest.mark.timeout(120)
 def test_big_messages_and_floods_cost_no_memory_and_no_other_robots_command(
     procs: Procs, free_port: int, tmp_path: Path
