@@ -40,7 +40,7 @@ from typing import Any
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
-from services.runtime.zenoh_config import command_rate_limits, limits_tree, merged
+from services.runtime.zenoh_config import limits_tree, merged
 
 Rule = dict[str, Any]
 
@@ -231,9 +231,6 @@ def write_profile(
             "scouting": NO_MULTICAST,
             "transport": {"auth": {"usrpwd": {"dictionary_file": str(dictionary)}}, "link": link},
             "access_control": access_control(world, principals),
-            "downsampling": command_rate_limits(
-                world, [rid for p in principals for rid in p.robots]
-            ),
         },
         limits_tree(router=True),
     )

@@ -24,7 +24,7 @@ import json
 import socket
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,29 +84,6 @@ LIMITS: dict[str, object] = {
     "transport/unicast/max_sessions": MAX_SESSIONS,
 }
 """What every config gets (a file's own values are overridden: these are the protocol's)."""
-
-
-MAX_COMMAND_HZ = 4000.0
-"""Commands a router takes per second on one robot's cmd key from one session (zenoh's
-`downsampling`; more are dropped on the way in, before anything routes or copies them). A
-lockstep agent sends one a tick: 1200 ticks/s on the project's machine; a flood of 50 000/s
-becomes 4000/s."""
-
-
-def command_rate_limits(world: str, robot_ids: Iterable[str]) -> list[dict[str, object]]:
-    """zenoh's `downsampling` for the router of a world: at most `MAX_COMMAND_HZ` puts a second
-    on each robot's cmd key, per session (one rule per robot: an agent host's robots do not
-    share one budget)."""
-    rules = [{"key_expr": keys.cmd_key(world, rid), "freq": MAX_COMMAND_HZ} for rid in robot_ids]
-    return [{"id": "command-rate", "flows": ["ingress"], "messages": ["put"], "rules": rules}]
-
-
-def limit_commands(config: zenoh.Config, world: str, robot_ids: Iterable[str]) -> None:
-    """Give a router's `config` the `command_rate_limits` of its world (unless its file set
-    `downsampling` itself)."""
-    router = json.loads(config.get_json("mode")) == "router"
-    if router and json.loads(config.get_json("downsampling")) == []:
-        _insert(config, "downsampling", command_rate_limits(world, robot_ids))
 
 
 def size_filters() -> list[dict[str, object]]:

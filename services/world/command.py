@@ -30,7 +30,6 @@ from services.runtime.zenoh_config import (
     ZenohOptions,
     add_zenoh_arguments,
     build_config,
-    limit_commands,
     open_session,
     options_from_args,
 )
@@ -178,7 +177,6 @@ def serve(opts: WorldOptions) -> int:
     check_fits(map_payload, world_state_payload(world))
     started = time.perf_counter()
     config = build_config(opts.zenoh)
-    limit_commands(config, opts.world, world.robot_ids)
     with ExitStack() as stack:
         stop = stack.enter_context(stop_on_signals())
         # A router with access control: count what it refuses (zenoh only logs it).
