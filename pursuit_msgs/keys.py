@@ -104,7 +104,6 @@ def topic_kind(key: str) -> str | None:
     return None
 
 
-
 def status_of_every_world() -> str:
     """`pursuit/*/robot/*/status`: every robot's status in every world (a router's filters)."""
     return f"{PREFIX}/*/robot/*/status"
