@@ -27,10 +27,10 @@ MAX_ROBOTS = 1000
 
 MAX_PAYLOAD_BYTES = 512 * 1024
 """The largest payload of any message, bytes. The largest legitimate ones grow with the robots:
-at `MAX_ROBOTS` a WorldState is 135 KB (swarm-1000) and at most about 280 KB (64-character ids,
-every float printed with 17 digits: about 280 bytes a robot); an Observation that sees every
-other robot is as large; swarm-1000's Map is 106 KB. 512 KiB leaves that worst case 1.8 times
-its size. zenoh's own limit (services/runtime/zenoh_config.py) is set just above it, so the
+at `MAX_ROBOTS` a WorldState is 135 KB (swarm-1000) and 245 KB at worst (64-character ids,
+every float printed with 17 digits); an Observation that sees every other robot is as large;
+swarm-1000's Map is 106 KB (tests/unit/runtime/test_limits.py). 512 KiB leaves that worst case
+twice its size. zenoh's own limit (services/runtime/zenoh_config.py) is set just above it, so the
 router drops a larger message before it holds it whole."""
 
 MAX_BYTES: dict[type[BaseModel], int] = {
