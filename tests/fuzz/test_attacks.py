@@ -155,7 +155,7 @@ def test_a_live_but_silent_agent_costs_one_timeout(
     endpoint = profile.endpoint("127.0.0.1", free_port)
     summary = tmp_path / "world.json"
     world = start_world(procs, profile, endpoint, summary, "--mode", "lockstep",
-                        "--command-timeout", "0.5", "--wait-agents", "20",
+                        "--command-timeout", "0.5", "--wait-agents", "8",
                         "--duration", "6")  # fmt: skip
     with open_session(login(profile, endpoint, "agent-r0", 1000)) as session:
         token = session.liveliness().declare_token(keys.alive_key("default", "agent", "r0"))
