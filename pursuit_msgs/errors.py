@@ -40,7 +40,7 @@ class OversizedError(DecodeError):
 
 
 class KeyError_(PursuitError):
-    """A key expression or robot id that does not follow SPEC section 3."""
+    """A key expression or robot id that does not follow docs/INTERFACES.md §1."""
 
 
 class ConfigError(PursuitError):

@@ -29,7 +29,8 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError
-from services.log.logfile import SplitLogWriter
+from services.log import scene
+from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
@@ -67,7 +68,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="also write a Foxglove SceneUpdate channel pursuit/WORLD/scene",
     )
     parser.add_argument(
-        "--scene-rate", type=float, default=20.0, metavar="HZ", help="scene messages per second"
+        "--scene-rate",
+        type=float,
+        default=1.0 / scene.PERIOD_S,
+        metavar="HZ",
+        help="scene messages per second",
     )
     parser.add_argument(
         "--chunk-age", type=float, default=0.5, metavar="S", help="close chunks this old (s)"
@@ -221,7 +226,7 @@ def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:
 def _query_maps(session: zenoh.Session, exprs: list[str], world: str, rec: Recording) -> None:
     """Ask the world's map queryable for the current Map (a recorder may start late)."""
     wanted = [zenoh.KeyExpr(e) for e in exprs]
-    map_expr = f"{keys.PREFIX}/{world}/map"
+    map_expr = keys.map_pattern(world)
     if not any(w.intersects(zenoh.KeyExpr(map_expr)) for w in wanted):
         return
     for reply in session.get(map_expr, timeout=1.0):
