@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, get_args
 
 import numpy as np
+import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import to_json
 
@@ -91,7 +92,7 @@ def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
 
 
 class _Bodies:
-    """The robots' rows as Python floats, read from the world once per message."""
+    """The robots' rows as Python floats, read from the world once."""
 
     def __init__(self, world: World) -> None:
         self.ids = world.robot_ids
@@ -105,23 +106,23 @@ class _Bodies:
         return _body(self.ids[j], x, y, theta, v, w, self.radii[j])
 
 
+def _obstacle(world: World, k: int) -> dict[str, Any]:
+    """Obstacle `k` as an Observation lists it: its enclosing circle."""
+    x, y, r = world.obstacle_circles()[k].tolist()
+    return {"kind": "circle", "id": str(world.obstacles[k].id), "x": x, "y": y, "radius": r}
+
+
 def _observation_data(
     world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
 ) -> dict[str, Any]:
     bodies = _Bodies(world)
     obstacle_idx, neighbor_idx = world.sense(i)
-    circles = world.obstacle_circles()
-    records = world.obstacles
-    obstacles = []
-    for k in obstacle_idx.tolist():
-        x, y, r = circles[k].tolist()
-        obstacles.append({"kind": "circle", "id": str(records[k].id), "x": x, "y": y, "radius": r})
     return {
         "tick": int(tick),
         "stamp": float(stamp),
         "robot": bodies.body(i),
         "goal": _goal_body(world, goal_xy),
-        "obstacles": obstacles,
+        "obstacles": [_obstacle(world, k) for k in obstacle_idx.tolist()],
         "neighbors": [bodies.body(j) for j in neighbor_idx.tolist()],
     }
 
@@ -137,19 +138,25 @@ def observation_for(
 def observation_payload(
     world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
 ) -> bytes:
-    """`encode(observation_for(...))`, built straight from the world's (finite) numbers: the
-    world's hot path, N of them every tick. Same bytes (tested)."""
+    """`encode(observation_for(...))`, built straight from the world's (finite) numbers.
+    Same bytes (tested); the world's loop uses `TickPayloads`, which gives them too."""
     return to_json(_observation_data(world, i, goal_xy, tick, stamp))
 
 
-def _state_data(world: World) -> dict[str, Any]:
-    bodies = _Bodies(world)
+def _state_header(world: World) -> dict[str, Any]:
     gx, gy, gtheta = world.goal_pose().tolist()
     vx, vy = world.goal_velocity().tolist()
     return {
         "tick": world.tick,
         "stamp": world.time,
         "goal": _body(GOAL_ID, gx, gy, gtheta, math.hypot(vx, vy), 0.0, 0.0),
+    }
+
+
+def _state_data(world: World) -> dict[str, Any]:
+    bodies = _Bodies(world)
+    return {
+        **_state_header(world),
         "robots": [bodies.body(j) for j in range(len(bodies.ids))],
         "captured_by": list(world.captured_by),
     }
@@ -162,6 +169,80 @@ def world_state_from(world: World) -> WorldState:
 def world_state_payload(world: World) -> bytes:
     """`encode(world_state_from(world))` without building the model (tested)."""
     return to_json(_state_data(world))
+
+
+def _open(data: dict[str, Any]) -> bytes:
+    """The JSON of `data` without its closing brace, for more fields to follow."""
+    return to_json(data)[:-1]
+
+
+class TickPayloads:
+    """Every Observation and the WorldState of one tick as JSON, each body serialized once.
+
+    The same bytes as `observation_payload` and `world_state_payload` (tested), built in time
+    linear in the number of robots: the JSON of every robot body (and of each distinct
+    observed goal) is made once per tick and the messages are joined from those pieces, the
+    obstacles' JSON once per world (`obstacle_json`), and what each robot senses comes from
+    `World.sense_all` (one pass for all robots). JSON objects are joined in the field order
+    of the plain data above, so that one definition of each message's layout holds.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        goals: npt.NDArray[np.float64],
+        obstacle_json: Sequence[bytes],
+    ) -> None:
+        self.world = world
+        bodies = _Bodies(world)
+        self.n = len(bodies.ids)
+        self._bodies = [to_json(bodies.body(j)) for j in range(self.n)]
+        self._goals = goals.tolist()
+        self._obstacles = obstacle_json
+        self._goal_json: dict[tuple[float, float], bytes] = {}
+        self._head = _open({"tick": int(world.tick), "stamp": float(world.time)})
+
+    def observations(self) -> list[bytes]:
+        """Robot i's Observation payload at index i."""
+        sensed_obstacles, sensed_robots = self.world.sense_all()
+        bodies, obstacles = self._bodies, self._obstacles
+        head = self._head
+        out = []
+        for i in range(self.n):
+            parts = [head, b',"robot":', bodies[i], b',"goal":', self._goal(i), b',"obstacles":[']
+            parts.append(b",".join([obstacles[k] for k in sensed_obstacles[i]]))
+            parts.append(b'],"neighbors":[')
+            parts.append(b",".join([bodies[j] for j in sensed_robots[i]]))
+            parts.append(b"]}")
+            out.append(b"".join(parts))
+        return out
+
+    def _goal(self, i: int) -> bytes:
+        gx, gy = self._goals[i]
+        key = (gx, gy)
+        found = self._goal_json.get(key)
+        if found is None:
+            found = self._goal_json[key] = to_json(_goal_body(self.world, (gx, gy)))
+        return found
+
+    def state(self) -> bytes:
+        """The WorldState payload."""
+        world = self.world
+        return b"".join(
+            [
+                _open(_state_header(world)),
+                b',"robots":[',
+                b",".join(self._bodies),
+                b'],"captured_by":',
+                to_json(list(world.captured_by)),
+                b"}",
+            ]
+        )
+
+
+def obstacle_json(world: World) -> list[bytes]:
+    """Each obstacle's JSON as an Observation lists it (the obstacles do not move)."""
+    return [to_json(_obstacle(world, k)) for k in range(len(world.obstacles))]
 
 
 def map_from(world: World, name: str, params: GuidanceParams) -> WorldMap:

@@ -379,6 +379,78 @@ class World:
             neighbors = np.zeros(0, dtype=np.intp)
         return obstacles, neighbors
 
+    def sense_all(self) -> tuple[list[list[int]], list[list[int]]]:
+        """`sense(i)` of every robot at once: (obstacle indices, robot indices) per robot, as
+        ascending lists. The same sets as `sense(i)`, from the same floating-point operations
+        (tested), at a cost that grows with the number of robots rather than its square.
+
+        Robots: a robot j can be within robot i's reach only if their centres are at most
+        `sensing_range + sense_slack + 2 max radius` apart, so the robots are binned in square
+        cells that wide and only the pairs of neighbouring cells are measured. Obstacles: one
+        array operation over every (robot, obstacle) pair, in blocks of robots.
+        """
+        n = self.n
+        xs = self._pm[:, 1]
+        ys = self._pm[:, 2]
+        reach = self.sensing_range + self._radius + self.sense_slack
+        obstacles: list[list[int]] = [[] for _ in range(n)]
+        c = self._geometry.circles
+        if len(c):
+            block = max(1, 65536 // len(c))
+            for lo in range(0, n, block):
+                hi = min(n, lo + block)
+                dx = c[None, :, 0] - xs[lo:hi, None]
+                dy = c[None, :, 1] - ys[lo:hi, None]
+                near = np.sqrt(dx * dx + dy * dy) - c[None, :, 2] <= reach[lo:hi, None]
+                rows, cols = np.nonzero(near)
+                _fill(obstacles, rows + lo, cols)
+        robots: list[list[int]] = [[] for _ in range(n)]
+        if n > 1 and not self.independent_robots:
+            i, j = self._candidate_pairs()
+            dx = xs[j] - xs[i]
+            dy = ys[j] - ys[i]
+            near = np.sqrt(dx * dx + dy * dy) - self._radius[j] <= reach[i]
+            i, j = i[near], j[near]
+            order = np.lexsort((j, i))
+            _fill(robots, i[order], j[order])
+        return obstacles, robots
+
+    def _candidate_pairs(self) -> tuple[IntArray, IntArray]:
+        """(i, j), i != j: every pair of robots in the same or neighbouring grid cells (see
+        `sense_all`), each once per direction."""
+        width = self.sensing_range + self.sense_slack + 2.0 * float(self._radius.max())
+        width = width * (1.0 + 1e-9) + 1e-9  # no rounding of x / width can hide a pair
+        cx = np.floor(self._pm[:, 1] / width).astype(np.int64)
+        cy = np.floor(self._pm[:, 2] / width).astype(np.int64)
+        cx -= cx.min() - 1
+        cy -= cy.min() - 1
+        stride = int(cy.max()) + 2
+        cell = cx * stride + cy
+        order = np.argsort(cell, kind="stable")
+        sorted_cells = cell[order]
+        everyone = np.arange(self.n)
+        firsts: list[IntArray] = []
+        seconds: list[IntArray] = []
+        for ox in (-1, 0, 1):
+            for oy in (-1, 0, 1):
+                target = cell + (ox * stride + oy)
+                lo = np.searchsorted(sorted_cells, target, side="left")
+                hi = np.searchsorted(sorted_cells, target, side="right")
+                counts = hi - lo
+                total = int(counts.sum())
+                if total == 0:
+                    continue
+                starts = np.cumsum(counts) - counts
+                pos = np.arange(total) - np.repeat(starts - lo, counts)
+                firsts.append(np.repeat(everyone, counts))
+                seconds.append(order[pos])
+        if not firsts:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        i = np.concatenate(firsts)
+        j = np.concatenate(seconds)
+        other = i != j
+        return i[other], j[other]
+
     def clearance(self) -> FloatArray:
         """(N,) current distance (m) from each robot centre to the nearest obstacle surface
         (0 inside one; inf without obstacles)."""
@@ -611,3 +683,15 @@ class World:
             "wall_time": float(wall_time),
             "robots": robots,
         }
+
+
+def _fill(lists: list[list[int]], rows: IntArray, cols: IntArray) -> None:
+    """Append each `cols[k]` to `lists[rows[k]]`; `rows` ascending."""
+    if not len(rows):
+        return
+    cut = np.flatnonzero(np.diff(rows)) + 1
+    values = cols.tolist()
+    starts = [0, *cut.tolist()]
+    ends = [*cut.tolist(), len(values)]
+    for row, a, b in zip(rows[starts].tolist(), starts, ends, strict=True):
+        lists[row] = values[a:b]

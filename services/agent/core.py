@@ -199,13 +199,14 @@ class AgentIO:
         self._stack = ExitStack()
         enter = self._stack.enter_context
         # Commands block rather than drop when the link's queue is full: a host answers a
-        # burst of them, and a lost one would cost the lockstep world a re-send interval.
+        # burst of them, and a lost one would cost the lockstep world a re-send interval. Not
+        # `express`: a host's answers to one tick then leave in a few batches, not one send
+        # each (zenoh sends a batch at once when the link is free).
         self._cmd = {
             s.id: enter(
                 session.declare_publisher(
                     keys.cmd_key(world, s.id),
                     encoding=ENCODING,
-                    express=True,
                     congestion_control=zenoh.CongestionControl.BLOCK,
                 )
             )

@@ -94,13 +94,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def options_from(args: argparse.Namespace) -> RunOptions:
-    if args.command_timeout is None:
+    command_timeout = args.command_timeout
+    if command_timeout is None:
         lockstep = args.mode == "lockstep"
-        args.command_timeout = (
-            LOCKSTEP_COMMAND_TIMEOUT_S if lockstep else REALTIME_COMMAND_TIMEOUT_S
-        )
-    for name in ("rate", "time_scale", "command_timeout", "duration"):
-        value = getattr(args, name)
+        command_timeout = LOCKSTEP_COMMAND_TIMEOUT_S if lockstep else REALTIME_COMMAND_TIMEOUT_S
+    checked = {
+        "rate": args.rate,
+        "time_scale": args.time_scale,
+        "command_timeout": command_timeout,
+        "duration": args.duration,
+    }
+    for name, value in checked.items():
         if value is not None and not (np.isfinite(value) and value > 0):
             raise ConfigError(f"--{name.replace('_', '-')} must be a positive number, not {value}")
     if not (np.isfinite(args.wait_agents) and args.wait_agents >= 0):
@@ -111,7 +115,7 @@ def options_from(args: argparse.Namespace) -> RunOptions:
         mode=args.mode,
         rate=args.rate,
         time_scale=args.time_scale,
-        command_timeout=args.command_timeout,
+        command_timeout=command_timeout,
         wait_agents=args.wait_agents,
         expect_roles=tuple(args.expect),
         duration=args.duration,

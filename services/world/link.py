@@ -23,6 +23,8 @@ QUERY_BACKLOG = 256
 
 
 class WorldLink:
+    """`WorldPort` over a zenoh session."""
+
     def __init__(
         self,
         session: zenoh.Session,
@@ -41,21 +43,23 @@ class WorldLink:
         self._stack = ExitStack()
         enter = self._stack.enter_context
         block = zenoh.CongestionControl.BLOCK
-        # Observations are express (sent at once, not batched): they are the control loop.
-        # In lockstep they block rather than drop when a link's queue is full (a burst of one
-        # per robot overflows it, and a lost one costs a re-send interval); in real time a
-        # newer one follows within a period, and a frozen agent must not stall the world:
-        # they drop. Events and the map must reach the recorder: they block. The state follows
-        # the observations: in lockstep nothing waits on the clock, so it blocks and the log
-        # has every tick; in real time it drops under congestion, so that the loop keeps its
-        # pace (a slow remote recorder must not slow the robots) and the log loses a sample.
+        # Observations are not `express`: zenoh then packs the puts of one tick into a few
+        # batches instead of one send each (with 100 robots a put cost the world's loop 140 us
+        # as express, 12 us batched); zenoh sends a batch as soon as its link is free, so this
+        # adds no wait on an idle link. In lockstep they block rather than drop when a link's
+        # queue is full (a burst of one per robot overflows it, and a lost one costs a re-send
+        # interval); in real time a newer one follows within a period, and a frozen agent
+        # must not stall the world: they drop. Events and the map must reach the recorder:
+        # they block. The state follows the observations: in lockstep nothing waits on the
+        # clock, so it blocks and the log has every tick; in real time it drops under
+        # congestion, so that the loop keeps its pace (a slow remote recorder must not slow
+        # the robots) and the log loses a sample.
         obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
         self._obs = {
             rid: enter(
                 session.declare_publisher(
                     keys.obs_key(world, rid),
                     encoding=ENCODING,
-                    express=True,
                     congestion_control=obs_congestion,
                 )
             )

@@ -27,13 +27,13 @@ from typing import Any
 from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
-from services.convert import event_from, observation_payload, world_state_payload
+from services.convert import TickPayloads, event_from, obstacle_json
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
 from services.runtime.liveliness import AliveTracker
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
-from services.world.link import WorldLink
+from services.world.port import WorldPort
 from sim_world.world import World
 
 RESEND_INTERVAL = 0.1
@@ -43,7 +43,7 @@ MAP_REPEAT = 2.0
 MAX_LATENCY_SAMPLES = 1_000_000
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunOptions:
     mode: str = "lockstep"
     rate: float = 50.0
@@ -77,6 +77,9 @@ class LinkStats:
     """realtime: wall s by which each wall tick started after its due time"""
     latencies: list[float] = field(default_factory=list)
     """wall s from putting a tick's observation to receiving the command that answers it"""
+    costs: Counter[str] = field(default_factory=Counter)
+    """wall s the loop spent per part: encode (observations and state to JSON, sensing
+    included), send (the puts), intake (checking the commands), physics (the steps)"""
 
     def add_latency(self, seconds: float) -> None:
         if len(self.latencies) < MAX_LATENCY_SAMPLES:
@@ -87,7 +90,7 @@ class WorldRunner:
     def __init__(
         self,
         world: World,
-        link: WorldLink,
+        link: WorldPort,
         gate: CommandGate,
         options: RunOptions,
         map_payload: bytes,
@@ -100,6 +103,7 @@ class WorldRunner:
         self.stats = LinkStats()
         self.ids = list(world.robot_ids)
         self._map_payload = map_payload
+        self._obstacle_json = obstacle_json(world)
         self._obs_tick = -1
         self._obs_payloads: list[bytes] = []
         self._obs_wall = 0.0
@@ -123,17 +127,22 @@ class WorldRunner:
         """Observations and state of the current tick, once per tick (`resend` repeats)."""
         world = self.world
         if self._obs_tick != world.tick:
+            costs = self.stats.costs
+            t0 = time.perf_counter()
             goals = world.observed_goals()  # draws the goal noise: once per tick
-            self._obs_payloads = [
-                observation_payload(world, i, goals[i], world.tick, world.time)
-                for i in range(len(self.ids))
-            ]
+            payloads = TickPayloads(world, goals, self._obstacle_json)
+            self._obs_payloads = payloads.observations()
+            state = payloads.state()
+            t1 = time.perf_counter()
             self._obs_tick = world.tick
             self._obs_wall = time.monotonic()
+            put = self.link.put_obs
             for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
-                self.link.put_obs(rid, payload)
+                put(rid, payload)
             # After the observations: the state is for the record, not for the loop.
-            self.link.put_state(world_state_payload(world))
+            self.link.put_state(state)
+            costs["encode"] += t1 - t0
+            costs["send"] += time.perf_counter() - t1
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:
@@ -174,10 +183,12 @@ class WorldRunner:
                 self.stats.agents_lost[change.role] += 1
                 self.event("agent_lost", robot, who)
         self.link.answer_queries()
-        now = time.monotonic()
         tick = self.world.tick
         oldest = tick if self.options.mode == "lockstep" else max(0, tick - self._oldest_ticks)
-        for sample in self.link.commands.drain(timeout, expected):
+        samples = self.link.commands.drain(timeout, expected)
+        t0 = time.perf_counter()
+        now = time.monotonic()
+        for sample in samples:
             taken = self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
             if taken and self._obs_tick == tick and self.gate.last_tick_of(sample.key) == tick:
                 latency = sample.wall - self._obs_wall
@@ -187,6 +198,7 @@ class WorldRunner:
                     self._in_time.add(rid)
         self.gate.note_inbox_drops(self.link.commands.dropped, now)
         self.notices(self.gate.reports(now))
+        self.stats.costs["intake"] += time.perf_counter() - t0
 
     def unanswered(self) -> list[int]:
         """Robots with a live agent and no command for the current tick."""
@@ -304,7 +316,10 @@ class WorldRunner:
 
     def _step(self, v: Any, w: Any) -> None:
         world = self.world
-        for event in world.step(v, w):
+        t0 = time.perf_counter()
+        events = world.step(v, w)
+        self.stats.costs["physics"] += time.perf_counter() - t0
+        for event in events:
             message = event_from(event, world.tick, world.time)
             if message is not None and message.kind != "end":  # the runner sends the end
                 self.link.put_event(encode(message))
@@ -336,6 +351,17 @@ class WorldRunner:
         if self.options.progress:
             print(f"pursuit world: {text}", file=sys.stderr, flush=True)
 
+    def costs_per_robot_tick(self) -> dict[str, float]:
+        """The loop's wall time per part (`LinkStats.costs`), in us per robot per tick
+        published (physics: per robot per physics step)."""
+        s = self.stats
+        robots = max(1, len(self.ids))
+        out = {}
+        for part in ("encode", "send", "intake", "physics"):
+            ticks = self.world.tick if part == "physics" else s.ticks_published
+            out[part] = round(1e6 * s.costs[part] / (robots * max(1, ticks)), 3)
+        return out
+
     def network_summary(self) -> dict[str, Any]:
         s = self.stats
         out: dict[str, Any] = {
@@ -351,6 +377,7 @@ class WorldRunner:
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),
             "loop_latency_ms": latency_figures(s.latencies),
+            "cost_us_per_robot_tick": self.costs_per_robot_tick(),
         }
         if self.options.mode == "realtime":
             out.update(
