@@ -39,6 +39,7 @@ from pursuit_msgs.models import (
     VelocityCommand,
     WorldState,
 )
+from pursuit_msgs.views import BodyView, CircleView, ObservationView
 from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
 
 if TYPE_CHECKING:
@@ -353,15 +354,20 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
 # -- wire -> guidance ------------------------------------------------------------------------
 
 
-def _circles(bodies: Sequence[CircleObstacle] | Sequence[BodyState]) -> np.ndarray:
+def _circles(
+    bodies: Sequence[CircleObstacle | CircleView] | Sequence[BodyState | BodyView],
+) -> np.ndarray:
     rows = [
-        (b.pose.x, b.pose.y, b.radius) if isinstance(b, BodyState) else (b.x, b.y, b.radius)
+        (b.pose.x, b.pose.y, b.radius)
+        if isinstance(b, BodyState | BodyView)
+        else (b.x, b.y, b.radius)
         for b in bodies
     ]
     return np.array(rows, dtype=float).reshape(len(rows), 3)
 
 
-def perception_from_observation(obs: Observation) -> Perception:
+def perception_from_observation(obs: Observation | ObservationView) -> Perception:
+    """What guidance gets from an Observation (the model or its fast view: same floats)."""
     goal = obs.goal
     speed = goal.twist.v
     return Perception(
@@ -402,6 +408,12 @@ def params_from_map(world_map: WorldMap) -> GuidanceParams:
 def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> VelocityCommand:
     """The command answering observation `tick`."""
     return VelocityCommand(robot_id=robot_id, tick=tick, stamp=stamp, v=d.v, w=d.w)
+
+
+def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
+    """`encode(decision_to_command(...))` from plain data: an agent host's hot path, one per
+    robot per tick. The caller has checked that v and w are finite; same bytes (tested)."""
+    return to_json({"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w})
 
 
 def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:

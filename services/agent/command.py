@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
@@ -33,7 +34,8 @@ from services.guidance import GuidanceError, Pursuer
 from services.runtime.interpreter import settle
 from services.runtime.mailbox import LatestSlot, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import config_from_args, open_session
+from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
+from services.runtime.zenoh_config import options_from_args as zenoh_options
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -45,14 +47,45 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_agent_arguments(parser)
 
 
+@dataclass(frozen=True)
+class AgentOptions:
+    """`pursuit agent`, its flags checked."""
+
+    robot: str
+    world: str
+    law: str | None
+    alpha: float | None
+    """rad"""
+    scenario: Path | None
+    status_period: float
+    """sim s"""
+    quiet: bool
+    zenoh: ZenohOptions
+
+
+def options_from(args: argparse.Namespace) -> AgentOptions:
+    return AgentOptions(
+        robot=keys.check_chunk(args.robot, "robot id"),
+        world=keys.check_chunk(args.world, "world name"),
+        law=args.law,
+        alpha=args.alpha,
+        scenario=args.scenario,
+        status_period=status_period(args.status_period),
+        quiet=args.quiet,
+        zenoh=zenoh_options(args, mode="client"),
+    )
+
+
 def run(args: argparse.Namespace) -> int:
-    robot = keys.check_chunk(args.robot, "robot id")
-    period = status_period(args.status_period)
-    world = keys.check_chunk(args.world, "world name")
-    log = Rejections(f"pursuit agent {robot}", quiet=args.quiet)
-    config = config_from_args(args, mode="client")
+    return serve(options_from(args))
+
+
+def serve(options: AgentOptions) -> int:
+    """Steer `options.robot` until stopped; the exit status."""
+    robot, world, period = options.robot, options.world, options.status_period
+    log = Rejections(f"pursuit agent {robot}", quiet=options.quiet)
     slot: LatestSlot[Received] = LatestSlot()
-    with stop_on_signals() as stop, open_session(config) as session:
+    with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
 
         def on_obs(sample: zenoh.Sample) -> None:
             slot.push(received(sample))
@@ -62,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
             if world_map is None:
                 return exit_status(stop)
             (spec,), params = resolve_specs(
-                world_map, [robot], args.scenario, law=args.law, alpha=args.alpha
+                world_map, [robot], options.scenario, law=options.law, alpha=options.alpha
             )
             pursuer = Pursuer(spec, params)
             with AgentIO(session, world, [spec], host=None, status_period=period) as io:
@@ -86,6 +119,6 @@ def run(args: argparse.Namespace) -> int:
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
     log.say("stopped")
-    if log.counts or not args.quiet:
+    if log.counts or not options.quiet:
         print(log.summary(slot.overwritten), file=sys.stderr)
     return exit_status(stop)

@@ -31,10 +31,11 @@ import zenoh
 from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, decode, encode
 from pursuit_msgs.errors import ConfigError, DecodeError
-from pursuit_msgs.models import Event, Observation
+from pursuit_msgs.models import Event
+from pursuit_msgs.views import ObservationView, decode_observation
 from services.convert import (
     WorldMap,
-    decision_to_command,
+    command_payload,
     decision_to_status,
     guidance_params,
     params_from_map,
@@ -65,14 +66,15 @@ class UnusableDecisionError(GuidanceError):
         super().__init__(f"non-finite decision for {robot_id}: v={decision.v}, w={decision.w}")
 
 
-def _observation_in_range(obs: Observation) -> bool:
-    bodies = [obs.robot, obs.goal, *obs.neighbors]
+def _observation_in_range(obs: ObservationView) -> bool:
+    """Every magnitude within `OBS_LIMIT` (the view's floats are all finite)."""
     values = [obs.stamp / 1e3]
-    for b in bodies:
-        values += [b.pose.x, b.pose.y, b.pose.theta, b.twist.v, b.twist.w, b.radius]
+    for b in (obs.robot, obs.goal, *obs.neighbors):
+        pose, twist = b.pose, b.twist
+        values += (pose.x, pose.y, pose.theta, twist.v, twist.w, b.radius)
     for o in obs.obstacles:
-        values += [o.x, o.y, o.radius]
-    return all(abs(v) <= OBS_LIMIT for v in values)
+        values += (o.x, o.y, o.radius)
+    return max(map(abs, values)) <= OBS_LIMIT
 
 
 def _decision_finite(d: Decision) -> bool:
@@ -219,6 +221,8 @@ class AgentIO:
         self._events = enter(session.declare_publisher(keys.events_key(world), encoding=ENCODING))
         self.last_tick: dict[str, int] = {}
         self.last_stamp: dict[str, float] = {}
+        self.encode_s = 0.0
+        """wall s spent encoding and putting commands and statuses (`answer`)"""
         self._last_cmd: dict[str, bytes] = {}
         liveliness = session.liveliness()
         # Each declaration of the world's token is a new epoch: the tick may start again.
@@ -235,11 +239,11 @@ class AgentIO:
         for s in specs:
             enter(liveliness.declare_token(keys.alive_key(world, "agent", s.id)))
 
-    def accept(self, sample: Received, log: Rejections) -> Observation | None:
+    def accept(self, sample: Received, log: Rejections) -> ObservationView | None:
         """The observation in `sample` if it is sound, else None (counted and reported)."""
         rid = keys.robot_id_of(sample.key)
         try:
-            obs = decode(Observation, sample.payload)
+            obs = decode_observation(sample.payload)
         except DecodeError as exc:
             reason = "non_finite" if "finite" in exc.reason else "invalid"
             self.reject(log, rid, reason, exc.reason)
@@ -278,27 +282,28 @@ class AgentIO:
         )
         self._events.put(encode(event))
 
-    def is_repeat(self, obs: Observation) -> bool:
+    def is_repeat(self, obs: ObservationView) -> bool:
         """The world put this tick again (it waits for our answer): answer it again."""
         return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
 
     def repeat(self, robot_id: str) -> None:
         self._cmd[robot_id].put(self._last_cmd[robot_id])
 
-    def restarted(self, obs: Observation) -> bool:
+    def restarted(self, obs: ObservationView) -> bool:
         last = self.last_tick.get(obs.robot.id)
         return last is not None and obs.tick < last
 
     @staticmethod
-    def perception(obs: Observation) -> Perception:
+    def perception(obs: ObservationView) -> Perception:
         return perception_from_observation(obs)
 
-    def answer(self, spec: RobotSpec, obs: Observation, decision: Decision) -> None:
+    def answer(self, spec: RobotSpec, obs: ObservationView, decision: Decision) -> None:
         """Put the command of `decision`, and its status when one is due (`status_period`);
         UnusableDecisionError if not finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
-        payload = encode(decision_to_command(spec.id, obs.tick, obs.stamp, decision))
+        t0 = time.perf_counter()
+        payload = command_payload(spec.id, obs.tick, obs.stamp, decision)
         self._cmd[spec.id].put(payload)
         self._last_cmd[spec.id] = payload
         self.last_tick[spec.id] = obs.tick
@@ -314,6 +319,7 @@ class AgentIO:
             status = decision_to_status(spec, obs.tick, obs.stamp, decision)
             self._status[spec.id].put(encode(status))
             self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+        self.encode_s += time.perf_counter() - t0
 
     def close(self) -> None:
         self._stack.close()

@@ -8,23 +8,29 @@ robot); from it on one `BatchPursuer` (numpy over the host's robots) steps once 
 number present, each robot seeing the union of what the host's robots sense (obstacles and
 neighbours): guidance's active-region filter keeps each one to its own sensing range.
 
-It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives.
+It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives. With
+`--summary FILE` it writes, when it stops, what its loop cost per robot (decode, guidance,
+encode and put, in us) and its CPU time.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+import time
 from collections import defaultdict
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import zenoh
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
-from pursuit_msgs.models import Observation
+from pursuit_msgs.views import ObservationView
 from services.agent.core import (
     AgentIO,
     Rejections,
@@ -33,12 +39,21 @@ from services.agent.core import (
     resolve_specs,
     status_period,
 )
-from services.guidance import BatchPursuer, GuidanceError, GuidanceParams, Pursuer, RobotSpec
+from services.guidance import (
+    BatchPursuer,
+    Decision,
+    GuidanceError,
+    GuidanceParams,
+    Perception,
+    Pursuer,
+    RobotSpec,
+)
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import LatestByKey, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import config_from_args, open_session
+from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
+from services.runtime.zenoh_config import options_from_args as zenoh_options
 
 GATHER_S = 0.002
 """wall s to wait after the first observation of a round for the other robots' ones"""
@@ -59,7 +74,45 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="auto",
         help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
     )
+    parser.add_argument(
+        "--summary",
+        type=Path,
+        metavar="FILE",
+        help="on exit, write the loop's costs per robot (us) and the CPU time here (JSON)",
+    )
     add_agent_arguments(parser)
+
+
+@dataclass(frozen=True)
+class HostOptions:
+    """`pursuit agents`, its flags checked."""
+
+    world: str
+    robots: tuple[str, ...] | None
+    """None: every robot of the world's map"""
+    host: str
+    scenario: Path | None
+    guidance: str
+    """'auto' | 'scalar' | 'batch'"""
+    status_period: float
+    """sim s"""
+    quiet: bool
+    summary: Path | None
+    zenoh: ZenohOptions
+
+
+def options_from(args: argparse.Namespace) -> HostOptions:
+    return HostOptions(
+        world=keys.check_chunk(args.world, "world name"),
+        robots=None if args.all else tuple(_robot_ids(args.robots)),
+        host=keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-"),
+        scenario=args.scenario,
+        guidance=args.guidance,
+        status_period=status_period(args.status_period),
+        quiet=args.quiet,
+        summary=args.summary,
+        zenoh=zenoh_options(args, mode="client"),
+    )
 
 
 def _robot_ids(text: str) -> list[str]:
@@ -67,6 +120,16 @@ def _robot_ids(text: str) -> list[str]:
     if not ids or len(set(ids)) != len(ids):
         raise ConfigError(f"--robots {text!r}: give distinct robot ids, comma-separated")
     return ids
+
+
+class Answers(Protocol):
+    """What the decider needs of the host's I/O (an `AgentIO`)."""
+
+    def restarted(self, obs: ObservationView) -> bool: ...
+
+    def perception(self, obs: ObservationView) -> Perception: ...
+
+    def answer(self, spec: RobotSpec, obs: ObservationView, decision: Decision) -> None: ...
 
 
 class HostDecider:
@@ -87,7 +150,7 @@ class HostDecider:
         self.seen = np.zeros(n, dtype=bool)
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
-    def decide(self, observations: list[Observation], io: AgentIO, log: Rejections) -> None:
+    def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
         if any(io.restarted(obs) for obs in observations):
             log.say("tick went back: a new run, guidance reset")
             for pursuer in self.scalar:
@@ -99,13 +162,13 @@ class HostDecider:
                 i = self.index[obs.robot.id]
                 io.answer(self.specs[i], obs, self.scalar[i].step(io.perception(obs)))
             return
-        by_tick: dict[int, list[Observation]] = defaultdict(list)
+        by_tick: dict[int, list[ObservationView]] = defaultdict(list)
         for obs in observations:
             by_tick[obs.tick].append(obs)
         for tick in sorted(by_tick):
             self._batch_step(self.batch, by_tick[tick], io)
 
-    def _batch_step(self, batch: BatchPursuer, group: list[Observation], io: AgentIO) -> None:
+    def _batch_step(self, batch: BatchPursuer, group: list[ObservationView], io: Answers) -> None:
         n = len(self.specs)
         active = np.zeros(n, dtype=bool)
         obstacles: dict[str, tuple[float, float, float]] = {}
@@ -145,29 +208,34 @@ class HostDecider:
 
 
 def run(args: argparse.Namespace) -> int:
-    world = keys.check_chunk(args.world, "world name")
-    host = keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-")
-    log = Rejections(f"pursuit agents {host}", quiet=args.quiet)
-    wanted = None if args.all else _robot_ids(args.robots)
-    period = status_period(args.status_period)
-    config = config_from_args(args, mode="client")
+    return serve(options_from(args))
+
+
+def serve(options: HostOptions) -> int:
+    """Steer the robots of `options` until stopped; the exit status."""
+    log = Rejections(f"pursuit agents {options.host}", quiet=options.quiet)
     slots: LatestByKey[Received] = LatestByKey()
-    with stop_on_signals() as stop, open_session(config) as session:
+    world = options.world
+    with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
         world_map = fetch_map(session, world, stop, log)
         if world_map is None:
             return exit_status(stop)
-        ids = wanted if wanted is not None else [r.id for r in world_map.robots]
-        specs, params = resolve_specs(world_map, ids, args.scenario)
-        batch = args.guidance == "batch" or (args.guidance == "auto" and len(specs) >= BATCH_FROM)
+        ids = list(options.robots or [r.id for r in world_map.robots])
+        specs, params = resolve_specs(world_map, ids, options.scenario)
+        guidance = options.guidance
+        batch = guidance == "batch" or (guidance == "auto" and len(specs) >= BATCH_FROM)
         decider = HostDecider(specs, params, batch=batch)
-        with AgentHostIO(session, world, specs, host, slots, period) as io:
+        costs = HostCosts(len(specs))
+        with AgentHostIO(session, world, specs, options.host, slots, options.status_period) as io:
             log.say(f"steering {len(specs)} robots")
             settle()
+            costs.start()
             n = len(specs)
             while not stop:
                 if not slots.wait_any(0.2):
                     continue
                 slots.wait_for(lambda items: len(items) >= n, GATHER_S)
+                t0 = time.perf_counter()
                 fresh = []
                 for _rid, sample in slots.take_all(0.0).items():
                     obs = io.accept(sample, log)
@@ -177,15 +245,57 @@ def run(args: argparse.Namespace) -> int:
                         io.repeat(obs.robot.id)
                     else:
                         fresh.append(obs)
+                t1 = time.perf_counter()
+                encoded = io.encode_s
                 if fresh:
                     try:
                         decider.decide(fresh, io, log)
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
+                costs.add(len(fresh), t1 - t0, time.perf_counter() - t1, io.encode_s - encoded)
     log.say("stopped")
-    if log.counts or not args.quiet:
+    if log.counts or not options.quiet:
         print(log.summary(slots.overwritten), file=sys.stderr)
+    if options.summary is not None:
+        options.summary.write_text(json.dumps(costs.summary(), indent=2) + "\n")
     return exit_status(stop)
+
+
+class HostCosts:
+    """Wall time of the host's loop per part, and its CPU time, from `start()` on."""
+
+    def __init__(self, robots: int) -> None:
+        self.robots = robots
+        self.decisions = 0
+        self.decode_s = 0.0
+        self.guidance_s = 0.0
+        self.encode_s = 0.0
+        self._cpu0 = self._wall0 = 0.0
+
+    def start(self) -> None:
+        self._cpu0 = time.process_time()
+        self._wall0 = time.monotonic()
+
+    def add(self, decided: int, decode_s: float, decide_s: float, encode_s: float) -> None:
+        """One round: `decided` robots answered; `decide_s` includes `encode_s`."""
+        self.decisions += decided
+        self.decode_s += decode_s
+        self.guidance_s += decide_s - encode_s
+        self.encode_s += encode_s
+
+    def summary(self) -> dict[str, Any]:
+        per = 1e6 / max(1, self.decisions)
+        return {
+            "robots": self.robots,
+            "decisions": self.decisions,
+            "cost_us_per_robot": {
+                "decode": round(self.decode_s * per, 3),
+                "guidance": round(self.guidance_s * per, 3),
+                "encode": round(self.encode_s * per, 3),
+            },
+            "cpu_s": round(time.process_time() - self._cpu0, 3),
+            "wall_s": round(time.monotonic() - self._wall0, 3),
+        }
 
 
 def _into(slots: LatestByKey[Received], robot_id: str) -> Callable[[zenoh.Sample], None]:

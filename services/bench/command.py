@@ -26,6 +26,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenarios", type=Path, default=Path("scenarios"))
     parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement")
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke run")
+    parser.add_argument(
+        "--long-seconds",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="loop: wall s of the 1000-robot real-time point (default 10; its target is 30)",
+    )
+    parser.add_argument(
+        "--points",
+        metavar="P,P",
+        help="loop: which points to run, of one,ten,dense100,procs100,scale,dense1000 "
+        "(default all; the baselines always run)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:

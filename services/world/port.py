@@ -7,6 +7,7 @@ payload is already encoded: the port only moves bytes.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol, TypeVar
 
 from services.runtime.mailbox import Received
@@ -22,7 +23,7 @@ class Inbox(Protocol[T_co]):
         """Items dropped so far because the inbox was full."""
         ...
 
-    def drain(self, timeout: float = 0.0, at_least: int = 1) -> list[T_co]:
+    def drain(self, timeout: float = 0.0, at_least: int = 1) -> Sequence[T_co]:
         """Everything queued; waits up to `timeout` s for `at_least` items when fewer are."""
         ...
 
@@ -52,8 +53,6 @@ class WorldPort(Protocol):
         """Put robot `robot_id`'s Observation."""
         ...
 
-    def put_state(self, payload: bytes) -> None:
-        ...
+    def put_state(self, payload: bytes) -> None: ...
 
-    def put_event(self, payload: bytes) -> None:
-        ...
+    def put_event(self, payload: bytes) -> None: ...

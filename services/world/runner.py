@@ -41,6 +41,7 @@ RESEND_INTERVAL = 0.1
 MAP_REPEAT = 2.0
 """wall s between re-puts of the map while waiting for agents"""
 MAX_LATENCY_SAMPLES = 1_000_000
+COST_PARTS = ("encode", "send", "intake", "physics")
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ class LinkStats:
     """realtime: wall s by which each wall tick started after its due time"""
     latencies: list[float] = field(default_factory=list)
     """wall s from putting a tick's observation to receiving the command that answers it"""
-    costs: Counter[str] = field(default_factory=Counter)
+    costs: dict[str, float] = field(default_factory=lambda: dict.fromkeys(COST_PARTS, 0.0))
     """wall s the loop spent per part: encode (observations and state to JSON, sensing
     included), send (the puts), intake (checking the commands), physics (the steps)"""
 
@@ -357,7 +358,7 @@ class WorldRunner:
         s = self.stats
         robots = max(1, len(self.ids))
         out = {}
-        for part in ("encode", "send", "intake", "physics"):
+        for part in COST_PARTS:
             ticks = self.world.tick if part == "physics" else s.ticks_published
             out[part] = round(1e6 * s.costs[part] / (robots * max(1, ticks)), 3)
         return out

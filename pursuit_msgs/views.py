@@ -1,0 +1,79 @@
+"""Fast read-only decoding of the messages an agent reads every tick (Observation).
+
+The pydantic models in `pursuit_msgs.models` define the messages and their JSON Schemas. An
+agent host decodes one Observation per robot per tick, and pydantic's validation of a model
+tree was the largest share of that; here the same message decodes into frozen msgspec
+structs with the same field names, defaults and bounds (`ObservationView`), several times
+faster. Anything the fast decoder does not take is handed to the pydantic model, which has
+the last word: what it accepts is accepted (converted to the view), and what it rejects is
+rejected with its error. So the view accepts exactly what the model accepts, with the same
+values (tested against the model on hostile and sound payloads).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+
+from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, decode
+from pursuit_msgs.errors import DecodeError
+from pursuit_msgs.models import Observation
+
+NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
+
+
+class PoseView(msgspec.Struct, frozen=True, kw_only=True):
+    x: float
+    y: float
+    theta: float = 0.0
+
+
+class TwistView(msgspec.Struct, frozen=True, kw_only=True):
+    v: float = 0.0
+    w: float = 0.0
+
+
+class BodyView(msgspec.Struct, frozen=True, kw_only=True):
+    id: str
+    pose: PoseView
+    twist: TwistView = msgspec.field(default_factory=TwistView)
+    radius: NonNegative = 0.0
+
+
+class CircleView(msgspec.Struct, frozen=True, kw_only=True):
+    kind: Literal["circle"] = "circle"
+    id: str
+    x: float
+    y: float
+    radius: NonNegative
+
+
+class ObservationView(msgspec.Struct, frozen=True, kw_only=True):
+    """`models.Observation` as msgspec decodes it: same fields, units and bounds."""
+
+    tick: Annotated[int, msgspec.Meta(ge=0, lt=2**53)]
+    stamp: NonNegative
+    robot: BodyView
+    goal: BodyView
+    obstacles: list[CircleView] = msgspec.field(default_factory=list)
+    neighbors: list[BodyView] = msgspec.field(default_factory=list)
+
+
+_DECODER = msgspec.json.Decoder(ObservationView)
+
+
+def decode_observation(payload: bytes) -> ObservationView:
+    """Parse and validate an Observation; raise DecodeError with the model's first problem.
+
+    msgspec rejects NaN and infinities (no JSON literal, and a number that overflows a
+    double is out of range), so every float of the view is finite."""
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise DecodeError("Observation", f"payload of {len(payload)} bytes is over the limit")
+    try:
+        return _DECODER.decode(payload)
+    except (msgspec.ValidationError, msgspec.DecodeError):
+        pass
+    # The model decides (it coerces what msgspec's strict types refuse, e.g. 5.0 for a tick).
+    model = decode(Observation, payload)
+    return msgspec.convert(model.model_dump(), ObservationView)
