@@ -92,3 +92,21 @@ def test_the_log_has_every_message_the_world_reports(
         assert counts[f"pursuit/default/robot/{rid}/status"] > 0
     assert counts["pursuit/default/map"] >= 1
     assert "captured" in kinds and kinds[-1] == "end"
+
+
+@pytest.mark.slow
+def test_a_dense_swarm_in_agent_hosts_has_the_headless_trajectories(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    # 30 robots that each sense about five others, in two hosts of 15 (scalar guidance, as
+    # `pursuit sim` below 64 robots): every observation carries several neighbours.
+    scenario = REPO / "tests" / "data" / "dense-small.yaml"
+    reference = simulate(load_scenario(scenario))
+    got = up(procs, free_port, scenario, tmp_path / "dense.json", "--agents-per-process", "15")
+    assert got["ticks"] == reference.summary["ticks"]
+    assert got["robots"] == reference.summary["robots"]
+    final = reference.trace.robots[-1]
+    for i, rid in enumerate(r["id"] for r in got["robots"]):
+        assert got["final_poses"][rid] == pytest.approx(final[i].tolist(), abs=0.0), rid
+    assert got["network"]["commands_rejected"] == {}
+    assert got["network"]["lockstep_waits_timed_out"] == 0
