@@ -1,13 +1,14 @@
-"""Fast read-only decoding of the messages an agent reads every tick (Observation).
+"""Fast read-only decoding of the messages read once per robot per tick: the Observation (by
+the agents) and the VelocityCommand (by the world).
 
 The pydantic models in `pursuit_msgs.models` define the messages and their JSON Schemas. An
 agent host decodes one Observation per robot per tick, and pydantic's validation of a model
 tree was the largest share of that; here the same message decodes into frozen msgspec
-structs with the same field names, defaults and bounds (`ObservationView`), several times
-faster. Anything the fast decoder does not take is handed to the pydantic model, which has
-the last word: what it accepts is accepted (converted to the view), and what it rejects is
-rejected with its error. So the view accepts exactly what the model accepts, with the same
-values (tested against the model on hostile and sound payloads).
+structs with the same field names, defaults and bounds (`ObservationView`, `CommandView`),
+several times faster. Anything the fast decoder does not take is handed to the pydantic
+model, which has the last word: what it accepts is accepted (converted to the view), and what
+it rejects is rejected with its error. So a view accepts exactly what its model accepts, with
+the same values (tested against the models on hostile and sound payloads).
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ import msgspec
 
 from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, decode
 from pursuit_msgs.errors import DecodeError
-from pursuit_msgs.models import Observation
+from pursuit_msgs.models import ROBOT_ID_PATTERN, Observation, VelocityCommand
 
 NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
+_ROBOT_ID = ROBOT_ID_PATTERN.removesuffix("$") + r"\Z"
+"""The model's pattern for Python's `re` (whose `$` also matches before a final newline)."""
 
 
 class PoseView(msgspec.Struct, frozen=True, kw_only=True):
@@ -60,7 +63,30 @@ class ObservationView(msgspec.Struct, frozen=True, kw_only=True):
     neighbors: list[BodyView] = msgspec.field(default_factory=list)
 
 
+class CommandView(msgspec.Struct, frozen=True, kw_only=True):
+    """`models.VelocityCommand` as msgspec decodes it."""
+
+    robot_id: Annotated[str, msgspec.Meta(pattern=_ROBOT_ID)]
+    tick: Annotated[int, msgspec.Meta(ge=0, lt=2**53)]
+    stamp: NonNegative
+    v: float
+    w: float
+
+
 _DECODER = msgspec.json.Decoder(ObservationView)
+_COMMANDS = msgspec.json.Decoder(CommandView)
+
+
+def decode_command(payload: bytes) -> CommandView:
+    """Parse and validate a VelocityCommand (as `decode_observation` does an Observation)."""
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise DecodeError("VelocityCommand", f"payload of {len(payload)} bytes is over the limit")
+    try:
+        return _COMMANDS.decode(payload)
+    except (msgspec.ValidationError, msgspec.DecodeError):
+        pass
+    model = decode(VelocityCommand, payload)
+    return msgspec.convert(model.model_dump(), CommandView)
 
 
 def decode_observation(payload: bytes) -> ObservationView:

@@ -48,6 +48,8 @@ from sim_world.scenario import Bounds, Scenario
 ROBOT_TYPE = 1
 OBSTACLE_TYPE = 2
 CLEAR_MARGIN = 1e-3
+SENSE_ALL_FROM = 16
+"""`sense_all` bins robots in a grid from this many robots on (measured crossover: 10-20)."""
 """Extra distance (m) beyond a robot's radius within which pymunk is always stepped."""
 
 
@@ -387,9 +389,14 @@ class World:
         Robots: a robot j can be within robot i's reach only if their centres are at most
         `sensing_range + sense_slack + 2 max radius` apart, so the robots are binned in square
         cells that wide and only the pairs of neighbouring cells are measured. Obstacles: one
-        array operation over every (robot, obstacle) pair, in blocks of robots.
+        array operation over every (robot, obstacle) pair, in blocks of robots. Below
+        `SENSE_ALL_FROM` robots the fixed cost of those array operations is more than asking
+        `sense(i)` of each robot, which it then does.
         """
         n = self.n
+        if n < SENSE_ALL_FROM:
+            each = [self.sense(i) for i in range(n)]
+            return [o.tolist() for o, _ in each], [r.tolist() for _, r in each]
         xs = self._pm[:, 1]
         ys = self._pm[:, 2]
         reach = self.sensing_range + self._radius + self.sense_slack

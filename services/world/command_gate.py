@@ -29,9 +29,8 @@ from typing import NamedTuple
 import numpy as np
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import decode
 from pursuit_msgs.errors import DecodeError
-from pursuit_msgs.models import VelocityCommand
+from pursuit_msgs.views import decode_command
 from services.runtime.mailbox import Received
 
 REASONS = (
@@ -104,7 +103,7 @@ class CommandGate:
         if index is None:
             return self._reject(rid, "unknown_robot", sample.key, sample.wall)
         try:
-            cmd = decode(VelocityCommand, sample.payload)
+            cmd = decode_command(sample.payload)
         except DecodeError as exc:
             reason = "non_finite" if "finite" in exc.reason else "invalid"
             return self._reject(rid, reason, exc.reason, sample.wall)
