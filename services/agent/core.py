@@ -21,7 +21,7 @@ import sys
 import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
 from types import TracebackType
@@ -297,9 +297,17 @@ class AgentIO:
     def perception(obs: ObservationView) -> Perception:
         return perception_from_observation(obs)
 
-    def answer(self, spec: RobotSpec, obs: ObservationView, decision: Decision) -> None:
-        """Put the command of `decision`, and its status when one is due (`status_period`);
-        UnusableDecisionError if not finite."""
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None:
+        """Put the command of `decision`, and its status when one is due (`status_period`,
+        or a change of mode or detour side), from `full()` if given (the same decision with
+        its blocked sectors and point A, made only then); UnusableDecisionError if not
+        finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
         t0 = time.perf_counter()
@@ -316,7 +324,8 @@ class AgentIO:
             or (decision.mode, decision.detour) != last[1:]
             or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
         ):
-            status = decision_to_status(spec, obs.tick, obs.stamp, decision)
+            whole = decision if full is None else full()
+            status = decision_to_status(spec, obs.tick, obs.stamp, whole)
             self._status[spec.id].put(encode(status))
             self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
         self.encode_s += time.perf_counter() - t0

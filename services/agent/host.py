@@ -22,6 +22,7 @@ import time
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -129,7 +130,13 @@ class Answers(Protocol):
 
     def perception(self, obs: ObservationView) -> Perception: ...
 
-    def answer(self, spec: RobotSpec, obs: ObservationView, decision: Decision) -> None: ...
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None: ...
 
 
 class HostDecider:
@@ -202,9 +209,17 @@ class HostDecider:
             goal_velocity=self.goal_velocity,
             active=active,
         )
+        # The command needs the row's numbers only; its full Decision (blocked sectors and
+        # point A, one polar diagram per row: most of the step's cost) only when a status is
+        # due (`full`).
+        v, w, ts = out.v.tolist(), out.w.tolist(), out.theta_star.tolist()
+        r, los, rate = out.range.tolist(), out.los.tolist(), out.los_rate.tolist()
+        modes, sides = out.mode.tolist(), out.detour_code.tolist()
         for obs in group:
             i = self.index[obs.robot.id]
-            io.answer(self.specs[i], obs, out.decision(i))
+            side = {1: "left", -1: "right"}.get(sides[i]) if modes[i] == "avoidance" else None
+            brief = Decision(v[i], w[i], modes[i], ts[i], side, None, r[i], los[i], rate[i], ())
+            io.answer(self.specs[i], obs, brief, full=partial(out.decision, i))
 
 
 def run(args: argparse.Namespace) -> int:

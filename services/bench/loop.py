@@ -392,6 +392,8 @@ def dense_scenario(n: int, scenarios: Path, workdir: Path) -> Path:
     if shipped.exists():
         return shipped
     data = yaml.safe_load((scenarios / "dense-1000.yaml").read_text())
+    # YAML 1.1 reads the key `on` as true; the scenario loader reads it as a name.
+    data["end"] = {("on" if k is True else k): v for k, v in data["end"].items()}
     count = data["swarm"]["count"]
     half = data["bounds"][1][0] * math.sqrt(n / count)
     data["name"] = f"dense-{n}"

@@ -4,6 +4,7 @@ goes back resets guidance."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +41,17 @@ class FakeIO:
     def perception(self, obs: ObservationView) -> Perception:
         return perception_from_observation(obs)
 
-    def answer(self, spec: RobotSpec, obs: ObservationView, decision: Decision) -> None:
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None:
+        if full is not None:  # the full decision has the same command and mode
+            whole = full()
+            assert (whole.v, whole.w, whole.mode) == (decision.v, decision.w, decision.mode)
+            assert whole.detour == decision.detour or decision.mode != "avoidance"
         self.answers.append((spec.id, obs.tick, decision))
         self.last_tick[spec.id] = obs.tick
 
