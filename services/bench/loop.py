@@ -552,6 +552,7 @@ def run_bench(options: LoopBenchOptions) -> int:
             _out(_usage_line(rt, 20.0, 1 / 20.0))
         if "scale" in points:
             per_robot: dict[int, float] = {}
+            cpu_per_robot: dict[int, float] = {}
             for n in (100, 200, 1000):
                 scenario = dense_scenario(n, options.scenarios, work)
                 lock = loop_run(LoopSetup(scenario, "lockstep", seconds, n // HOSTS), work)
@@ -559,15 +560,18 @@ def run_bench(options: LoopBenchOptions) -> int:
                 cost = lock.net["cost_us_per_robot_tick"]
                 per_robot[n] = sum(cost.values())
                 cpu = lock.cpu_per_tick("world", rate)
+                cpu_per_robot[n] = cpu / n
                 _out(
                     f"lockstep, {n} dense robots in {HOSTS} hosts: {rate:7.1f} ticks/s; "
                     f"world CPU {1e6 * cpu / n:.1f} us per robot per tick"
                 )
                 _out(_costs_line(lock))
             growth = per_robot[1000] / max(1e-9, per_robot[100])
+            cpu_growth = cpu_per_robot[1000] / max(1e-12, cpu_per_robot[100])
             _out(
-                f"world loop cost per robot per tick, 1000 against 100 robots: x{growth:.2f} "
-                "(target <= 1.2)"
+                f"world cost per robot per tick, 1000 against 100 robots: loop wall time "
+                f"x{growth:.2f}, world CPU time x{cpu_growth:.2f} (target <= 1.2; on a busy "
+                "machine the wall time also counts the waits for the CPU)"
             )
         if "dense1000" in points:
             scenario = dense_scenario(1000, options.scenarios, work)
