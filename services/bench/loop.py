@@ -285,6 +285,8 @@ class LoopSetup:
     """robots per agent process: 1 is one `pursuit agent` each, more an agent host each"""
     rate: float = 50.0
     """real time: Hz"""
+    status_period: float | None = None
+    """agents' `--status-period` (sim s; None: their default)"""
 
 
 @dataclass
@@ -331,7 +333,9 @@ def loop_run(setup: LoopSetup, workdir: Path) -> LoopResult:
         world = children.start("world", world_argv, stdout=quiet)
         watch = StartWatch(endpoint)
         try:
-            common = ("--connect", endpoint, "--quiet")
+            common: tuple[str, ...] = ("--connect", endpoint, "--quiet")
+            if setup.status_period is not None:
+                common += ("--status-period", str(setup.status_period))
             if k == 1:
                 argvs = [pursuit_argv("agent", "--robot", rid, *common) for rid in robot_ids]
             else:
@@ -576,13 +580,18 @@ def run_bench(options: LoopBenchOptions) -> int:
         if "dense1000" in points:
             scenario = dense_scenario(1000, options.scenarios, work)
             long = options.long_seconds
-            rt = loop_run(LoopSetup(scenario, "realtime", long, 1000 // HOSTS, rate=20.0), work)
-            _out(
-                _realtime_line(f"1000 dense robots in {HOSTS} hosts, {long:.0f} s", rt)
-                + " (target 99 %, no overruns, 30 s)"
-            )
-            _out(_costs_line(rt))
-            _out(_usage_line(rt, 20.0, 1 / 20.0))
+            # Each AgentStatus carries the robot's polar diagram, which a batch host builds
+            # only for it: the status rate is part of the load, so both are shown.
+            for status in (None, 1.0):
+                setup = LoopSetup(scenario, "realtime", long, 1000 // HOSTS, 20.0, status)
+                rt = loop_run(setup, work)
+                every = "default status period" if status is None else f"status every {status} s"
+                _out(
+                    _realtime_line(f"1000 dense robots in {HOSTS} hosts, {every}, {long:.0f} s", rt)
+                    + " (target 99 %, no overruns, 30 s)"
+                )
+                _out(_costs_line(rt))
+                _out(_usage_line(rt, 20.0, 1 / 20.0))
     return 0
 
 
