@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("services.transport.replay", "re-publish an MCAP log on zenoh"),
     "log": ("services.log.command", "inspect, recover and verify MCAP logs"),
     "plot": ("services.plot.command", "draw trajectories, ranges and polar diagrams from a log"),
+    "sweep": ("services.sweep.command", "many headless runs on local cores or a Dask cluster"),
     "bench": ("services.bench.command", "benchmarks that print their figures"),
     "secure": (
         "services.launch.secure",

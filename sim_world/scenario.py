@@ -441,6 +441,12 @@ def _format_error(error: Any) -> tuple[str, str]:
     return path or "(top level)", msg
 
 
+def validation_problem(exc: ValidationError) -> tuple[str, str]:
+    """(field path, problem) of a pydantic error's first problem, named as scenario errors are
+    (other YAML files validated by pydantic use it too)."""
+    return _format_error(exc.errors()[0])
+
+
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a parsed YAML document; `source` names it in error messages."""
     if data is None:
@@ -463,8 +469,14 @@ def load_scenario(path: str | Path, seed: int | None = None) -> Scenario:
         raise ScenarioError(source, "", "file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(source, "", f"cannot read: {exc}") from None
+    return scenario_from_yaml(text, source, seed)
+
+
+def read_yaml(text: str, source: str) -> Any:
+    """Parse YAML text with this module's loader (YAML 1.2 booleans, safe); syntax errors raise
+    `ScenarioError` naming `source`, the line and the column."""
     try:
-        data = yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: no arbitrary objects
+        return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: no arbitrary objects
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"
@@ -472,6 +484,11 @@ def load_scenario(path: str | Path, seed: int | None = None) -> Scenario:
         raise ScenarioError(source, where, f"YAML syntax error: {problem}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(source, "", f"YAML error: {' '.join(str(exc).split())}") from None
+
+
+def scenario_from_yaml(text: str, source: str = "<scenario>", seed: int | None = None) -> Scenario:
+    """What `load_scenario` does once the file is read: the same parse and validation."""
+    data = read_yaml(text, source)
     if seed is not None and isinstance(data, dict):
         data = {**data, "seed": int(seed)}
     return parse_scenario(data, source)
