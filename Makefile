@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck unit figures bench clean
+.PHONY: venv demo test lint typecheck unit figures bench sweep-report clean
 
 venv: $(STAMP)
 
@@ -36,6 +36,12 @@ figures: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/pursuit bench sim
+
+# The paper-claims study (2040 headless runs on every local core; resumes where it stopped),
+# then its tables and figures into docs/sweep-report.md, docs/img/ and the README.
+sweep-report: $(STAMP)
+	$(BIN)/pursuit sweep run sweeps/paper-claims.yaml --out out/paper-claims --resume
+	$(BIN)/pursuit sweep report out/paper-claims -o docs/sweep-report.md --figures docs/img --readme README.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -9,8 +9,8 @@ generate:
   max_time: 40
 list:
   - {law: vpgl}
-  - {law: dpgl, alpha: 0.2094395102393195}    # +pi/15
-  - {law: dpgl, alpha: -0.2094395102393195}   # -pi/15
+  - {law: dpgl, alpha: 0.20943951023931953}    # +pi/15
+  - {law: dpgl, alpha: -0.20943951023931953}   # -pi/15
   - {law: pn}
 grid:
   speed_ratio: [1.25, 2.0]
