@@ -46,7 +46,9 @@ def expand(sweep: Sweep) -> list[Case]:
     spec = sweep.spec
     draws = _draw_values(spec.draws) if spec.draws is not None else [None]
     names = list(spec.grid)
-    grid = [dict(zip(names, combo, strict=True)) for combo in itertools.product(*spec.grid.values())]
+    grid = [
+        dict(zip(names, combo, strict=True)) for combo in itertools.product(*spec.grid.values())
+    ]
     listed = spec.cases or [{}]
     origin = (
         {"scenario": sweep.base.model_dump(mode="json", by_alias=True)}
@@ -121,7 +123,9 @@ def _scenario(sweep: Sweep, params: dict[str, Any], name: str, index: int) -> Sc
 
 def _short(params: dict[str, Any]) -> str:
     def show(v: Any) -> str:
-        return f"{v:.4g}" if isinstance(v, float) else json.dumps(v) if isinstance(v, dict) else str(v)
+        return (
+            f"{v:.4g}" if isinstance(v, float) else json.dumps(v) if isinstance(v, dict) else str(v)
+        )
 
     return ", ".join(f"{k}={show(v)}" for k, v in params.items())
 

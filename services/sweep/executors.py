@@ -122,9 +122,7 @@ class LocalPool:
                     broken = True
                     attempts[case.run_id] += 1
                     if attempts[case.run_id] >= MAX_ATTEMPTS:
-                        on_row(
-                            case_row(case, f"WorkerDied: its process died {MAX_ATTEMPTS} times")
-                        )
+                        on_row(case_row(case, f"WorkerDied: its process died {MAX_ATTEMPTS} times"))
                     else:
                         todo.appendleft(case)
                     continue
@@ -195,7 +193,9 @@ class DaskCluster:
                 if should_stop():
                     return
                 try:
-                    done, pending = dask_wait(pending, timeout=WAIT_S, return_when="FIRST_COMPLETED")
+                    done, pending = dask_wait(
+                        pending, timeout=WAIT_S, return_when="FIRST_COMPLETED"
+                    )
                 except TimeoutError:
                     idle()
                     continue
@@ -209,7 +209,11 @@ class DaskCluster:
                         exc = future.exception()
                         on_row(case_row(case, f"{type(exc).__name__}: {exc}"))
                     else:
-                        on_row(case_row(case, f"Cancelled: the cluster dropped the run ({future.status})"))
+                        on_row(
+                            case_row(
+                                case, f"Cancelled: the cluster dropped the run ({future.status})"
+                            )
+                        )
                 idle()
         finally:
             if pending:

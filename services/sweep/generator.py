@@ -45,7 +45,10 @@ class GenerateSpec(BaseModel):
 def generate(spec: GenerateSpec, values: dict[str, Any], name: str) -> Document:
     """The scenario document for one case: `values` override the spec's fields of the same
     name. Raises `ParameterError` when the layout cannot be drawn."""
-    knobs = {**spec.model_dump(), **{k: v for k, v in values.items() if k in spec.model_fields}}
+    knobs = {
+        **spec.model_dump(),
+        **{k: v for k, v in values.items() if k in GenerateSpec.model_fields},
+    }
     seed = int(values.get("seed", 0))
     rng = np.random.default_rng([seed, LAYOUT_STREAM])
     n = int(knobs["robots"])

@@ -162,26 +162,121 @@ def _time_limit_factor(doc: Document, value: float) -> None:
 
 
 PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("robots", "number of robots (generator)", TypeAdapter(Annotated[int, Field(ge=1, le=10_000)]), None),
-    Parameter("start_distance", "m, robot start distance from the goal (generator)", TypeAdapter(Positive), None),
-    Parameter("arena", "m, side of the square arena, centred on the goal (generator)", TypeAdapter(Positive), None),
-    Parameter("obstacle_density", "circular obstacles per 1000 m² of arena (generator)", TypeAdapter(NonNegative), None),
-    Parameter("obstacle_radius", "m, the largest obstacle radius (generator; radii uniform from half of it)", TypeAdapter(Positive), None),
-    Parameter("seed", "the scenario's seed: maneuvers, noise, generated layout", TypeAdapter(Annotated[int, Field(ge=0)]), _set_top("seed")),
-    Parameter("dt", "s, physics step", TypeAdapter(Annotated[float, Field(gt=0.0, le=1.0)]), _set_top("dt")),
-    Parameter("capture_radius", "m", TypeAdapter(Positive), _set_top("capture_radius")),
-    Parameter("max_time", "s, sim time limit", TypeAdapter(Positive), _set_in("end", "max_time")),
-    Parameter("goal_motion", "goal motion kind, or a mapping {kind, ...parameters}", TypeAdapter(MotionKind | dict[str, Any]), _goal_motion),
-    Parameter("goal_speed", "m/s", TypeAdapter(NonNegative), _goal_speed),
-    Parameter("goal_heading", "rad, the goal's initial heading", TypeAdapter(Finite), _goal_heading),
-    Parameter("law", "vpgl | dpgl | pn, for every robot", TypeAdapter(Literal["vpgl", "dpgl", "pn"]), _law),
-    Parameter("alpha", "rad, DPGL deviation α₀ of every robot", TypeAdapter(Finite), _alpha),
-    Parameter("robot_speed", "m/s, every robot", TypeAdapter(Positive), _robot_speed),
-    Parameter("speed_ratio", "v_R / v_G: every robot's speed as a multiple of the goal's", TypeAdapter(Positive), _speed_ratio),
-    Parameter("sensing_range", "m", TypeAdapter(Positive), _set_in("sensing", "range")),
-    Parameter("noise_std", "m, Gaussian noise on the sensed goal", TypeAdapter(NonNegative), _set_in("sensing", "noise_std")),
-    Parameter("time_limit_factor", "end.max_time as a multiple of VPGL's worst-case capture time (r₀ − ε)/(v_R − v_G)", TypeAdapter(Positive), _time_limit_factor),
-)  # fmt: skip
+    Parameter(
+        "robots",
+        "number of robots (generator)",
+        TypeAdapter(Annotated[int, Field(ge=1, le=10_000)]),
+        None,
+    ),
+    Parameter(
+        "start_distance",
+        "m, robot start distance from the goal (generator)",
+        TypeAdapter(Positive),
+        None,
+    ),
+    Parameter(
+        "arena",
+        "m, side of the square arena, centred on the goal (generator)",
+        TypeAdapter(Positive),
+        None,
+    ),
+    Parameter(
+        "obstacle_density",
+        "circular obstacles per 1000 m² of arena (generator)",
+        TypeAdapter(NonNegative),
+        None,
+    ),
+    Parameter(
+        "obstacle_radius",
+        "m, the largest obstacle radius; radii uniform from half of it (generator)",
+        TypeAdapter(Positive),
+        None,
+    ),
+    Parameter(
+        "seed",
+        "the scenario's seed: maneuvers, noise, generated layout",
+        TypeAdapter(Annotated[int, Field(ge=0)]),
+        _set_top("seed"),
+    ),
+    Parameter(
+        "dt",
+        "s, physics step",
+        TypeAdapter(Annotated[float, Field(gt=0.0, le=1.0)]),
+        _set_top("dt"),
+    ),
+    Parameter(
+        "capture_radius",
+        "m",
+        TypeAdapter(Positive),
+        _set_top("capture_radius"),
+    ),
+    Parameter(
+        "max_time",
+        "s, sim time limit",
+        TypeAdapter(Positive),
+        _set_in("end", "max_time"),
+    ),
+    Parameter(
+        "goal_motion",
+        "goal motion kind, or a mapping {kind, ...parameters}",
+        TypeAdapter(MotionKind | dict[str, Any]),
+        _goal_motion,
+    ),
+    Parameter(
+        "goal_speed",
+        "m/s",
+        TypeAdapter(NonNegative),
+        _goal_speed,
+    ),
+    Parameter(
+        "goal_heading",
+        "rad, the goal's initial heading",
+        TypeAdapter(Finite),
+        _goal_heading,
+    ),
+    Parameter(
+        "law",
+        "vpgl | dpgl | pn, for every robot",
+        TypeAdapter(Literal["vpgl", "dpgl", "pn"]),
+        _law,
+    ),
+    Parameter(
+        "alpha",
+        "rad, DPGL deviation α₀ of every robot",
+        TypeAdapter(Finite),
+        _alpha,
+    ),
+    Parameter(
+        "robot_speed",
+        "m/s, every robot",
+        TypeAdapter(Positive),
+        _robot_speed,
+    ),
+    Parameter(
+        "speed_ratio",
+        "v_R / v_G: every robot's speed as a multiple of the goal's",
+        TypeAdapter(Positive),
+        _speed_ratio,
+    ),
+    Parameter(
+        "sensing_range",
+        "m",
+        TypeAdapter(Positive),
+        _set_in("sensing", "range"),
+    ),
+    Parameter(
+        "noise_std",
+        "m, Gaussian noise on the sensed goal",
+        TypeAdapter(NonNegative),
+        _set_in("sensing", "noise_std"),
+    ),
+    Parameter(
+        "time_limit_factor",
+        "end.max_time over VPGL's worst-case capture time (r₀ − ε)/(v_R − v_G)",
+        TypeAdapter(Positive),
+        _time_limit_factor,
+    ),
+)
 
 BY_NAME: dict[str, Parameter] = {p.name: p for p in PARAMETERS}
 GENERATOR_PARAMETERS = frozenset(p.name for p in PARAMETERS if p.apply is None)

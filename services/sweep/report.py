@@ -252,9 +252,7 @@ def table_lead(rows: Sequence[Row]) -> str:
                 _num(float(np.median(rel)), 3) if rel else "–",
             ]
         both = [
-            p
-            for k, p in pairs.items()
-            if k.endswith(f"|{size:.9f}") and "lead" in p and "lag" in p
+            p for k, p in pairs.items() if k.endswith(f"|{size:.9f}") and "lead" in p and "lag" in p
         ]
         wins = sum(
             1
@@ -310,7 +308,9 @@ def render(rows: Sequence[Row], figures: str, heading_level: int = 2) -> str:
     if failed:
         kinds = Counter(str(r["error"]).split(":")[0] for r in failed)
         parts += [f"{h}# Failures", ", ".join(f"{k}: {n}" for k, n in kinds.most_common())]
-    parts.append(f"![capture times]({figures}/{FIGURE_TIMES})\n![capture rates]({figures}/{FIGURE_RATES})")
+    parts.append(
+        f"![capture times]({figures}/{FIGURE_TIMES})\n![capture rates]({figures}/{FIGURE_RATES})"
+    )
     return "\n\n".join(parts) + "\n"
 
 

@@ -141,13 +141,16 @@ def load_sweep(path: str | Path) -> Sweep:
 def _check_values(spec: SweepFile, source: str) -> None:
     """Every parameter known, every value valid for it, no parameter varied twice."""
 
-    def check(where: str, name: str, value: Any) -> None:
-        parameter = BY_NAME.get(name)
-        if parameter is None:
-            known = ", ".join(sorted(BY_NAME))
-            raise SweepError(source, where, f"unknown parameter {name!r} (known: {known})")
+    def known(where: str, name: str) -> None:
+        if name not in BY_NAME:
+            names = ", ".join(sorted(BY_NAME))
+            raise SweepError(source, where, f"unknown parameter {name!r} (known: {names})")
         if name in GENERATOR_PARAMETERS and spec.generate is None:
             raise SweepError(source, where, f"{name} needs generate: instead of scenario:")
+
+    def check(where: str, name: str, value: Any) -> None:
+        known(where, name)
+        parameter = BY_NAME[name]
         try:
             parameter.values.validate_python(value)
         except ValidationError as exc:
@@ -158,6 +161,7 @@ def _check_values(spec: SweepFile, source: str) -> None:
     for name, value in spec.set.items():
         check(f"set.{name}", name, value)
     for name, values in spec.grid.items():
+        known(f"grid.{name}", name)
         for k, value in enumerate(values):
             check(f"grid.{name}.{k}", name, value)
     for k, case in enumerate(spec.cases):
@@ -168,6 +172,7 @@ def _check_values(spec: SweepFile, source: str) -> None:
     if spec.draws is not None:
         for name, draw in spec.draws.params.items():
             where = f"draws.params.{name}"
+            known(where, name)
             for value in _draw_examples(draw):
                 check(where, name, value)
             if name in spec.grid or any(name in case for case in spec.cases):
