@@ -107,12 +107,13 @@ def _run_id(origin: dict[str, Any], params: dict[str, Any]) -> str:
 def _scenario(sweep: Sweep, params: dict[str, Any], name: str, index: int) -> Scenario:
     where = f"case {index} ({_short(params)})"
     try:
-        if sweep.base is not None:
+        if sweep.spec.generate is not None:
+            doc = generate(sweep.spec.generate, params, name)
+        elif sweep.base is not None:
             doc = sweep.base.model_dump(mode="json", by_alias=True, exclude_none=True)
             doc["name"] = name
         else:
-            assert sweep.spec.generate is not None  # load_sweep guarantees one of the two
-            doc = generate(sweep.spec.generate, params, name)
+            raise SweepError(sweep.source, "scenario", "no base scenario and no generate:")
         apply_parameters(doc, params)
         return parse_scenario(doc, where)
     except ParameterError as exc:

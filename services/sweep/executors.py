@@ -26,14 +26,20 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
+from pursuit_msgs.errors import PursuitError
 from services.sweep.cases import Case
 from services.sweep.run_case import Row, case_row, run_case
 
 MAX_ATTEMPTS = 3
+CONNECT_TIMEOUT = "10s"
 WAIT_S = 0.25
 LOOPBACK = "127.0.0.1"
 
 RowCallback = Callable[[Row], None]
+
+
+class ClusterError(PursuitError):
+    """The cluster to run on cannot be used."""
 
 
 class Executor(Protocol):
@@ -159,7 +165,13 @@ class DaskCluster:
 
         with contextlib.ExitStack() as stack:
             if self.address is not None:
-                client = stack.enter_context(Client(self.address, timeout="10s"))
+                try:
+                    client = stack.enter_context(Client(self.address, timeout=CONNECT_TIMEOUT))
+                except (OSError, ValueError, TimeoutError) as exc:
+                    message = " ".join(str(exc).split()) or type(exc).__name__
+                    raise ClusterError(
+                        f"cannot reach the Dask scheduler at {self.address}: {message}"
+                    ) from None
             else:
                 cluster = stack.enter_context(
                     LocalCluster(

@@ -127,3 +127,13 @@ def test_sweep_error_is_one_line(tmp_path: Path) -> None:
         load_sweep(path)
     assert "\n" not in str(err.value)
     assert "set.noise_std" in str(err.value)
+
+
+def test_an_unusable_cluster_address_exits_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["sweep", "run", str(SMOKE), "--out", str(tmp_path / "o"), "--cluster", "nonsense"]
+    assert main([*argv, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("pursuit sweep: cannot reach the Dask scheduler at nonsense: ")

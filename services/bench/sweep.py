@@ -1,0 +1,125 @@
+"""`pursuit bench sweep`: runs/s of `pursuit sweep` on 1 and 2 local workers and on a local Dask
+cluster, and the cost of a run in a sweep against a bare `simulate` call of the same scenario.
+
+The cases are `sweeps/bench.yaml`: runs of equal cost (a fixed number of ticks), so the
+baseline measured first in this process, one run after another, is the cost of each of them.
+The 1-worker figure is given whole (the pool's start-up included) and in steady state (the
+interval between two finished runs, which is what one run costs the sweep). Scaling is the
+2-worker rate over the 1-worker rate; on a machine shared with other work it can only be lower
+than the number of idle cores allows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from services.runtime.children import pursuit_argv
+from services.sim.command import simulate
+from services.sweep.cases import Case, expand
+from services.sweep.executors import DaskCluster, Executor, LocalPool
+from services.sweep.run_case import Row
+from services.sweep.sweep_file import load_sweep
+from sim_world.scenario import scenario_from_yaml
+
+BENCH_SWEEP = Path(__file__).resolve().parents[2] / "sweeps" / "bench.yaml"
+
+
+@dataclass(frozen=True)
+class SweepBenchOptions:
+    sweep: Path = BENCH_SWEEP
+    runs: int = 8
+    dask: bool = True
+
+
+@dataclass(frozen=True)
+class Timing:
+    wall: float
+    """s, from the first submission to the last row"""
+    finished: list[float]
+    """s since the start, when each row arrived"""
+
+    @property
+    def rate(self) -> float:
+        return len(self.finished) / self.wall
+
+    def steady_per_run(self) -> float:
+        gaps = [b - a for a, b in zip(self.finished, self.finished[1:], strict=False)]
+        return statistics.median(gaps) if gaps else self.wall
+
+
+def time_executor(executor: Executor, cases: Sequence[Case]) -> Timing:
+    finished: list[float] = []
+    failed: list[str] = []
+    started = time.perf_counter()
+
+    def on_row(row: Row) -> None:
+        finished.append(time.perf_counter() - started)
+        if row.get("error"):
+            failed.append(str(row["error"]))
+
+    executor.run(cases, on_row, lambda: False, lambda: None)
+    if failed or len(finished) != len(cases):
+        raise RuntimeError(f"benchmark runs failed: {failed[:3]}")
+    return Timing(time.perf_counter() - started, finished)
+
+
+def bare_runs(cases: Sequence[Case]) -> list[float]:
+    """s per case: `simulate` of its scenario in this process, as `pursuit sim` calls it."""
+    times = []
+    for case in cases:
+        scenario = scenario_from_yaml(case.scenario_yaml)
+        t0 = time.perf_counter()
+        simulate(scenario)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def pursuit_sim_process(case: Case) -> float:
+    """s for one `pursuit sim FILE --quiet` process: what a shell loop pays per run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "case.yaml"
+        path.write_text(case.scenario_yaml)
+        t0 = time.perf_counter()
+        subprocess.run([*pursuit_argv("sim", str(path), "--quiet")], check=True)
+        return time.perf_counter() - t0
+
+
+def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> None:
+    cases = expand(load_sweep(options.sweep))[: options.runs]
+    n = len(cases)
+    bare = bare_runs(cases)
+    per_bare = statistics.mean(bare)
+    say(f"bare simulate(), {n} runs one after another: {per_bare:.3f} s per run (baseline)")
+    process = pursuit_sim_process(cases[0])
+    say(f"one `pursuit sim` process per run: {process:.3f} s ({process / per_bare:.2f}x baseline)")
+
+    one = time_executor(LocalPool(1), cases)
+    steady = one.steady_per_run()
+    say(
+        f"sweep, 1 local worker: {one.rate:.3f} runs/s; per run {one.wall / n:.3f} s whole "
+        f"({100 * (one.wall / n / per_bare - 1):+.1f} % over baseline, pool start-up included), "
+        f"{steady:.3f} s steady ({100 * (steady / per_bare - 1):+.1f} %)"
+    )
+    two = time_executor(LocalPool(2), cases)
+    say(
+        f"sweep, 2 local workers: {two.rate:.3f} runs/s = x{two.rate / one.rate:.2f} the "
+        f"1-worker rate (target x1.8 on 2 idle cores)"
+    )
+    if options.dask:
+        dask = time_executor(DaskCluster(None, 2), cases)
+        say(
+            f"sweep, local Dask cluster of 2 workers: {dask.rate:.3f} runs/s "
+            f"(x{dask.rate / one.rate:.2f} the 1-worker pool; cluster start-up included)"
+        )
+
+
+def bench(args: argparse.Namespace) -> int:
+    measure(SweepBenchOptions(runs=4 if args.quick else 8))
+    return 0
