@@ -57,7 +57,9 @@ def write_report(options: ReportOptions) -> str:
         options.output.parent.mkdir(parents=True, exist_ok=True)
         options.output.write_text(text)
     if options.readme is not None:
-        block = render(rows, _relative(options.figures, options.readme.parent), heading_level=3)
+        where = options.readme.parent
+        full = _relative(options.output, where) if options.output is not None else None
+        block = render(rows, _relative(options.figures, where), heading_level=3, full=full)
         replace_block(options.readme, block)
     return text
 
@@ -277,8 +279,12 @@ def table_lead(rows: Sequence[Row]) -> str:
     return _table(head, body)
 
 
-def render(rows: Sequence[Row], figures: str, heading_level: int = 2) -> str:
-    """The report as Markdown; `figures` is the figures' directory relative to the report."""
+def render(
+    rows: Sequence[Row], figures: str, heading_level: int = 2, full: str | None = None
+) -> str:
+    """The report as Markdown; `figures` is the figures' directory relative to the report.
+    With `full` (the path of the whole report) only the first two tables and the figures,
+    then a link to it."""
     h = "#" * heading_level
     sweeps = sorted({str(r["sweep"]) for r in rows})
     ids = Counter(r["run_id"] for r in rows)
@@ -301,7 +307,11 @@ def render(rows: Sequence[Row], figures: str, heading_level: int = 2) -> str:
             "α₀) where leading captured sooner.",
             lead,
         ]
+    if full is not None:
+        parts.append(f"By speed ratio and by goal motion: [the whole report]({full}).")
     for column, title in (("speed_ratio", "v_R / v_G"), ("goal_motion", "goal motion")):
+        if full is not None:
+            break
         table = table_by(rows, column, title)
         if table:
             parts += [f"{h}# By {title}", table]
@@ -322,6 +332,7 @@ def draw_figures(rows: Sequence[Row], out: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     ok = _ok(rows)
     ratios = vpgl_ratios(ok)
@@ -338,6 +349,11 @@ def draw_figures(rows: Sequence[Row], out: Path) -> None:
         if values:
             left.step(values, np.arange(1, len(values) + 1) / len(values), where="post", label=name)
     left.set_xscale("log")
+    if paired:
+        ticks = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0]
+        left.xaxis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
+        left.xaxis.set_major_formatter(matplotlib.ticker.FixedFormatter([f"{t:g}" for t in ticks]))
+        left.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     left.set_xlabel("capture time / VPGL's in the same case" if paired else "capture time (s)")
     left.set_ylabel("share of captured runs")
     left.set_title("capture-time distribution")
@@ -376,30 +392,48 @@ def draw_figures(rows: Sequence[Row], out: Path) -> None:
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
     with_ratio = [r for r in ok if r["speed_ratio"] is not None]
-    if with_ratio:
-        labels, which = _bins([float(r["speed_ratio"]) for r in with_ratio])
-        for name in order:
-            rates = []
-            for label in labels:
-                group = [
-                    r for r in with_ratio if variant(r) == name and which(r["speed_ratio"]) == label
-                ]
-                rates.append(
-                    100.0 * sum(r["captured"] for r in group) / len(group) if group else math.nan
-                )
-            left.plot(labels, rates, marker="o", label=name)
-        left.set_xlabel("v_R / v_G")
-        left.legend(fontsize=7)
+    labels, which = (
+        _bins([float(r["speed_ratio"]) for r in with_ratio]) if with_ratio else ([], str)
+    )
+    width = 0.8 / max(1, len(order))
+    lowest = 100.0
+    medians: dict[str, list[float]] = {}
+    for k, name in enumerate(order):
+        rates, times = [], []
+        for label in labels:
+            group = [
+                r for r in with_ratio if variant(r) == name and which(r["speed_ratio"]) == label
+            ]
+            caught = [r["capture_time"] for r in group if r["captured"]]
+            rates.append(100.0 * len(caught) / len(group) if group else math.nan)
+            times.append(float(np.median(caught)) if caught else math.nan)
+        lowest = min([lowest, *[x for x in rates if math.isfinite(x)]])
+        medians[name] = times
+        xs = np.arange(len(labels)) + (k - (len(order) - 1) / 2) * width
+        left.bar(xs, rates, width=width, label=name)
+    left.set_xticks(range(len(labels)), labels)
+    left.set_ylim(max(0.0, lowest - 5.0), 100.5)
+    left.set_xlabel("v_R / v_G")
     left.set_ylabel("captured (%)")
     left.set_title("capture rate")
-    left.grid(alpha=0.3)
-    collisions = [sum(r["collisions"] or 0 for r in ok if variant(r) == name) for name in order]
-    runs = [sum(1 for r in ok if variant(r) == name) for name in order]
-    right.bar(range(len(order)), [c / max(1, n) for c, n in zip(collisions, runs, strict=True)])
-    right.set_xticks(range(len(order)), order, rotation=30, ha="right", fontsize=8)
-    right.set_ylabel("collisions per run")
-    right.set_title(f"collisions ({sum(collisions)} in {sum(runs)} runs)")
-    right.grid(alpha=0.3, axis="y")
+    left.grid(alpha=0.3, axis="y")
+    left.legend(fontsize=7, loc="lower right")
+    if any(r["n_obstacles"] for r in ok):
+        collisions = [sum(r["collisions"] or 0 for r in ok if variant(r) == name) for name in order]
+        runs = [sum(1 for r in ok if variant(r) == name) for name in order]
+        right.bar(range(len(order)), [c / max(1, n) for c, n in zip(collisions, runs, strict=True)])
+        right.set_xticks(range(len(order)), order, rotation=30, ha="right", fontsize=8)
+        right.set_ylabel("collisions per run")
+        right.set_title(f"collisions ({sum(collisions)} in {sum(runs)} runs)")
+        right.grid(alpha=0.3, axis="y")
+    else:  # no obstacles, so no collisions to show: the capture time instead
+        for name in order:
+            right.plot(labels, medians[name], marker="o", label=name)
+        right.set_xlabel("v_R / v_G")
+        right.set_ylabel("median capture time (s)")
+        right.set_title("capture time (no obstacles: no collisions)")
+        right.grid(alpha=0.3)
+        right.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / FIGURE_RATES, dpi=110)
     plt.close(fig)

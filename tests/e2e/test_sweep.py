@@ -6,6 +6,7 @@ and `--resume` completes it."""
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import signal
 from collections import Counter
@@ -15,6 +16,7 @@ import pytest
 
 from services.cli import main
 from services.sweep.cases import expand
+from services.sweep.executors import LocalPool
 from services.sweep.results import read_rows
 from services.sweep.sweep_file import load_sweep
 from tests.support.processes import Procs, wait_until
@@ -106,3 +108,28 @@ def test_ctrl_c_keeps_the_finished_runs_and_resume_completes_them(
     rows = read_rows(out)
     assert Counter(r["run_id"] for r in rows) == Counter(expected)
     assert {r["run_id"] for r in kept} <= {r["run_id"] for r in rows}
+
+
+def test_a_local_worker_killed_mid_sweep_loses_and_duplicates_no_run() -> None:
+    cases = expand(load_sweep(SLOW))
+    rows: list[dict[str, object]] = []
+    killed: list[int] = []
+
+    def on_row(row: dict[str, object]) -> None:
+        rows.append(row)
+        if not killed:  # the other worker is in the middle of a run
+            victim = next(p for p in multiprocessing.active_children() if p.pid != row_pid(row))
+            assert victim.pid is not None
+            os.kill(victim.pid, signal.SIGKILL)
+            killed.append(victim.pid)
+
+    LocalPool(2).run(cases, on_row, lambda: False, lambda: None)
+    assert killed
+    counts = Counter(r["run_id"] for r in rows)
+    assert set(counts) == {c.run_id for c in cases}
+    assert max(counts.values()) == 1, f"duplicated rows: {counts}"
+    assert all(r["error"] is None for r in rows), [r["error"] for r in rows]
+
+
+def row_pid(row: dict[str, object]) -> int:
+    return int(str(row["worker"]).rsplit(":", 1)[1])
