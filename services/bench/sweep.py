@@ -44,6 +44,16 @@ class Timing:
     """s, from the first submission to the last row"""
     finished: list[float]
     """s since the start, when each row arrived"""
+    rows: list[Row]
+
+    def in_worker_extra(self) -> float:
+        """s per run spent on the worker outside `simulate` (reading the scenario, the row),
+        median: both times are taken on the worker, so other load on the machine cancels."""
+        return statistics.median(r["wall_time"] - r["sim_wall_time"] for r in self.rows)
+
+    def simulate_time(self) -> float:
+        """s, median time of the `simulate` call itself on the worker"""
+        return statistics.median(r["sim_wall_time"] for r in self.rows)
 
     @property
     def rate(self) -> float:
@@ -57,17 +67,19 @@ class Timing:
 def time_executor(executor: Executor, cases: Sequence[Case]) -> Timing:
     finished: list[float] = []
     failed: list[str] = []
+    rows: list[Row] = []
     started = time.perf_counter()
 
     def on_row(row: Row) -> None:
         finished.append(time.perf_counter() - started)
+        rows.append(row)
         if row.get("error"):
             failed.append(str(row["error"]))
 
     executor.run(cases, on_row, lambda: False, lambda: None)
     if failed or len(finished) != len(cases):
         raise RuntimeError(f"benchmark runs failed: {failed[:3]}")
-    return Timing(time.perf_counter() - started, finished)
+    return Timing(time.perf_counter() - started, finished, rows)
 
 
 def bare_runs(cases: Sequence[Case]) -> list[float]:
@@ -102,10 +114,18 @@ def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> N
 
     one = time_executor(LocalPool(1), cases)
     steady = one.steady_per_run()
+    sim = one.simulate_time()
+    extra = one.in_worker_extra()
+    gap = max(0.0, steady - statistics.median(r["wall_time"] for r in one.rows))
     say(
-        f"sweep, 1 local worker: {one.rate:.3f} runs/s; per run {one.wall / n:.3f} s whole "
-        f"({100 * (one.wall / n / per_bare - 1):+.1f} % over baseline, pool start-up included), "
-        f"{steady:.3f} s steady ({100 * (steady / per_bare - 1):+.1f} %)"
+        f"sweep, 1 local worker: {one.rate:.3f} runs/s; per run {one.wall / n:.3f} s with the "
+        f"pool's start-up, {steady:.3f} s steady ({100 * (steady / per_bare - 1):+.1f} % over "
+        f"baseline)"
+    )
+    say(
+        f"  per-run overhead against the same simulate() call on the worker ({sim:.3f} s): "
+        f"{1e3 * extra:.1f} ms on the worker + {1e3 * gap:.1f} ms between runs = "
+        f"{100 * (extra + gap) / sim:.2f} % (target <= 5 %)"
     )
     two = time_executor(LocalPool(2), cases)
     say(

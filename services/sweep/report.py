@@ -409,8 +409,8 @@ def draw_figures(rows: Sequence[Row], out: Path) -> None:
             times.append(float(np.median(caught)) if caught else math.nan)
         lowest = min([lowest, *[x for x in rates if math.isfinite(x)]])
         medians[name] = times
-        xs = np.arange(len(labels)) + (k - (len(order) - 1) / 2) * width
-        left.bar(xs, rates, width=width, label=name)
+        positions = np.arange(len(labels)) + (k - (len(order) - 1) / 2) * width
+        left.bar(positions, rates, width=width, label=name)
     left.set_xticks(range(len(labels)), labels)
     left.set_ylim(max(0.0, lowest - 5.0), 100.5)
     left.set_xlabel("v_R / v_G")
