@@ -12,7 +12,7 @@ from services.runtime.children import Child
 from tests.support.processes import REPO, Procs
 
 SMOKE = REPO / "sweeps" / "smoke.yaml"
-SLOW = REPO / "tests" / "data" / "sweep-slow.yaml"
+SLOW = REPO / "tests" / "data" / "sweeps" / "slow.yaml"
 MACHINE_COLUMNS = ("wall_time", "sim_wall_time", "worker", "summary")
 
 
