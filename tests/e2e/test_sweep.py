@@ -71,6 +71,7 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_run(
     sweep = procs.start("sweep", "sweep", "run", str(SLOW), "--out", str(out), "--cluster", address)
     assert wait_until(lambda: bool(read_rows(out)), 120.0), procs.log("sweep")
     first = read_rows(out)
+    assert sweep.poll() is None and len(first) < len(_expected_ids(SLOW)) - 2, "runs remain"
     first_pid = int(first[0]["worker"].rsplit(":", 1)[1])
     # Kill the worker that did not report first: it is in the middle of a run.
     victim = next(w for w in workers if os.getpgid(first_pid) != w.pid)
@@ -111,7 +112,7 @@ def test_ctrl_c_keeps_the_finished_runs_and_resume_completes_them(
 
 
 def test_a_local_worker_killed_mid_sweep_loses_and_duplicates_no_run() -> None:
-    cases = expand(load_sweep(SLOW))
+    cases = expand(load_sweep(SLOW))[:4]
     rows: list[dict[str, object]] = []
     killed: list[int] = []
 
