@@ -32,6 +32,7 @@ from services.sweep.run_case import Row, case_row, run_case
 
 MAX_ATTEMPTS = 3
 CONNECT_TIMEOUT = "10s"
+WORKER_PRELOAD = "services.sweep.dask_worker"
 WAIT_S = 0.25
 LOOPBACK = "127.0.0.1"
 
@@ -182,6 +183,7 @@ class DaskCluster:
                         scheduler_port=0,
                         dashboard_address=None,
                         silence_logs=logging.ERROR,
+                        preload=[WORKER_PRELOAD],
                     )
                 )
                 client = stack.enter_context(Client(cluster))
