@@ -95,6 +95,7 @@ def run_sweep(options: RunOptions, should_stop: Callable[[], bool]) -> Outcome:
                 bar.set_postfix(failed=failed, refresh=False)
             bar.update(1)
 
+        bar.set_postfix(failed=0, refresh=False)
         if todo:
             executor.run(todo, on_row, should_stop, writer.tick)
     return Outcome(
