@@ -51,6 +51,18 @@ class Timing:
         median: both times are taken on the worker, so other load on the machine cancels."""
         return statistics.median(r["wall_time"] - r["sim_wall_time"] for r in self.rows)
 
+    def gap_between_runs(self) -> float:
+        """s from one row's arrival to the next, less the next run's own time on the worker:
+        what the pool adds between two runs (submission, pickling, the result's way back),
+        median. Meaningful with one worker, which runs the cases back to back."""
+        gaps = [
+            later - earlier - row["wall_time"]
+            for earlier, later, row in zip(
+                self.finished, self.finished[1:], self.rows[1:], strict=False
+            )
+        ]
+        return max(0.0, statistics.median(gaps)) if gaps else 0.0
+
     def simulate_time(self) -> float:
         """s, median time of the `simulate` call itself on the worker"""
         return statistics.median(r["sim_wall_time"] for r in self.rows)
@@ -116,7 +128,7 @@ def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> N
     steady = one.steady_per_run()
     sim = one.simulate_time()
     extra = one.in_worker_extra()
-    gap = max(0.0, steady - statistics.median(r["wall_time"] for r in one.rows))
+    gap = one.gap_between_runs()
     say(
         f"sweep, 1 local worker: {one.rate:.3f} runs/s; per run {one.wall / n:.3f} s with the "
         f"pool's start-up, {steady:.3f} s steady ({100 * (steady / per_bare - 1):+.1f} % over "
