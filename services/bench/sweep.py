@@ -63,6 +63,11 @@ class Timing:
         ]
         return max(0.0, statistics.median(gaps)) if gaps else 0.0
 
+    def busy_workers(self) -> float:
+        """Σ run time on the workers / elapsed: how many workers were kept busy on average
+        (what the sweep controls; the machine's other load slows each run instead)."""
+        return sum(r["wall_time"] for r in self.rows) / self.wall
+
     def simulate_time(self) -> float:
         """s, median time of the `simulate` call itself on the worker"""
         return statistics.median(r["sim_wall_time"] for r in self.rows)
@@ -142,7 +147,8 @@ def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> N
     two = time_executor(LocalPool(2), cases)
     say(
         f"sweep, 2 local workers: {two.rate:.3f} runs/s = x{two.rate / one.rate:.2f} the "
-        f"1-worker rate (target x1.8 on 2 idle cores)"
+        f"1-worker rate (target x1.8 on 2 idle cores); {two.busy_workers():.2f} of 2 workers "
+        f"busy on average (1 worker: {one.busy_workers():.2f})"
     )
     if options.dask:
         dask = time_executor(DaskCluster(None, 2), cases)
