@@ -181,7 +181,8 @@ class DaskCluster:
                         processes=True,
                         host=LOOPBACK,
                         scheduler_port=0,
-                        dashboard_address=None,
+                        # None would still open an HTTP server on port 8787: pick a free one
+                        dashboard_address=f"{LOOPBACK}:0",
                         silence_logs=logging.ERROR,
                         preload=[WORKER_PRELOAD],
                     )

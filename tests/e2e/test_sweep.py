@@ -20,7 +20,14 @@ from services.sweep.executors import LocalPool
 from services.sweep.results import read_rows
 from services.sweep.sweep_file import load_sweep
 from tests.support.processes import Procs, wait_until
-from tests.support.sweep import SLOW, SMOKE, comparable, start_dask, without_wall_time
+from tests.support.sweep import (
+    SLOW,
+    SMOKE,
+    comparable,
+    listening_addresses,
+    start_dask,
+    without_wall_time,
+)
 
 pytestmark = pytest.mark.e2e
 
@@ -34,7 +41,10 @@ def test_local_pool_and_dask_cluster_give_the_rows_of_pursuit_sim(
 ) -> None:
     local, dask = tmp_path / "local", tmp_path / "dask"
     assert main(["sweep", "run", str(SMOKE), "--out", str(local), "--workers", "2", "--quiet"]) == 0
-    address, _, _ = start_dask(procs, free_port, workers=2)
+    address, scheduler, workers = start_dask(procs, free_port, workers=2)
+    for process in (scheduler, *workers):
+        listening = listening_addresses(process.pid)
+        assert listening and all(a.startswith("127.0.0.1:") for a in listening), listening
     assert (
         main(["sweep", "run", str(SMOKE), "--out", str(dask), "--cluster", address, "--quiet"]) == 0
     )
@@ -134,3 +144,20 @@ def test_a_local_worker_killed_mid_sweep_loses_and_duplicates_no_run() -> None:
 
 def row_pid(row: dict[str, object]) -> int:
     return int(str(row["worker"]).rsplit(":", 1)[1])
+
+
+def test_a_local_cluster_listens_on_loopback_only_and_stops_on_ctrl_c(
+    tmp_path: Path, procs: Procs
+) -> None:
+    out = tmp_path / "out"
+    sweep = procs.start(
+        "sweep", "sweep", "run", str(SLOW), "--out", str(out), "--local-cluster", "2"
+    )
+    assert wait_until(lambda: bool(read_rows(out)), 120.0), procs.log("sweep")
+    listening = listening_addresses(sweep.pid)
+    assert len(listening) >= 3, listening  # the scheduler, and a worker and a nanny each
+    assert all(a.startswith("127.0.0.1:") for a in listening), listening
+    sweep.signal_group(signal.SIGINT)
+    assert sweep.popen.wait(timeout=60) == 130, procs.log("sweep")
+    assert "Traceback" not in procs.log("sweep"), procs.log("sweep")
+    assert 1 <= len(read_rows(out)) < len(_expected_ids(SLOW))

@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import ipaddress
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -13,6 +15,8 @@ from tests.support.processes import REPO, Procs
 
 SMOKE = REPO / "sweeps" / "smoke.yaml"
 SLOW = REPO / "tests" / "data" / "sweeps" / "slow.yaml"
+NO_DASHBOARD = ("--no-dashboard", "--dashboard-address", "127.0.0.1:0")
+"""`--no-dashboard` alone still leaves an HTTP server on 0.0.0.0 (8787 for the scheduler)."""
 MACHINE_COLUMNS = ("wall_time", "sim_wall_time", "worker", "summary")
 
 
@@ -31,7 +35,7 @@ def start_dask(procs: Procs, port: int, workers: int) -> tuple[str, Child, list[
     scheduler = _start(
         procs,
         "scheduler",
-        dask_argv("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"),
+        dask_argv("scheduler", "--host", "127.0.0.1", "--port", str(port), *NO_DASHBOARD),
     )
     started = [
         _start(
@@ -46,7 +50,7 @@ def start_dask(procs: Procs, port: int, workers: int) -> tuple[str, Child, list[
                 "1",
                 "--nthreads",
                 "1",
-                "--no-dashboard",
+                *NO_DASHBOARD,
                 "--name",
                 f"w{k}",
             ),
@@ -78,3 +82,39 @@ def comparable(row: dict[str, Any]) -> dict[str, Any]:
 
 def without_wall_time(summary: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in summary.items() if k != "wall_time"}
+
+
+def listening_addresses(pgid: int) -> set[str]:
+    """'ip:port' of every TCP socket listening in process group `pgid` (from /proc)."""
+    inodes: dict[str, str] = {}
+    for table, width in (("/proc/net/tcp", 8), ("/proc/net/tcp6", 32)):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            local, state, inode = fields[1], fields[3], fields[9]
+            if state == "0A":  # LISTEN
+                inodes[inode] = _address(local, width)
+    found = set()
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            if os.getpgid(int(proc.name)) != pgid:
+                continue
+            links = [os.readlink(fd) for fd in (proc / "fd").iterdir()]
+        except OSError:
+            continue
+        for link in links:
+            if link.startswith("socket:[") and link[8:-1] in inodes:
+                found.add(inodes[link[8:-1]])
+    return found
+
+
+def _address(hex_address: str, width: int) -> str:
+    ip_hex, port_hex = hex_address.split(":")
+    port = int(port_hex, 16)
+    if width == 8:  # IPv4, little-endian
+        ip = ".".join(str(b) for b in bytes.fromhex(ip_hex)[::-1])
+    else:
+        words = [bytes.fromhex(ip_hex[k : k + 8])[::-1].hex() for k in range(0, 32, 8)]
+        ip = str(ipaddress.IPv6Address(bytes.fromhex("".join(words))))
+    return f"{ip}:{port}"
