@@ -44,6 +44,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="start a Dask cluster of N workers on 127.0.0.1 for this sweep",
     )
     run.add_argument("--resume", action="store_true", help="skip the runs already in --out")
+    run.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="with --resume: run again the runs whose row holds an error (the new row wins)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
     report = verbs.add_parser(
@@ -76,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         cluster=args.cluster,
         local_cluster=args.local_cluster,
-        resume=args.resume,
+        resume=args.resume or args.retry_failed,
+        retry_failed=args.retry_failed,
         progress=not args.quiet,
     )
     with stop_on_signals() as stopped:

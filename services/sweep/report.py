@@ -30,7 +30,7 @@ from services.sweep.grouping import (
     variant_order,
     vpgl_ratios,
 )
-from services.sweep.results import read_rows
+from services.sweep.results import latest_rows
 from services.sweep.sweep_file import SweepError
 
 BEGIN = "<!-- sweep:begin -->"
@@ -48,7 +48,7 @@ class ReportOptions:
 
 
 def write_report(options: ReportOptions) -> str:
-    rows = read_rows(options.results)
+    rows = latest_rows(options.results)
     if not rows:
         raise SweepError(str(options.results), "", "no results (run `pursuit sweep run` first)")
     options.figures.mkdir(parents=True, exist_ok=True)
@@ -213,11 +213,10 @@ def render(
     then a link to it."""
     h = "#" * heading_level
     sweeps = sorted({str(r["sweep"]) for r in rows})
-    ids = Counter(r["run_id"] for r in rows)
     failed = [r for r in rows if r["error"] is not None]
     parts = [
         f"{h} Sweep {', '.join(sweeps)}: {len(rows)} runs",
-        f"{len(failed)} failed, {sum(n - 1 for n in ids.values())} duplicate rows; "
+        f"{len(failed)} failed; "
         f"{sum(r['wall_time'] or 0.0 for r in rows):.0f} s of run wall time in all. "
         "Capture times in s over the captured runs; a cell is *captured share · median "
         "capture time*.",

@@ -1,9 +1,10 @@
 """A sweep's results directory: one row per run in Parquet files under `runs/`.
 
-Rows are written in parts (`runs/part-<start>-<n>.parquet`), each complete before it is renamed
-into place, at least every `FLUSH_SECONDS` while rows arrive and on every exit path: a sweep
-stopped by Ctrl-C or SIGTERM keeps every finished run, and a killed one all but the last few
-seconds. `--resume` reads the run ids of every part. `sweep.json` names the sweep the directory
+Rows are written in parts (`runs/part-<start ns>-<pid>-<n>.parquet`), each complete before it
+is renamed into place, at least every `FLUSH_SECONDS` while rows arrive and on every exit path:
+a sweep stopped by Ctrl-C or SIGTERM keeps every finished run, and a killed one all but the last
+few seconds. `--resume` reads the run ids of every part; where a run has several rows (retried
+with `--retry-failed`) the last written counts. `sweep.json` names the sweep the directory
 belongs to; a copy of the sweep file sits beside it.
 
 Columns (units): see `SCHEMA`. Times in s, lengths in m, speeds in m/s, angles in rad.
@@ -78,8 +79,18 @@ def read_rows(out: Path) -> list[Row]:
     return rows
 
 
-def finished_run_ids(out: Path) -> set[str]:
-    return {str(r["run_id"]) for r in read_rows(out)}
+def latest_rows(out: Path) -> list[Row]:
+    """One row per run: the last written (a run retried with `--retry-failed` has its failed
+    row in an earlier part), in the order the runs first appear."""
+    latest: dict[str, Row] = {}
+    for row in read_rows(out):
+        latest[str(row["run_id"])] = row
+    return list(latest.values())
+
+
+def finished_run_ids(out: Path, with_errors: bool = True) -> set[str]:
+    """The run ids `out` holds a row for; without `with_errors`, only runs that succeeded."""
+    return {str(r["run_id"]) for r in latest_rows(out) if with_errors or r["error"] is None}
 
 
 def prepare(out: Path, name: str, sweep_text: str, resume: bool) -> None:
@@ -108,7 +119,8 @@ class ResultWriter:
     def __init__(self, out: Path) -> None:
         self.dir = out / RUNS
         self.dir.mkdir(parents=True, exist_ok=True)
-        self._stem = f"part-{time.strftime('%Y%m%dT%H%M%S')}-{os.getpid()}"
+        # Nanoseconds since the epoch first: parts sort in the order they were written.
+        self._stem = f"part-{time.time_ns():020d}-{os.getpid()}"
         self._parts = 0
         self._rows: list[Row] = []
         self._last = time.monotonic()

@@ -30,6 +30,8 @@ class RunOptions:
     local_cluster: int | None = None
     """workers of a one-machine Dask cluster started for the sweep"""
     resume: bool = False
+    retry_failed: bool = False
+    """with `resume`: run again the runs whose row holds an error"""
     progress: bool = True
 
 
@@ -63,7 +65,11 @@ def run_sweep(options: RunOptions, should_stop: Callable[[], bool]) -> Outcome:
     sweep = load_sweep(options.sweep)
     cases = expand(sweep)
     prepare(options.out, sweep.spec.name, options.sweep.read_text(), options.resume)
-    done = finished_run_ids(options.out) if options.resume else set()
+    done = (
+        finished_run_ids(options.out, with_errors=not options.retry_failed)
+        if options.resume
+        else set()
+    )
     todo = [c for c in cases if c.run_id not in done]
     executor = executor_for(options)
     if options.progress:

@@ -11,8 +11,14 @@ import pytest
 import services.sweep.run_case as run_case_module
 from services.sweep.cases import Case, expand
 from services.sweep.report import BEGIN, END, ReportOptions, write_report
-from services.sweep.results import ResultWriter, prepare, read_rows
-from services.sweep.run_case import run_case
+from services.sweep.results import (
+    ResultWriter,
+    finished_run_ids,
+    latest_rows,
+    prepare,
+    read_rows,
+)
+from services.sweep.run_case import case_row, run_case
 from services.sweep.sweep_file import SweepError, load_sweep
 from tests.support.sweep import SMOKE
 
@@ -76,3 +82,25 @@ def test_rows_survive_parquet_and_make_a_report(cases: list[Case], tmp_path: Pat
     new = readme.read_text()
     assert "old" not in new and new.endswith(f"{END}\n\nafter\n")
     assert "](img/sweep-capture-time.png)" in new
+
+
+def test_retry_failed_runs_again_only_the_failed_and_the_new_row_wins(
+    cases: list[Case], tmp_path: Path
+) -> None:
+    ok, failed, retried = (case_row(c) for c in cases[:3])
+    for row in (ok, retried):
+        row["captured"] = True
+    failed["error"] = retried_error = "RuntimeError: first try"
+    first_try = {**retried, "captured": None, "error": retried_error}
+    with ResultWriter(tmp_path) as writer:
+        for row in (ok, failed, first_try):
+            writer.add(row)
+    with ResultWriter(tmp_path) as writer:  # a later `--retry-failed` run
+        writer.add(retried)
+    ids = [c.run_id for c in cases[:3]]
+    assert len(read_rows(tmp_path)) == 4, "every row written is kept"
+    latest = {r["run_id"]: r for r in latest_rows(tmp_path)}
+    assert list(latest) == ids
+    assert latest[ids[2]]["error"] is None and latest[ids[1]]["error"] == retried_error
+    assert finished_run_ids(tmp_path) == set(ids)
+    assert finished_run_ids(tmp_path, with_errors=False) == {ids[0], ids[2]}
