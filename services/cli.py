@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("services.transport.recorder", "record pursuit/** to MCAP"),
     "replay": ("services.transport.replay", "re-publish an MCAP log on zenoh"),
     "log": ("services.log.command", "inspect, recover and verify MCAP logs"),
+    "view": ("services.view.command", "watch a world live: a Foxglove server and a web page"),
     "plot": ("services.plot.command", "draw trajectories, ranges and polar diagrams from a log"),
     "bench": ("services.bench.command", "benchmarks that print their figures"),
     "secure": (

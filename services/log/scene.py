@@ -2,24 +2,30 @@
 `pursuit/{w}/scene` that Foxglove's 3D panel draws from a log.
 
 One update per WorldState: the goal as a red sphere with its capture circle, each robot as a
-sphere with an arrow along its heading and its id as a label (green once it has captured), and,
-when asked, the map: circular obstacles as cylinders, polygons as closed line strips, the bounds
-as a rectangle. Entities keep their `id` from update to update, so each one replaces the last;
+sphere with an arrow along its heading and its id as a label, and, when asked, the map: circular
+obstacles as cylinders, polygons as closed line strips, the bounds as a rectangle. A robot's
+sphere has the colour of its law and its arrow the colour of its mode when its AgentStatus is
+given (`statuses`; blue and plain otherwise, green once it has captured); a robot in avoidance
+also shows its point A and the blocked sectors of its polar diagram as a fan of lines out to
+the sensing range. Trails (`trails`, the goal's under the id "goal") are line strips.
+Entities keep their `id` from update to update, so each one replaces the last;
 the lifetime is zero (they stay until replaced). The world is the plane z = 0 of frame `world`.
 
 The JSON Schema is the shape Foxglove publishes for SceneUpdate (deletions and entities with
 timestamp, frame_id, id, lifetime, frame_locked, metadata and the primitive arrays), built here
 field by field. `scene_update_schema(strict=True)` also requires every field and forbids others:
-the tests check our messages against it.
+the tests check our messages against it, and against the schema Foxglove publishes in its
+`@foxglove/schemas` package (which requires `colors` and `indices` of a line, even empty).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-from pursuit_msgs.models import BodyState, Map, WorldState
+from pursuit_msgs.models import AgentStatus, BodyState, Map, WorldState
 
 SCHEMA_NAME = "foxglove.SceneUpdate"
 FRAME_ID = "world"
@@ -31,6 +37,25 @@ ROBOT_COLOR = (0.15, 0.35, 0.85, 1.0)
 CAPTOR_COLOR = (0.1, 0.65, 0.2, 1.0)
 OBSTACLE_COLOR = (0.45, 0.45, 0.45, 0.8)
 BOUNDS_COLOR = (0.2, 0.2, 0.2, 1.0)
+TRAIL_ALPHA = 0.45
+BLOCKED_COLOR = (0.95, 0.45, 0.1, 0.5)
+WAYPOINT_COLOR = (0.95, 0.45, 0.1, 1.0)
+
+Rgba = tuple[float, float, float, float]
+
+LAW_COLORS: dict[str, Rgba] = {
+    "vpgl": (0.15, 0.35, 0.85, 1.0),
+    "dpgl": (0.55, 0.25, 0.75, 1.0),
+    "pn": (0.0, 0.6, 0.65, 1.0),
+}
+"""A robot's colour by its guidance law (ROBOT_COLOR for a law not listed)."""
+MODE_COLORS: dict[str, Rgba] = {
+    "pursuit": (0.1, 0.1, 0.1, 1.0),
+    "avoidance": (0.95, 0.45, 0.1, 1.0),
+    "captured": CAPTOR_COLOR,
+    "waiting": (0.6, 0.6, 0.6, 1.0),
+}
+"""The colour of a robot's heading arrow (and of its outline in the web view) by mode."""
 
 MIN_BODY_RADIUS = 0.3
 """m: drawn size of a body whose radius is zero (the goal is a point)."""
@@ -100,6 +125,17 @@ def _primitives(strict: bool) -> dict[str, Json]:
         return _array(schema)
 
     per_point = {"colors": _array(color), "indices": _array({"type": "integer", "minimum": 0})}
+    # Foxglove's published schema requires `colors` and `indices` of a line; we always write
+    # them, so strict mode requires them too.
+    line_fields = {
+        "type": _enum("foxglove.LineType", ("LINE_STRIP", "LINE_LOOP", "LINE_LIST")),
+        "pose": pose,
+        "thickness": _number(),
+        "scale_invariant": {"type": "boolean"},
+        "points": _array(point),
+        "color": color,
+        **per_point,
+    }
     return {
         "arrows": prim(
             "foxglove.ArrowPrimitive",
@@ -124,18 +160,7 @@ def _primitives(strict: bool) -> dict[str, Json]:
                 "color": color,
             },
         ),
-        "lines": prim(
-            "foxglove.LinePrimitive",
-            {
-                "type": _enum("foxglove.LineType", ("LINE_STRIP", "LINE_LOOP", "LINE_LIST")),
-                "pose": pose,
-                "thickness": _number(),
-                "scale_invariant": {"type": "boolean"},
-                "points": _array(point),
-                "color": color,
-            },
-            per_point,
-        ),
+        "lines": prim("foxglove.LinePrimitive", line_fields),
         "triangles": prim(
             "foxglove.TriangleListPrimitive",
             {"pose": pose, "points": _array(point), "color": color},
@@ -228,14 +253,21 @@ def _point(x: float, y: float, z: float = 0.0) -> Json:
     return {"x": x, "y": y, "z": z}
 
 
-def _line(points: list[Json], color: tuple[float, float, float, float], width: float) -> Json:
+LINE_STRIP, LINE_LIST = 0, 2
+
+
+def _line(points: list[Json], color: Rgba, width: float, kind: int = LINE_STRIP) -> Json:
+    # Closed shapes repeat their first point. Foxglove's schema requires `colors` and
+    # `indices` even when empty (empty: one colour, every point in order).
     return {
-        "type": 0,  # LINE_STRIP; closed shapes repeat their first point
+        "type": kind,
         "pose": _pose_of(0.0, 0.0),
         "thickness": width,
         "scale_invariant": False,
         "points": points,
         "color": _rgba(color),
+        "colors": [],
+        "indices": [],
     }
 
 
@@ -271,8 +303,21 @@ def _body_sphere(body: BodyState, color: tuple[float, float, float, float]) -> J
     }
 
 
-def _robot_entity(body: BodyState, captor: bool, stamp: Json, frame_id: str) -> Json:
-    color = CAPTOR_COLOR if captor else ROBOT_COLOR
+def _robot_entity(
+    body: BodyState,
+    captor: bool,
+    stamp: Json,
+    frame_id: str,
+    status: AgentStatus | None = None,
+    sensing_range: float = 0.0,
+) -> Json:
+    if captor:
+        color = arrow_color = CAPTOR_COLOR
+    elif status is None:
+        color = arrow_color = ROBOT_COLOR
+    else:
+        color = LAW_COLORS.get(status.law, ROBOT_COLOR)
+        arrow_color = MODE_COLORS.get(status.mode, color)
     radius = max(body.radius, MIN_BODY_RADIUS)
     arrow = {
         "pose": _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta),
@@ -280,7 +325,7 @@ def _robot_entity(body: BodyState, captor: bool, stamp: Json, frame_id: str) -> 
         "shaft_diameter": 0.4 * radius,
         "head_length": 1.2 * radius,
         "head_diameter": 1.0 * radius,
-        "color": _rgba(color),
+        "color": _rgba(arrow_color),
     }
     label = {
         "pose": _pose_of(body.pose.x, body.pose.y + 2.5 * radius, 0.0),
@@ -290,6 +335,9 @@ def _robot_entity(body: BodyState, captor: bool, stamp: Json, frame_id: str) -> 
         "color": _rgba(color),
         "text": body.id,
     }
+    lines = []
+    if status is not None and status.mode == "avoidance":
+        lines = _avoidance_lines(body, status, max(sensing_range, 4 * radius))
     entity = _entity(
         f"robot/{body.id}",
         stamp,
@@ -297,12 +345,54 @@ def _robot_entity(body: BodyState, captor: bool, stamp: Json, frame_id: str) -> 
         spheres=[_body_sphere(body, color)],
         arrows=[arrow],
         texts=[label],
+        lines=lines,
     )
     entity["metadata"] = [
         {"key": "v", "value": f"{body.twist.v:.3f}"},
         {"key": "w", "value": f"{body.twist.w:.3f}"},
     ]
+    if status is not None:
+        entity["metadata"] += [
+            {"key": "law", "value": status.law},
+            {"key": "mode", "value": status.mode},
+            {"key": "range", "value": f"{status.range:.3f}"},
+        ]
     return entity
+
+
+SECTOR_STEP = math.radians(5.0)
+"""Angular spacing of the rays that fill a blocked sector, rad."""
+
+
+def _avoidance_lines(body: BodyState, status: AgentStatus, reach: float) -> list[Json]:
+    """Point A (a segment from the robot to it) and the blocked sectors of H as rays out to
+    `reach` m (the sensing range), every SECTOR_STEP rad and on both edges."""
+    x, y = body.pose.x, body.pose.y
+    rays: list[Json] = []
+    for start, end in status.blocked:
+        width = (end - start) % (2 * math.pi) or 2 * math.pi
+        n = max(1, math.ceil(width / SECTOR_STEP))
+        for i in range(n + 1):
+            angle = start + width * i / n
+            rays += [_point(x, y), _point(x + reach * math.cos(angle), y + reach * math.sin(angle))]
+    lines = [_line(rays, BLOCKED_COLOR, 0.03, LINE_LIST)] if rays else []
+    if status.waypoint is not None:
+        ax, ay = status.waypoint
+        lines.append(_line([_point(x, y), _point(ax, ay)], WAYPOINT_COLOR, 0.08))
+    return lines
+
+
+def trail_entity(
+    ident: str,
+    points: Sequence[tuple[float, float]],
+    color: Rgba,
+    stamp_s: float,
+    frame_id: str = FRAME_ID,
+) -> Json:
+    """A trail (x, y in m, oldest first) as a line strip with the id `trail/{ident}`."""
+    faded = (color[0], color[1], color[2], TRAIL_ALPHA)
+    line = _line([_point(px, py) for px, py in points], faded, 0.05)
+    return _entity(f"trail/{ident}", _stamp(stamp_s), frame_id, lines=[line])
 
 
 def map_entities(world_map: Map, stamp_s: float = 0.0, frame_id: str = FRAME_ID) -> list[Json]:
@@ -347,8 +437,12 @@ def scene_update(
     *,
     include_map: bool = True,
     frame_id: str = FRAME_ID,
+    statuses: Mapping[str, AgentStatus] | None = None,
+    trails: Mapping[str, Sequence[tuple[float, float]]] | None = None,
 ) -> Json:
-    """The SceneUpdate of one WorldState (plus the map's entities when `include_map`)."""
+    """The SceneUpdate of one WorldState (plus the map's entities when `include_map`), with
+    each robot drawn by its newest AgentStatus in `statuses` (robot id -> status) and the
+    trails of `trails` (robot id or "goal" -> points, m, oldest first)."""
     stamp = _stamp(state.stamp)
     capture_radius = world_map.capture_radius if world_map is not None else 0.0
     goal_lines = []
@@ -365,9 +459,21 @@ def scene_update(
         )
     ]
     captors = set(state.captured_by)
+    statuses = statuses or {}
+    sensing = world_map.sensing_range if world_map is not None else 0.0
     entities.extend(
-        _robot_entity(robot, robot.id in captors, stamp, frame_id) for robot in state.robots
+        _robot_entity(robot, robot.id in captors, stamp, frame_id, statuses.get(robot.id), sensing)
+        for robot in state.robots
     )
+    for ident, points in (trails or {}).items():
+        if len(points) < 2:
+            continue
+        status = statuses.get(ident)
+        if ident == "goal":
+            color = GOAL_COLOR
+        else:
+            color = ROBOT_COLOR if status is None else LAW_COLORS.get(status.law, ROBOT_COLOR)
+        entities.append(trail_entity(ident, points, color, state.stamp, frame_id))
     if include_map and world_map is not None:
         entities.extend(map_entities(world_map, state.stamp, frame_id))
     for entity in entities:

@@ -1,0 +1,225 @@
+"""`pursuit view`: watch one world live, in Foxglove and in a browser.
+
+A zenoh client of the world's map, state, events and agent statuses (`pursuit/{w}/...`; the
+observations and commands are not drawn, so not subscribed to: at 1000 robots they would cost
+the viewer 40 000 callbacks a second). It serves a Foxglove WebSocket server
+(`ws://HOST:FOXGLOVE_PORT`, services/view/foxglove_bridge.py) and the built-in page
+(`http://HOST:HTTP_PORT/`, services/view/web.py). Read-only: it declares no publisher, and
+neither server lets a client send anything on to zenoh. Binds 127.0.0.1 unless `--host` says
+otherwise. Stops on Ctrl-C, SIGTERM or after `--duration` s, closing every socket and the
+session.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
+from services.runtime.liveliness import process_ident
+from services.runtime.signals import StopFlag, exit_status, stop_on_signals
+from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.view.foxglove_bridge import FoxgloveBridge, FoxgloveOptions
+from services.view.live import LiveRun
+from services.view.web import PageServer, WebOptions
+
+DEFAULT_HTTP_PORT = 8080
+DEFAULT_FOXGLOVE_PORT = 8765
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    world: str
+    web: WebOptions
+    foxglove: FoxgloveOptions
+    duration_s: float | None = None
+    progress_s: float = 10.0
+
+
+def add_view_arguments(parser: argparse.ArgumentParser) -> None:
+    """The server flags of `pursuit view` (also passed on by `up --view`, `replay --view`)."""
+    group = parser.add_argument_group("viewer")
+    group.add_argument(
+        "--host", default="127.0.0.1", help="address both servers bind (default 127.0.0.1)"
+    )
+    group.add_argument(
+        "--http-port", type=int, default=DEFAULT_HTTP_PORT, help="the page's port (0: free)"
+    )
+    group.add_argument(
+        "--foxglove-port", type=int, default=DEFAULT_FOXGLOVE_PORT, help="Foxglove's (0: free)"
+    )
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world to watch")
+    add_view_arguments(parser)
+    parser.add_argument(
+        "--fps", type=float, default=30.0, help="frames a second to each viewer, at most"
+    )
+    parser.add_argument(
+        "--scene-rate", type=float, default=10.0, metavar="HZ", help="Foxglove scenes a second"
+    )
+    parser.add_argument("--max-viewers", type=int, default=64, help="pages at once, at most")
+    parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
+    parser.add_argument("--progress", type=float, default=10.0, metavar="S", help="0: quiet")
+    add_zenoh_arguments(parser)
+
+
+def _options(args: argparse.Namespace) -> ViewOptions:
+    keys.check_chunk(args.world, "world name")
+    for name in ("http_port", "foxglove_port"):
+        if not 0 <= getattr(args, name) < 65536:
+            raise ConfigError(f"--{name.replace('_', '-')} must be between 0 and 65535")
+    if not args.fps > 0 or not args.scene_rate > 0 or args.max_viewers < 1:
+        raise ConfigError("--fps and --scene-rate must be positive, --max-viewers at least 1")
+    return ViewOptions(
+        world=args.world,
+        web=WebOptions(args.host, args.http_port, args.fps, args.max_viewers),
+        foxglove=FoxgloveOptions(args.host, args.foxglove_port, args.fps, args.scene_rate),
+        duration_s=args.duration,
+        progress_s=args.progress,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    options = _options(args)
+    config = config_from_args(args, mode="client")
+    with stop_on_signals() as stop, open_session(config) as session:
+        asyncio.run(_serve(session, options, stop))
+    return exit_status(stop)
+
+
+def _subscribe(
+    session: zenoh.Session, world: str, live: LiveRun, bridge: FoxgloveBridge
+) -> list[zenoh.Subscriber[None]]:
+    def on_map(sample: zenoh.Sample) -> None:
+        payload = sample.payload.to_bytes()
+        live.put_map(payload)
+        bridge.forward_map(payload)
+
+    def on_state(sample: zenoh.Sample) -> None:
+        payload = sample.payload.to_bytes()
+        live.put_state(payload)
+        bridge.forward_state(payload)
+
+    def on_event(sample: zenoh.Sample) -> None:
+        payload = sample.payload.to_bytes()
+        live.put_event(payload)
+        bridge.forward_event(payload)
+
+    def on_status(sample: zenoh.Sample) -> None:
+        robot_id = keys.robot_id_of(str(sample.key_expr))
+        if robot_id is None:
+            return
+        payload = sample.payload.to_bytes()
+        live.put_status(robot_id, payload)
+        bridge.forward_status(robot_id, payload)
+
+    return [
+        session.declare_subscriber(keys.map_key(world), on_map),
+        session.declare_subscriber(keys.state_key(world), on_state),
+        session.declare_subscriber(keys.events_key(world), on_event),
+        session.declare_subscriber(keys.all_status_keys(world), on_status),
+    ]
+
+
+def _query_map(session: zenoh.Session, world: str, live: LiveRun, bridge: FoxgloveBridge) -> None:
+    """The world's map queryable answers a viewer that starts after the world."""
+    for reply in session.get(keys.map_key(world), timeout=1.0):
+        if reply.ok is not None:
+            payload = reply.ok.payload.to_bytes()
+            live.put_map(payload)
+            bridge.forward_map(payload)
+
+
+def _start_foxglove(live: LiveRun, options: ViewOptions) -> FoxgloveBridge:
+    try:
+        return FoxgloveBridge(live, options.world, options.foxglove)
+    except RuntimeError as exc:  # the SDK's error for a port in use or a bad address
+        raise ConfigError(f"Foxglove server on {options.foxglove.host}:"
+                          f"{options.foxglove.port}: {exc}") from None  # fmt: skip
+
+
+async def _serve(session: zenoh.Session, options: ViewOptions, stop: StopFlag) -> None:
+    live = LiveRun()
+    bridge = _start_foxglove(live, options)
+    page = PageServer(live, options.world, options.web)
+    scene_stop = threading.Event()
+    scenes = threading.Thread(target=bridge.run_scenes, args=(scene_stop,), name="scenes")
+    subscribers: list[zenoh.Subscriber[None]] = []
+    token = None
+    try:
+        try:
+            http_port = await page.start()
+        except OSError as exc:
+            raise ConfigError(
+                f"web server on {options.web.host}:{options.web.port}: {exc}"
+            ) from None
+        scenes.start()
+        subscribers = _subscribe(session, options.world, live, bridge)
+        ident = process_ident("view-")
+        token = session.liveliness().declare_token(keys.alive_key(options.world, "viewer", ident))
+        await asyncio.to_thread(_query_map, session, options.world, live, bridge)
+        host = options.web.host
+        print(
+            f"pursuit view: world {options.world!r}: page http://{host}:{http_port}/ ,"
+            f" Foxglove ws://{host}:{bridge.port}",
+            file=sys.stderr,
+            flush=True,
+        )
+        stopped = asyncio.Event()
+        watcher = asyncio.create_task(_watch(stop, stopped, options, page, bridge))
+        await page.run(stopped)
+        await watcher
+    finally:
+        for subscriber in subscribers:
+            subscriber.undeclare()
+        if token is not None:
+            token.undeclare()
+        scene_stop.set()
+        if scenes.is_alive():
+            scenes.join()
+        await page.close()
+        bridge.close()
+    _report(page, bridge, live)
+
+
+async def _watch(
+    stop: StopFlag,
+    stopped: asyncio.Event,
+    options: ViewOptions,
+    page: PageServer,
+    bridge: FoxgloveBridge,
+) -> None:
+    """Sets `stopped` on a signal or after the duration; prints progress meanwhile."""
+    started = last = time.monotonic()
+    while not stop.is_set():
+        now = time.monotonic()
+        if options.duration_s is not None and now - started >= options.duration_s:
+            break
+        if options.progress_s > 0 and now - last >= options.progress_s:
+            _report(page, bridge, page.live)
+            last = now
+        await asyncio.sleep(0.1)
+    stopped.set()
+
+
+def _report(page: PageServer, bridge: FoxgloveBridge, live: LiveRun) -> None:
+    sent = sum(v.sent for v in page.viewers.values())
+    dropped = sum(v.dropped for v in page.viewers.values())
+    rejected = ", ".join(f"{k} {n}" for k, n in sorted(live.rejected.items())) or "none"
+    print(
+        f"pursuit view: {len(page.viewers)} pages ({sent} messages sent, {dropped} frames"
+        f" skipped for slow pages), {page.frames_built} frames, {bridge.scenes} scenes;"
+        f" rejected: {rejected}"
+        + (f" (last: {live.last_rejection})" if live.last_rejection else ""),
+        file=sys.stderr,
+        flush=True,
+    )
