@@ -13,6 +13,9 @@ stops everything: exit status 1. A child killed by a signal from outside is repo
 run goes on: the world's watchdog stops that agent's robots. `--port 0` picks a free port, so
 several runs can share a machine.
 
+`--view` also starts a viewer (`pursuit view`: a web page and a Foxglove server of the run,
+services/view/) and prints both addresses; it is stopped with the others at the end.
+
 `--secure` gives every process its own zenoh login and the world's router an access control
 list (services/launch/secure.py), from files made in a temporary folder that is removed at the end;
 `--tls` adds TLS links with a throw-away CA.
@@ -34,6 +37,7 @@ from services.launch.secure import Profile, principals_for, temporary_profile
 from services.runtime.children import Child, Children, pursuit_argv
 from services.runtime.signals import StopFlag, stop_on_signals
 from services.runtime.zenoh_config import DEFAULT_ENDPOINT, free_tcp_port, loopback_endpoint
+from services.view.options import add_view_arguments, address_from_args, view_argv
 from sim_world.scenario import load_scenario
 
 POLL_S = 0.05
@@ -78,6 +82,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="per-run logins and access control for every process (services/launch/secure.py)",
     )
     parser.add_argument("--tls", action="store_true", help="with --secure: TLS links too")
+    parser.add_argument(
+        "--view", action="store_true", help="watch the run live: a web page and Foxglove server"
+    )
+    add_view_arguments(parser)
 
 
 def _world_argv(args: argparse.Namespace, endpoint: str, recorder: bool) -> list[str]:
@@ -120,6 +128,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--agents-per-process must be at least 1")
     if args.tls and not args.secure:
         raise ConfigError("--tls goes with --secure")
+    if args.view and args.secure:
+        raise ConfigError("--view does not go with --secure (the viewer has no login of its own)")
+    view = address_from_args(args, resolve_zero=True) if args.view else None
     keys.check_chunk(args.world, "world name")
     scenario = load_scenario(args.scenario, seed=args.seed)
     robot_ids = [r.id for r in scenario.robots]
@@ -146,6 +157,14 @@ def run(args: argparse.Namespace) -> int:
             argv = pursuit_argv("record", "--out", str(args.record), "--connect", endpoint,
                                 "--world", args.world, *_login(profile, "recorder"))  # fmt: skip
             others.append(children.start("recorder", argv, stop_signal=signal.SIGINT))
+        if view is not None:
+            argv = view_argv(view, world=args.world, connect=endpoint, quiet=args.quiet)
+            others.append(children.start("viewer", argv, stop_signal=signal.SIGINT))
+            print(
+                f"pursuit up: watch the run at {view.page_url} (Foxglove: {view.foxglove_url})",
+                file=sys.stderr,
+                flush=True,
+            )
         agent_argvs = _agent_argvs(args, robot_ids, endpoint)
         logins = [
             _login(profile, p.user) + (["--id", p.host] if p.host else [])
@@ -155,16 +174,18 @@ def run(args: argparse.Namespace) -> int:
         for i, (argv, login) in enumerate(zip(agent_argvs, logins, strict=True)):
             others.append(children.start(f"agent-{i}", argv + login))
         print(
-            f"pursuit up: world on {endpoint}, {len(others) - record} agent processes"
-            f" for {len(robot_ids)} robots{', recorder' if record else ''}",
+            f"pursuit up: world on {endpoint}, {len(agent_argvs)} agent processes"
+            f" for {len(robot_ids)} robots{', recorder' if record else ''}"
+            f"{', viewer' if view else ''}",
             file=sys.stderr,
             flush=True,
         )
         status = _supervise(world, others, stop)
-        agents = [c for c in others if c.name != "recorder"]
+        agents = [c for c in others if c.name not in ("recorder", "viewer")]
         children.stop(agents)
         children.stop([world], grace=10.0)
         children.stop([c for c in others if c.name == "recorder"], grace=RECORDER_GRACE)
+        children.stop([c for c in others if c.name == "viewer"])
     if args.summary is not None and status == 0:
         print(f"pursuit up: summary in {args.summary}", file=sys.stderr)
     return status

@@ -391,7 +391,8 @@ def trail_entity(
 ) -> Json:
     """A trail (x, y in m, oldest first) as a line strip with the id `trail/{ident}`."""
     faded = (color[0], color[1], color[2], TRAIL_ALPHA)
-    line = _line([_point(px, py) for px, py in points], faded, 0.05)
+    # Millimetres are plenty for a trail and keep the message short.
+    line = _line([_point(round(px, 3), round(py, 3)) for px, py in points], faded, 0.05)
     return _entity(f"trail/{ident}", _stamp(stamp_s), frame_id, lines=[line])
 
 

@@ -62,8 +62,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--scene",
-        action="store_true",
-        help="also write a Foxglove SceneUpdate channel pursuit/WORLD/scene",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also write a Foxglove SceneUpdate channel pursuit/WORLD/scene (default: yes)",
     )
     parser.add_argument(
         "--scene-rate", type=float, default=20.0, metavar="HZ", help="scene messages per second"

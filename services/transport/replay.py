@@ -6,12 +6,18 @@ zenoh encoding application/json. `--start-offset S` skips the first S seconds of
 `--keys REGEX` keeps only topics matching one of the expressions, `--exclude REGEX` drops
 those matching any. A late message is sent at once (the schedule does not drift: it is anchored
 to the first message). `--loop` starts over at the end. Ctrl-C stops between two messages.
+
+`--view` also starts a viewer (`pursuit view`, services/view/) and waits for it before the
+first message. With no `--connect`, `--listen` or `--zenoh-config` the replayer then needs no
+router: it opens a peer session listening on a free loopback port, and the viewer connects
+there.
 """
 
 from __future__ import annotations
 
 import argparse
 import re
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -23,9 +29,21 @@ import zenoh
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError
 from services.log.logfile import LogError, LogInfo, LogMessage, LogReader
+from services.runtime.children import Children
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import StopFlag, exit_status, stop_on_signals
-from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.runtime.zenoh_config import (
+    DEFAULT_ENDPOINT,
+    add_zenoh_arguments,
+    config_from_args,
+    free_tcp_port,
+    loopback_endpoint,
+    open_session,
+)
+from services.view.options import add_view_arguments, address_from_args, view_argv
+
+VIEWER_WAIT_S = 30.0
+"""wall s the replayer waits for its viewer to be up"""
 
 Publish = Callable[[str, bytes], None]
 
@@ -135,7 +153,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world of the token")
     parser.add_argument("--id", default=None, help="replayer id in its liveliness key")
     parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
+    parser.add_argument("--view", action="store_true", help="watch the replay in a viewer")
+    add_view_arguments(parser)
     add_zenoh_arguments(parser)
+
+
+def _wait_for_viewer(session: zenoh.Session, world: str, stop: StopFlag) -> None:
+    """Until a viewer of `world` holds its liveliness token (it would miss the map otherwise)."""
+    deadline = time.monotonic() + VIEWER_WAIT_S
+    while not stop.is_set():
+        replies = session.liveliness().get(keys.all_alive_keys(world, "viewer"), timeout=0.5)
+        if any(reply.ok is not None for reply in replies):
+            return
+        if time.monotonic() > deadline:
+            raise ConfigError(f"no viewer came up within {VIEWER_WAIT_S:g} s")
+        stop.wait(0.1)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -147,12 +179,26 @@ def run(args: argparse.Namespace) -> int:
     except LogError as exc:
         raise ConfigError(str(exc)) from None
     token_key = keys.alive_key(args.world, "replay", args.id or process_ident("replay-"))
+    view = address_from_args(args, resolve_zero=True) if args.view else None
+    if view is not None and not (args.connect or args.listen or args.zenoh_config):
+        args.zenoh_mode, args.listen = "peer", [loopback_endpoint(free_tcp_port())]
     with (
         reader,
         stop_on_signals() as stop,
         open_session(config_from_args(args, mode="client")) as session,
         session.liveliness().declare_token(token_key),
+        Children(grace=5.0) as children,
     ):
+        if view is not None:
+            endpoint = (args.listen or args.connect or [DEFAULT_ENDPOINT])[0]
+            argv = view_argv(view, world=args.world, connect=endpoint)
+            children.start("viewer", argv, stop_signal=signal.SIGINT)
+            print(
+                f"pursuit replay: watch at {view.page_url} (Foxglove: {view.foxglove_url})",
+                file=sys.stderr,
+                flush=True,
+            )
+            _wait_for_viewer(session, args.world, stop)
         publishers: dict[str, zenoh.Publisher] = {}
 
         def publish(topic: str, payload: bytes) -> None:

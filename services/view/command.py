@@ -28,10 +28,8 @@ from services.runtime.signals import StopFlag, exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
 from services.view.foxglove_bridge import FoxgloveBridge, FoxgloveOptions
 from services.view.live import LiveRun
+from services.view.options import add_view_arguments, address_from_args
 from services.view.web import PageServer, WebOptions
-
-DEFAULT_HTTP_PORT = 8080
-DEFAULT_FOXGLOVE_PORT = 8765
 
 
 @dataclass(frozen=True)
@@ -41,20 +39,6 @@ class ViewOptions:
     foxglove: FoxgloveOptions
     duration_s: float | None = None
     progress_s: float = 10.0
-
-
-def add_view_arguments(parser: argparse.ArgumentParser) -> None:
-    """The server flags of `pursuit view` (also passed on by `up --view`, `replay --view`)."""
-    group = parser.add_argument_group("viewer")
-    group.add_argument(
-        "--host", default="127.0.0.1", help="address both servers bind (default 127.0.0.1)"
-    )
-    group.add_argument(
-        "--http-port", type=int, default=DEFAULT_HTTP_PORT, help="the page's port (0: free)"
-    )
-    group.add_argument(
-        "--foxglove-port", type=int, default=DEFAULT_FOXGLOVE_PORT, help="Foxglove's (0: free)"
-    )
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -74,15 +58,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _options(args: argparse.Namespace) -> ViewOptions:
     keys.check_chunk(args.world, "world name")
-    for name in ("http_port", "foxglove_port"):
-        if not 0 <= getattr(args, name) < 65536:
-            raise ConfigError(f"--{name.replace('_', '-')} must be between 0 and 65535")
+    address = address_from_args(args, resolve_zero=False)
     if not args.fps > 0 or not args.scene_rate > 0 or args.max_viewers < 1:
         raise ConfigError("--fps and --scene-rate must be positive, --max-viewers at least 1")
     return ViewOptions(
         world=args.world,
-        web=WebOptions(args.host, args.http_port, args.fps, args.max_viewers),
-        foxglove=FoxgloveOptions(args.host, args.foxglove_port, args.fps, args.scene_rate),
+        web=WebOptions(address.host, address.http_port, args.fps, args.max_viewers),
+        foxglove=FoxgloveOptions(address.host, address.foxglove_port, args.fps, args.scene_rate),
         duration_s=args.duration,
         progress_s=args.progress,
     )

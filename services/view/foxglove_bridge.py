@@ -31,8 +31,9 @@ from services.view.live import LiveRun
 
 MAP_IN_SCENE_S = 1.0
 """Wall s between two scenes that carry the map's entities (a late panel gets them soon)."""
-SCENE_TRAIL_BUDGET = 20_000
-"""Trail points in one scene, shared among the trails (1000 robots: 20 points each)."""
+SCENE_TRAIL_BUDGET = 4_000
+"""Trail points in one scene, shared among the trails (20 robots: 190 each; 1000 robots: 4):
+about 45 bytes a point, so trails add at most 180 kB to a scene."""
 BACKLOG = 256
 """Messages Foxglove's server holds per client before it drops the oldest."""
 

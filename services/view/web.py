@@ -20,6 +20,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
 import re
 from collections import deque
 from dataclasses import dataclass
@@ -110,6 +111,21 @@ class Viewer:
         return None
 
 
+class _CountBadRequests(logging.Filter):
+    """aiohttp logs a request it refuses before routing (an over-long line or header: 400) with
+    a traceback; count it as a refusal instead."""
+
+    def __init__(self, refused: dict[str, int]) -> None:
+        super().__init__()
+        self._refused = refused
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.getMessage().startswith("Error handling request"):
+            self._refused["400"] = self._refused.get("400", 0) + 1
+            return False
+        return True
+
+
 class PageServer:
     def __init__(self, live: LiveRun, world: str, options: WebOptions) -> None:
         self.live = live
@@ -130,11 +146,13 @@ class PageServer:
         app.router.add_get("/stats.json", self._stats)
         app.router.add_get("/favicon.ico", self._no_icon)
         app.middlewares.append(self._count_refusals)
+        self._quiet = _CountBadRequests(self.refused)
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         self._last: Snapshot | None = None
 
     async def start(self) -> int:
         """Bind and serve; the port bound."""
+        logging.getLogger("aiohttp.server").addFilter(self._quiet)
         await self._runner.setup()
         site = web.TCPSite(self._runner, self.options.host, self.options.port, backlog=64)
         await site.start()
@@ -147,6 +165,7 @@ class PageServer:
             with contextlib.suppress(Exception):  # a socket already gone
                 await viewer.ws.close(code=WSCloseCode.GOING_AWAY, message=b"server stopping")
         await self._runner.cleanup()
+        logging.getLogger("aiohttp.server").removeFilter(self._quiet)
 
     # -------------------------------------------------------------------------- HTTP
 
