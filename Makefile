@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck unit figures bench clean
+.PHONY: venv demo test test-deps lint typecheck unit figures screenshot bench clean
 
 venv: $(STAMP)
 
@@ -21,8 +21,25 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
+# The real clients the viewer's tests drive (tests/js: a Foxglove WebSocket client, Foxglove's
+# published schemas, playwright-core) and Debian's chromium. Without npm, or without root for
+# apt-get, it says so and those tests skip with the reason.
+JS := tests/js
+JS_STAMP := $(JS)/node_modules/.installed
+
+test-deps: $(JS_STAMP)
+	@test -x /usr/bin/chromium || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; \
+	  else echo "test-deps: chromium missing and apt-get not usable here: browser tests will skip"; fi; }
+
+$(JS_STAMP): $(JS)/package.json $(JS)/package-lock.json
+	@if command -v npm >/dev/null; then \
+	  cd $(JS) && npm ci --no-audit --no-fund && touch node_modules/.installed; \
+	else echo "test-deps: npm missing: the Foxglove client and browser tests will skip"; fi
+
 # The whole suite, the slow tests included (plain `pytest` leaves those out).
-test: lint typecheck
+test: lint typecheck test-deps
 	$(BIN)/python -m pytest -q -m "slow or not slow"
 
 unit: $(STAMP)
@@ -33,6 +50,10 @@ demo: $(STAMP)
 
 figures: $(STAMP)
 	$(BIN)/python -m services.plot.figures docs/img
+
+# docs/img/view.png: the viewer's page during a run, taken by headless chromium.
+screenshot: $(STAMP) test-deps
+	$(BIN)/python -m tests.support.view_screenshot docs/img/view.png
 
 bench: $(STAMP)
 	$(BIN)/pursuit bench sim
