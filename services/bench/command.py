@@ -1,4 +1,4 @@
-"""`pursuit bench sim|loop|record`: benchmarks that print their figures (they are not tests).
+"""`pursuit bench sim|loop|record|view`: benchmarks that print their figures (they are not tests).
 
 Each prints its measurements beside a baseline measured in the same run, so the ratios mean
 something on a loaded or slow machine.
@@ -18,6 +18,7 @@ SUITES = {
     "sim": "services.bench.command",
     "loop": "services.bench.loop",
     "record": "services.bench.record",
+    "view": "services.bench.view",
 }
 
 

@@ -19,9 +19,17 @@ def state_payload(tick: int, robots: int = 3, dx: float = 0.0, dt: float = 0.05)
 def status_payload(robot_id: str, tick: int = 1, mode: str = "pursuit") -> bytes:
     return codec.encode(
         AgentStatus(
-            robot_id=robot_id, tick=tick, stamp=tick * 0.05, mode=mode, law="dpgl",  # type: ignore[arg-type]
-            alpha=0.2, range=4.0, los=0.3, los_rate=0.01, blocked=[(0.1, 0.6)],
-        )  # fmt: skip
+            robot_id=robot_id,
+            tick=tick,
+            stamp=tick * 0.05,
+            mode=mode,
+            law="dpgl",  # type: ignore[arg-type]
+            alpha=0.2,
+            range=4.0,
+            los=0.3,
+            los_rate=0.01,
+            blocked=[(0.1, 0.6)],
+        )
     )
 
 

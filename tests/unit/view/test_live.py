@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 from pursuit_msgs import codec
 from pursuit_msgs.models import Event
 from services.view.live import LiveRun
@@ -30,7 +32,7 @@ def test_only_the_newest_state_is_decoded_and_trails_are_bounded() -> None:
     assert set(trails) == {"goal", "r0", "r1", "r2"}
     assert all(len(t) == 5 for t in trails.values())
     xs = [x for x, _ in trails["r0"]]
-    assert all(b - a >= 0.5 for a, b in zip(xs, xs[1:], strict=False))  # spacing kept
+    assert all(b - a >= 0.5 for a, b in itertools.pairwise(xs))  # spacing kept
     assert live.trails(max_points=2)["r0"] == trails["r0"][-2:]
 
 

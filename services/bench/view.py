@@ -1,0 +1,165 @@
+"""`pursuit bench view`: frames a second delivered to each page and the viewer's CPU, with 1,
+10 and 50 pages watching 1000 robots at 20 Hz.
+
+A synthetic world in this process (a zenoh router session) publishes a WorldState of 1000
+moving robots and an AgentStatus per robot 20 times a second; `pursuit view` runs as its own
+process; the pages are WebSocket clients in this process that count the frames they get.
+Baseline, measured in the same run: the viewer's CPU with no page open (what the zenoh load
+alone costs it). CPU is the viewer process's user + system time over wall time (1.0 = one
+core busy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import math
+import os
+import signal
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import aiohttp
+import zenoh
+
+from pursuit_msgs import codec, keys
+from pursuit_msgs.models import AgentStatus, BodyState, Map, Pose2D, WorldState
+from services.runtime.children import Children, pursuit_argv
+from services.runtime.zenoh_config import (
+    ZenohOptions,
+    build_config,
+    free_tcp_port,
+    loopback_endpoint,
+)
+
+ROBOTS = 1000
+RATE_HZ = 20.0
+VIEWER_COUNTS = (1, 10, 50)
+
+
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _publish(session: zenoh.Session, robots: int, stop: threading.Event) -> None:
+    """The synthetic world: robots on a ring turning about the goal, at RATE_HZ."""
+    w = keys.DEFAULT_WORLD
+    session.put(keys.map_key(w), codec.encode(Map(bounds=((-60.0, -60.0), (60.0, 60.0)))))
+    statuses = [
+        (
+            keys.status_key(w, f"r{i}"),
+            codec.encode(
+                AgentStatus(
+                    robot_id=f"r{i}",
+                    tick=0,
+                    stamp=0.0,
+                    mode="pursuit",
+                    law="vpgl",
+                    range=30.0,
+                    los=0.0,
+                    los_rate=0.0,
+                )
+            ),
+        )
+        for i in range(robots)
+    ]
+    state_key = keys.state_key(w)
+    period, tick = 1.0 / RATE_HZ, 0
+    next_at = time.monotonic()
+    while not stop.is_set():
+        t = tick * period
+        bodies = [
+            BodyState(
+                id=f"r{i}",
+                pose=Pose2D(x=40 * math.cos(0.1 * t + i), y=40 * math.sin(0.1 * t + i), theta=0.0),
+                radius=0.3,
+            )
+            for i in range(robots)
+        ]
+        goal = BodyState(id="goal", pose=Pose2D(x=0.0, y=0.0))
+        state = WorldState(tick=tick, stamp=t, goal=goal, robots=bodies)
+        session.put(state_key, codec.encode(state))
+        for key, payload in statuses:
+            session.put(key, payload)
+        tick += 1
+        next_at += period
+        stop.wait(max(0.0, next_at - time.monotonic()))
+
+
+async def _watch(url: str, pages: int, seconds: float) -> list[int]:
+    """Frames each of `pages` WebSocket clients received in `seconds`."""
+    counts = [0] * pages
+
+    async def page(i: int, client: aiohttp.ClientSession) -> None:
+        async with client.ws_connect(url, max_msg_size=0) as ws:
+            deadline = time.monotonic() + seconds
+            while (left := deadline - time.monotonic()) > 0:
+                try:
+                    message = await ws.receive(timeout=left)
+                except TimeoutError:
+                    break
+                if message.type != aiohttp.WSMsgType.TEXT:
+                    break
+                if message.data.startswith('{"type":"frame"'):
+                    counts[i] += 1
+
+    async with aiohttp.ClientSession() as client:
+        await asyncio.gather(*(page(i, client) for i in range(pages)))
+    return counts
+
+
+def bench(args: argparse.Namespace) -> int:
+    robots = 100 if args.quick else ROBOTS
+    seconds = max(args.seconds, 2.0)
+    endpoint = loopback_endpoint(free_tcp_port())
+    http_port = free_tcp_port()
+    config = build_config(ZenohOptions(mode="router", listen=(endpoint,)))
+    stop = threading.Event()
+    with zenoh.open(config) as session, Children(grace=5.0) as children:
+        publisher = threading.Thread(target=_publish, args=(session, robots, stop))
+        publisher.start()
+        try:
+            argv = pursuit_argv(
+                "view", "--connect", endpoint, "--http-port", str(http_port),
+                "--foxglove-port", str(free_tcp_port()), "--progress", "0",
+            )  # fmt: skip
+            view = children.start("view", argv, stop_signal=signal.SIGINT)
+            _wait_ready(http_port)
+            print(f"pursuit view, {robots} robots at {RATE_HZ:g} Hz, {seconds:g} s per row:")
+            cpu0, wall0 = _cpu_s(view.pid), time.monotonic()
+            time.sleep(seconds)
+            base = (_cpu_s(view.pid) - cpu0) / (time.monotonic() - wall0)
+            print(f"  0 pages (baseline): viewer CPU {base:.2f} cores")
+            for pages in (1, 3) if args.quick else VIEWER_COUNTS:
+                cpu0, wall0 = _cpu_s(view.pid), time.monotonic()
+                counts = asyncio.run(_watch(f"http://127.0.0.1:{http_port}/ws", pages, seconds))
+                wall = time.monotonic() - wall0
+                cpu = (_cpu_s(view.pid) - cpu0) / wall
+                rates = sorted(c / seconds for c in counts)
+                print(
+                    f"  {pages:2d} pages: frames/s per page min {rates[0]:.1f}"
+                    f" median {rates[len(rates) // 2]:.1f} max {rates[-1]:.1f} (cap 30);"
+                    f" viewer CPU {cpu:.2f} cores ({cpu / max(base, 1e-9):.1f}x baseline)"
+                )
+        finally:
+            stop.set()
+            publisher.join()
+    return 0
+
+
+def _wait_ready(http_port: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    url = f"http://127.0.0.1:{http_port}/stats.json"
+    while time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(url, timeout=2) as response:
+                if b'"state"' in response.read():
+                    return
+        except OSError:
+            pass
+        time.sleep(0.2)
+    raise RuntimeError("the viewer did not come up")
