@@ -1,9 +1,10 @@
 """`pursuit bench view`: frames a second delivered to each page and the viewer's CPU, with 1,
 10 and 50 pages watching 1000 robots at 20 Hz.
 
-A synthetic world in this process (a zenoh router session) publishes a WorldState of 1000
-moving robots and an AgentStatus per robot 20 times a second; `pursuit view` runs as its own
-process; the pages are WebSocket clients in this process that count the frames they get.
+A synthetic world in a process of its own (`python -m services.bench.view ENDPOINT ROBOTS`, a
+zenoh router) publishes a WorldState of 1000 moving robots and an AgentStatus per robot 20 times
+a second; `pursuit view` runs as its own process; the pages are WebSocket clients in this
+process that count the frames they get.
 Baseline, measured in the same run: the viewer's CPU with no page open (what the zenoh load
 alone costs it). CPU is the viewer process's user + system time over wall time (1.0 = one
 core busy).
@@ -13,13 +14,15 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import math
 import os
 import signal
-import threading
+import sys
 import time
 import urllib.request
 from pathlib import Path
+from typing import Any
 
 import aiohttp
 import zenoh
@@ -27,6 +30,7 @@ import zenoh
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import AgentStatus, BodyState, Map, Pose2D, WorldState
 from services.runtime.children import Children, pursuit_argv
+from services.runtime.signals import StopFlag, stop_on_signals
 from services.runtime.zenoh_config import (
     ZenohOptions,
     build_config,
@@ -45,7 +49,7 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _publish(session: zenoh.Session, robots: int, stop: threading.Event) -> None:
+def _publish(session: zenoh.Session, robots: int, stop: StopFlag) -> None:
     """The synthetic world: robots on a ring turning about the goal, at RATE_HZ."""
     w = keys.DEFAULT_WORLD
     session.put(keys.map_key(w), codec.encode(Map(bounds=((-60.0, -60.0), (60.0, 60.0)))))
@@ -117,38 +121,52 @@ def bench(args: argparse.Namespace) -> int:
     seconds = max(args.seconds, 2.0)
     endpoint = loopback_endpoint(free_tcp_port())
     http_port = free_tcp_port()
-    config = build_config(ZenohOptions(mode="router", listen=(endpoint,)))
-    stop = threading.Event()
-    with zenoh.open(config) as session, Children(grace=5.0) as children:
-        publisher = threading.Thread(target=_publish, args=(session, robots, stop))
-        publisher.start()
-        try:
-            argv = pursuit_argv(
-                "view", "--connect", endpoint, "--http-port", str(http_port),
-                "--foxglove-port", str(free_tcp_port()), "--progress", "0",
-            )  # fmt: skip
-            view = children.start("view", argv, stop_signal=signal.SIGINT)
-            _wait_ready(http_port)
-            print(f"pursuit view, {robots} robots at {RATE_HZ:g} Hz, {seconds:g} s per row:")
+    with Children(grace=5.0) as children:
+        world = [sys.executable, "-m", "services.bench.view", endpoint, str(robots)]
+        children.start("synthetic-world", world, stop_signal=signal.SIGINT)
+        argv = pursuit_argv(
+            "view", "--connect", endpoint, "--http-port", str(http_port),
+            "--foxglove-port", str(free_tcp_port()), "--progress", "0",
+        )  # fmt: skip
+        view = children.start("view", argv, stop_signal=signal.SIGINT)
+        _wait_ready(http_port)
+        print(f"pursuit view, {robots} robots at {RATE_HZ:g} Hz, {seconds:g} s per row:")
+        rows = [0, *((1, 3) if args.quick else VIEWER_COUNTS)]
+        base = 0.0
+        for pages in rows:
+            before = _stats(http_port)
             cpu0, wall0 = _cpu_s(view.pid), time.monotonic()
-            time.sleep(seconds)
-            base = (_cpu_s(view.pid) - cpu0) / (time.monotonic() - wall0)
-            print(f"  0 pages (baseline): viewer CPU {base:.2f} cores")
-            for pages in (1, 3) if args.quick else VIEWER_COUNTS:
-                cpu0, wall0 = _cpu_s(view.pid), time.monotonic()
-                counts = asyncio.run(_watch(f"http://127.0.0.1:{http_port}/ws", pages, seconds))
-                wall = time.monotonic() - wall0
-                cpu = (_cpu_s(view.pid) - cpu0) / wall
-                rates = sorted(c / seconds for c in counts)
+            if pages:
+                url = f"http://127.0.0.1:{http_port}/ws"
+                counts = asyncio.run(_watch(url, pages, seconds))
+            else:
+                time.sleep(seconds)
+            wall = time.monotonic() - wall0
+            cpu = (_cpu_s(view.pid) - cpu0) / wall
+            after = _stats(http_port)
+            states = (after["received"].get("state", 0) - before["received"].get("state", 0)) / wall
+            built = (after["frames_built"] - before["frames_built"]) / wall
+            if not pages:
+                base = cpu
                 print(
-                    f"  {pages:2d} pages: frames/s per page min {rates[0]:.1f}"
-                    f" median {rates[len(rates) // 2]:.1f} max {rates[-1]:.1f} (cap 30);"
-                    f" viewer CPU {cpu:.2f} cores ({cpu / max(base, 1e-9):.1f}x baseline)"
+                    f"   0 pages (baseline): viewer CPU {cpu:.2f} cores;"
+                    f" states received {states:.1f}/s"
                 )
-        finally:
-            stop.set()
-            publisher.join()
+                continue
+            rates = sorted(c / seconds for c in counts)
+            print(
+                f"  {pages:2d} pages: frames/s per page min {rates[0]:.1f}"
+                f" median {rates[len(rates) // 2]:.1f} max {rates[-1]:.1f}"
+                f" (frames built {built:.1f}/s, states {states:.1f}/s, cap 30);"
+                f" viewer CPU {cpu:.2f} cores ({cpu / max(base, 1e-9):.1f}x baseline)"
+            )
     return 0
+
+
+def _stats(http_port: int) -> dict[str, Any]:
+    with urllib.request.urlopen(f"http://127.0.0.1:{http_port}/stats.json", timeout=5) as r:
+        result: dict[str, Any] = json.load(r)
+        return result
 
 
 def _wait_ready(http_port: int, timeout: float = 60.0) -> None:
@@ -163,3 +181,15 @@ def _wait_ready(http_port: int, timeout: float = 60.0) -> None:
             pass
         time.sleep(0.2)
     raise RuntimeError("the viewer did not come up")
+
+
+def main(endpoint: str, robots: int) -> int:
+    """The synthetic world's process: publish until SIGINT or SIGTERM."""
+    config = build_config(ZenohOptions(mode="router", listen=(endpoint,)))
+    with stop_on_signals() as stop, zenoh.open(config) as session:
+        _publish(session, robots, stop)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1], int(sys.argv[2])))

@@ -27,9 +27,13 @@ from services.runtime.liveliness import process_ident
 from services.runtime.signals import StopFlag, exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
 from services.view.foxglove_bridge import FoxgloveBridge, FoxgloveOptions
+from services.view.intake import Handle, Intake
 from services.view.live import LiveRun
 from services.view.options import add_view_arguments, address_from_args
 from services.view.web import PageServer, WebOptions
+
+SWITCH_INTERVAL_S = 0.005
+"""Python's default interpreter switch interval."""
 
 
 @dataclass(frozen=True)
@@ -74,42 +78,33 @@ def run(args: argparse.Namespace) -> int:
     options = _options(args)
     config = config_from_args(args, mode="client")
     with stop_on_signals() as stop, open_session(config) as session:
+        # The quick hand-over that stop_on_signals sets suits a control loop; the viewer's
+        # threads do bulk work, and hand-overs every 0.2 ms would only cost them time.
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         asyncio.run(_serve(session, options, stop))
     return exit_status(stop)
 
 
-def _subscribe(
-    session: zenoh.Session, world: str, live: LiveRun, bridge: FoxgloveBridge
-) -> list[zenoh.Subscriber[None]]:
-    def on_map(sample: zenoh.Sample) -> None:
-        payload = sample.payload.to_bytes()
+def _handlers(live: LiveRun, bridge: FoxgloveBridge) -> dict[str, Handle]:
+    def on_map(key: str, payload: bytes) -> None:
         live.put_map(payload)
         bridge.forward_map(payload)
 
-    def on_state(sample: zenoh.Sample) -> None:
-        payload = sample.payload.to_bytes()
+    def on_state(key: str, payload: bytes) -> None:
         live.put_state(payload)
         bridge.forward_state(payload)
 
-    def on_event(sample: zenoh.Sample) -> None:
-        payload = sample.payload.to_bytes()
+    def on_event(key: str, payload: bytes) -> None:
         live.put_event(payload)
         bridge.forward_event(payload)
 
-    def on_status(sample: zenoh.Sample) -> None:
-        robot_id = keys.robot_id_of(str(sample.key_expr))
-        if robot_id is None:
-            return
-        payload = sample.payload.to_bytes()
-        live.put_status(robot_id, payload)
-        bridge.forward_status(robot_id, payload)
+    def on_status(key: str, payload: bytes) -> None:
+        robot_id = keys.robot_id_of(key)
+        if robot_id is not None:
+            live.put_status(robot_id, payload)
+            bridge.forward_status(robot_id, payload)
 
-    return [
-        session.declare_subscriber(keys.map_key(world), on_map),
-        session.declare_subscriber(keys.state_key(world), on_state),
-        session.declare_subscriber(keys.events_key(world), on_event),
-        session.declare_subscriber(keys.all_status_keys(world), on_status),
-    ]
+    return {"map": on_map, "state": on_state, "events": on_event, "status": on_status}
 
 
 def _query_map(session: zenoh.Session, world: str, live: LiveRun, bridge: FoxgloveBridge) -> None:
@@ -133,9 +128,10 @@ async def _serve(session: zenoh.Session, options: ViewOptions, stop: StopFlag) -
     live = LiveRun()
     bridge = _start_foxglove(live, options)
     page = PageServer(live, options.world, options.web)
-    scene_stop = threading.Event()
-    scenes = threading.Thread(target=bridge.run_scenes, args=(scene_stop,), name="scenes")
-    subscribers: list[zenoh.Subscriber[None]] = []
+    threads_stop = threading.Event()
+    scenes = threading.Thread(target=bridge.run_scenes, args=(threads_stop,), name="scenes")
+    intake: Intake | None = None
+    drain: threading.Thread | None = None
     token = None
     try:
         try:
@@ -145,7 +141,9 @@ async def _serve(session: zenoh.Session, options: ViewOptions, stop: StopFlag) -
                 f"web server on {options.web.host}:{options.web.port}: {exc}"
             ) from None
         scenes.start()
-        subscribers = _subscribe(session, options.world, live, bridge)
+        intake = Intake(session, options.world, _handlers(live, bridge))
+        drain = threading.Thread(target=intake.run, args=(threads_stop,), name="intake")
+        drain.start()
         ident = process_ident("view-")
         token = session.liveliness().declare_token(keys.alive_key(options.world, "viewer", ident))
         await asyncio.to_thread(_query_map, session, options.world, live, bridge)
@@ -161,13 +159,14 @@ async def _serve(session: zenoh.Session, options: ViewOptions, stop: StopFlag) -
         await page.run(stopped)
         await watcher
     finally:
-        for subscriber in subscribers:
-            subscriber.undeclare()
+        threads_stop.set()
+        for thread in (drain, scenes):
+            if thread is not None and thread.is_alive():
+                thread.join()
+        if intake is not None:
+            intake.close()
         if token is not None:
             token.undeclare()
-        scene_stop.set()
-        if scenes.is_alive():
-            scenes.join()
         await page.close()
         bridge.close()
     _report(page, bridge, live)

@@ -25,6 +25,11 @@ from pursuit_msgs.models import AgentStatus, Map
 from services.log import scene
 from services.view.live import TRAIL_POINTS, TRAIL_SPACING_M, Snapshot
 
+PAGE_TRAIL_BUDGET = 30_000
+"""Trail points a page holds and draws in all: each of n trails keeps at most
+min(TRAIL_POINTS, PAGE_TRAIL_BUDGET / n) (20 robots: 300; 1000 robots: 30), which bounds the
+hello a late viewer gets (about 16 bytes a point) and the page's drawing time."""
+
 FRAME_EVENTS = 20
 """Newest events carried by every frame (the page keeps what it has not seen, by number)."""
 
@@ -55,6 +60,11 @@ def _map_json(world_map: Map | None) -> Any:
     return None if world_map is None else world_map.model_dump(mode="json")
 
 
+def trail_cap(trails: int) -> int:
+    """Points per trail on a page showing `trails` trails (see PAGE_TRAIL_BUDGET)."""
+    return max(2, min(TRAIL_POINTS, PAGE_TRAIL_BUDGET // max(trails, 1)))
+
+
 def hello(
     snap: Snapshot,
     trails: dict[str, list[tuple[float, float]]],
@@ -62,6 +72,7 @@ def hello(
     *,
     reset: bool = False,
 ) -> str:
+    """`trails` already cut to `trail_cap(len(trails))` points each."""
     return _dumps(
         {
             "type": "reset" if reset else "hello",
@@ -71,6 +82,7 @@ def hello(
             "map": _map_json(snap.world_map),
             "trails": {k: [[round(x, 3), round(y, 3)] for x, y in t] for k, t in trails.items()},
             "trail_points": TRAIL_POINTS,
+            "trail_budget": PAGE_TRAIL_BUDGET,
             "trail_spacing": TRAIL_SPACING_M,
         }
     )

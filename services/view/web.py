@@ -223,7 +223,7 @@ class PageServer:
         viewer = Viewer(self._next_id, ws)
         self.viewers[viewer.ident] = viewer
         snap = self.live.refresh()
-        viewer.offer_control(page_frames.hello(snap, self.live.trails(), self.world))
+        viewer.offer_control(page_frames.hello(snap, self._trails(snap), self.world))
         last = page_frames.frame(snap)
         if last is not None:
             viewer.offer_frame(last)
@@ -295,13 +295,17 @@ class PageServer:
             viewer.focus_of, viewer.focus_sent_none = status, False
             viewer.wake.set()
 
+    def _trails(self, snap: Snapshot) -> dict[str, list[tuple[float, float]]]:
+        robots = len(snap.state.robots) if snap.state is not None else 0
+        return self.live.trails(page_frames.trail_cap(robots + 1))
+
     def tick(self) -> None:
         """One round: decode what is new and offer it to every viewer."""
         snap = self.live.refresh()
         last, self._last = self._last, snap
         viewers = list(self.viewers.values())
         if last is not None and snap.gen != last.gen:
-            reset = page_frames.hello(snap, self.live.trails(), self.world, reset=True)
+            reset = page_frames.hello(snap, self._trails(snap), self.world, reset=True)
             for viewer in viewers:
                 viewer.offer_control(reset, reset=True)
         elif last is not None and snap.map_version != last.map_version:

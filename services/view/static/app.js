@@ -5,7 +5,7 @@
 const view = {
   // What the page holds; also read by the tests (window.pursuitView).
   gen: null, world: "", palette: null, map: null, trails: {}, trailPoints: 300,
-  trailSpacing: 0.25, frame: null, frames: 0, selected: null, focus: null,
+  trailBudget: 30000, trailSpacing: 0.25, frame: null, frames: 0, selected: null, focus: null,
   events: [], lastEventSeq: 0, drawn: [], draws: 0, extent: null, connected: false,
 };
 window.pursuitView = view;
@@ -58,7 +58,8 @@ const handlers = {
 // A new connection or a new run: forget everything and take the server's picture.
 function start(m) {
   view.gen = m.gen; view.world = m.world; view.palette = m.palette; view.map = m.map;
-  view.trails = m.trails || {}; view.trailPoints = m.trail_points; view.trailSpacing = m.trail_spacing;
+  view.trails = m.trails || {}; view.trailPoints = m.trail_points; view.trailBudget = m.trail_budget;
+  view.trailSpacing = m.trail_spacing;
   view.frame = null; view.events = []; view.lastEventSeq = 0; view.extent = null;
   view.focus = null;
   $("world").textContent = `world ${m.world}`;
@@ -78,8 +79,10 @@ function onFrame(f) {
     const last = trail[trail.length - 1];
     if (last && (x - last[0]) ** 2 + (y - last[1]) ** 2 < spacing2) return;
     trail.push([x, y]);
-    if (trail.length > view.trailPoints) trail.splice(0, trail.length - view.trailPoints);
+    if (trail.length > cap) trail.splice(0, trail.length - cap);
   };
+  // The server's budget of trail points (page_frames.trail_cap): many robots, short trails.
+  const cap = Math.min(view.trailPoints, Math.max(2, Math.floor(view.trailBudget / (f.robots.length + 1))));
   add("goal", f.goal[0], f.goal[1]);
   for (const r of f.robots) add(r[0], r[1], r[2]);
   for (const [seq, kind, robot, stamp, detail] of f.events) {
