@@ -18,6 +18,7 @@ import json
 import math
 import os
 import signal
+import subprocess
 import sys
 import time
 import urllib.request
@@ -41,6 +42,9 @@ from services.runtime.zenoh_config import (
 ROBOTS = 1000
 RATE_HZ = 20.0
 VIEWER_COUNTS = (1, 10, 50)
+PAGES_PER_PROCESS = 10
+"""Pages one client process holds: a Python client decoding 60 kB frames 30 times a second
+is itself a bottleneck, so the pages are spread over processes."""
 
 
 def _cpu_s(pid: int) -> float:
@@ -137,8 +141,7 @@ def bench(args: argparse.Namespace) -> int:
             before = _stats(http_port)
             cpu0, wall0 = _cpu_s(view.pid), time.monotonic()
             if pages:
-                url = f"http://127.0.0.1:{http_port}/ws"
-                counts = asyncio.run(_watch(url, pages, seconds))
+                counts = _watch_in_processes(f"http://127.0.0.1:{http_port}/ws", pages, seconds)
             else:
                 time.sleep(seconds)
             wall = time.monotonic() - wall0
@@ -161,6 +164,25 @@ def bench(args: argparse.Namespace) -> int:
                 f" viewer CPU {cpu:.2f} cores ({cpu / max(base, 1e-9):.1f}x baseline)"
             )
     return 0
+
+
+def _watch_in_processes(url: str, pages: int, seconds: float) -> list[int]:
+    sizes = [PAGES_PER_PROCESS] * (pages // PAGES_PER_PROCESS)
+    if pages % PAGES_PER_PROCESS:
+        sizes.append(pages % PAGES_PER_PROCESS)
+    workers = [
+        subprocess.Popen(
+            [sys.executable, "-m", "services.bench.view", "--pages", url, str(n), str(seconds)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for n in sizes
+    ]
+    counts: list[int] = []
+    for worker in workers:
+        out, _ = worker.communicate(timeout=seconds + 120)
+        counts += json.loads(out)
+    return counts
 
 
 def _stats(http_port: int) -> dict[str, Any]:
@@ -192,4 +214,7 @@ def main(endpoint: str, robots: int) -> int:
 
 
 if __name__ == "__main__":
+    if sys.argv[1] == "--pages":  # a client process: URL PAGES SECONDS -> counts as JSON
+        print(json.dumps(asyncio.run(_watch(sys.argv[2], int(sys.argv[3]), float(sys.argv[4])))))
+        sys.exit(0)
     sys.exit(main(sys.argv[1], int(sys.argv[2])))

@@ -32,8 +32,9 @@ TRAIL_POINTS = 300
 TRAIL_SPACING_M = 0.25
 """A trail gets a new point once its body has moved this far from the last one, m."""
 EVENTS_KEPT = 200
-STATUS_REFRESH_S = 0.1
-"""Wall s between two decodings of the statuses (a robot's mode shows within this)."""
+STATUS_REFRESH_S = 0.25
+"""Wall s between two decodings of the statuses (a robot's mode shows within this): 1000
+statuses take about 9 ms to decode, so 4 times a second costs the viewer under 4 % of a core."""
 RATE_WINDOW_S = 2.0
 """Wall s over which the real-time factor and the state rate are measured."""
 

@@ -61,7 +61,7 @@ class WebOptions:
     fps: float = 30.0
     """frames a second to each page, at most"""
     max_viewers: int = 64
-    send_timeout_s: float = 5.0
+    send_timeout_s: float = 15.0
 
 
 class Viewer:
@@ -149,6 +149,7 @@ class PageServer:
         self._quiet = _CountBadRequests(self.refused)
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         self._last: Snapshot | None = None
+        self._hello: tuple[tuple[int, int, int], str] | None = None
 
     async def start(self) -> int:
         """Bind and serve; the port bound."""
@@ -223,7 +224,7 @@ class PageServer:
         viewer = Viewer(self._next_id, ws)
         self.viewers[viewer.ident] = viewer
         snap = self.live.refresh()
-        viewer.offer_control(page_frames.hello(snap, self._trails(snap), self.world))
+        viewer.offer_control(self._hello_of(snap))
         last = page_frames.frame(snap)
         if last is not None:
             viewer.offer_frame(last)
@@ -294,6 +295,13 @@ class PageServer:
             viewer.focus = page_frames.focus(viewer.selected, status)
             viewer.focus_of, viewer.focus_sent_none = status, False
             viewer.wake.set()
+
+    def _hello_of(self, snap: Snapshot) -> str:
+        """The hello of this snapshot, built once however many viewers join at once."""
+        key = (snap.gen, snap.version, snap.map_version)
+        if self._hello is None or self._hello[0] != key:
+            self._hello = (key, page_frames.hello(snap, self._trails(snap), self.world))
+        return self._hello[1]
 
     def _trails(self, snap: Snapshot) -> dict[str, list[tuple[float, float]]]:
         robots = len(snap.state.robots) if snap.state is not None else 0

@@ -108,8 +108,10 @@ def test_up_records_the_scene_and_prints_the_viewer(
     require_node()
     log = tmp_path / "run.mcap"
     http_port, foxglove_port = free_tcp_port(), free_tcp_port()
+    # Real time at 5x: the 20 s chase takes about 4 s of wall time, whatever the machine's load.
     child = procs.start(
         "up", "up", str(SMALL), "--record", str(log), "--port", str(free_port), "--quiet",
+        "--mode", "realtime", "--rate", "20", "--time-scale", "5",
         "--view", "--http-port", str(http_port), "--foxglove-port", str(foxglove_port),
     )  # fmt: skip
     assert procs.wait(child, timeout=120) == 0, procs.log("up")
