@@ -94,7 +94,7 @@ def test_browser_draws_moving_robots_and_a_polar_diagram(procs: Procs, endpoint:
     assert len(first["drawn"]) == 6 and first["inked"] == 6  # every robot drawn on the canvas
     assert second["tick"] > first["tick"] and second["frames"] > first["frames"] + 10
     assert got["moved"] >= 4  # robots move on the page (a captor or a blocked one may not)
-    assert first["rows"] == 6 and first["trails"] == 7
+    assert second["rows"] == 6 and second["trails"] == 7  # the table and every trail
     polar = got["polar"]
     assert polar["hidden"] is False and polar["robot"] == got["clicked"] == polar["focusRobot"]
     assert polar["inkedPixels"] > 1000  # H1, H2 and H are drawn

@@ -16,7 +16,7 @@ const polarCanvas = document.getElementById("polar-canvas");
 const $ = (id) => document.getElementById(id);
 let socket = null;
 let dirty = false;
-let lastTable = 0;
+let lastTable = -Infinity;
 
 // ---------------------------------------------------------------------------- connection
 
