@@ -1,7 +1,7 @@
 // Drives Debian's chromium (headless, through playwright-core) against the page of
 // `pursuit view` and prints what it saw as one JSON object.
 //
-// node browser_check.mjs URL [--screenshot PATH] [--wait S] [--chromium PATH]
+// node browser_check.mjs URL [--screenshot PATH] [--wait S] [--chromium PATH] [--prefer-mode M]
 //
 // Loads the page, waits until robots are drawn, samples where they are drawn twice (WAIT s
 // apart) and the canvas pixels under them, clicks the robot nearest to the goal on the canvas
@@ -20,6 +20,7 @@ const option = (name, fallback) => {
 const screenshot = option("--screenshot", null);
 const waitS = Number(option("--wait", "1.5"));
 const executablePath = option("--chromium", "/usr/bin/chromium");
+const preferMode = option("--prefer-mode", null);
 
 const FLAGS = [
   "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -61,15 +62,15 @@ try {
     const p = before.get(id);
     return p && Math.hypot(x - p[0], y - p[1]) > 0.5;
   }).length;
-  // Click the robot drawn nearest to the goal (usually the busiest polar diagram).
-  const target = await page.evaluate(() => {
+  // Click the robot drawn nearest to the goal (with --prefer-mode, the nearest in that mode).
+  const target = await page.evaluate((mode) => {
     const v = window.pursuitView;
     const byRange = v.frame.robots.slice().sort((a, b) => (a[8] ?? 1e9) - (b[8] ?? 1e9));
-    const id = byRange[0][0];
+    const id = (byRange.find((r) => r[6] === mode) || byRange[0])[0];
     const [, x, y] = v.drawn.find((d) => d[0] === id);
     const canvas = document.getElementById("arena"), rect = canvas.getBoundingClientRect();
     return { id, x: rect.left + x * rect.width / canvas.width, y: rect.top + y * rect.height / canvas.height };
-  });
+  }, preferMode);
   await page.mouse.click(target.x, target.y);
   await page.waitForFunction(() => window.pursuitView.focus !== null && window.pursuitView.polarDraws > 0,
                              null, { timeout: 10000 });

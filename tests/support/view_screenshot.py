@@ -16,7 +16,7 @@ from tests.support.js_clients import chromium_missing, run_js
 from tests.support.processes import REPO, Procs
 
 SCENARIO = REPO / "scenarios" / "swarm-chase.yaml"
-WATCH_S = 25.0
+WATCH_S = 16.0
 """wall s of the run before the picture (trails long enough to show the chase)"""
 
 
@@ -38,7 +38,8 @@ def main(out: Path) -> int:
                         "--foxglove-port", str(free_tcp_port()), "--progress", "0")  # fmt: skip
             time.sleep(WATCH_S)
             got = run_js("browser_check.mjs", f"http://127.0.0.1:{http_port}/",
-                         "--screenshot", str(out.resolve()), timeout=120)  # fmt: skip
+                         "--screenshot", str(out.resolve()), "--prefer-mode", "avoidance",
+                         timeout=120)  # fmt: skip
         if got["_status"] != 0:
             print(f"screenshot: failed: {got['errors']}", file=sys.stderr)
             return 1
