@@ -4,9 +4,12 @@ recorder writing the scene by default."""
 from __future__ import annotations
 
 import argparse
+import re
+from pathlib import Path
 
 import pytest
 
+import services.view
 from pursuit_msgs.errors import PursuitError
 from services.transport import recorder
 from services.view import command
@@ -48,3 +51,11 @@ def test_bad_flags_are_one_clear_error(argv: list[str]) -> None:
 def test_the_recorder_writes_the_scene_unless_told_not_to() -> None:
     assert parse(recorder.configure, "--out", "x.mcap").scene is True
     assert parse(recorder.configure, "--out", "x.mcap", "--no-scene").scene is False
+
+
+def test_the_viewer_never_publishes_on_zenoh() -> None:
+    """Read-only by construction: nothing in services/view declares a publisher or a
+    queryable, or puts, deletes or answers on a session."""
+    calls = re.compile(r"declare_publisher|declare_queryable|\.put\(|\.delete\(|\.reply\(")
+    for path in Path(services.view.__file__).parent.rglob("*.py"):
+        assert not calls.search(path.read_text()), path

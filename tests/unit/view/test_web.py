@@ -10,6 +10,7 @@ from collections.abc import Awaitable, Callable
 from typing import Any
 
 import aiohttp
+import pytest
 
 from services.view.live import LiveRun
 from services.view.web import MAX_BAD_MESSAGES, PageServer, Viewer, WebOptions
@@ -18,14 +19,14 @@ from tests.support.view_messages import map_payload, state_payload, status_paylo
 Check = Callable[[PageServer, str, aiohttp.ClientSession], Awaitable[None]]
 
 
-def serve(check: Check, live: LiveRun | None = None, **options: Any) -> None:
+def serve(check: Check, live: LiveRun | None = None, timeout: float = 20.0, **options: Any) -> None:
     async def main() -> None:
         page = PageServer(live or LiveRun(status_refresh_s=0.0), "default",
                           WebOptions(port=0, **options))  # fmt: skip
         port = await page.start()
         try:
             async with aiohttp.ClientSession() as client:
-                await asyncio.wait_for(check(page, f"http://127.0.0.1:{port}", client), 20)
+                await asyncio.wait_for(check(page, f"http://127.0.0.1:{port}", client), timeout)
         finally:
             await page.close()
 
@@ -127,6 +128,39 @@ def test_too_many_viewers_are_turned_away() -> None:
                 assert exc.status == 503
 
     serve(check, max_viewers=1)
+
+
+@pytest.mark.slow
+def test_a_page_that_never_reads_skips_frames_and_the_others_go_on() -> None:
+    """A raw socket completes the WebSocket handshake and then reads nothing: its frames are
+    skipped (counted) once the socket buffers are full, while a reading page gets every
+    round's newest frame."""
+    live = LiveRun(status_refresh_s=0.0)
+
+    async def check(page: PageServer, url: str, client: aiohttp.ClientSession) -> None:
+        host, port = url.removeprefix("http://").split(":")
+        reader, writer = await asyncio.open_connection(host, int(port))
+        writer.write(
+            b"GET /ws HTTP/1.1\r\nHost: " + host.encode() + b"\r\nUpgrade: websocket\r\n"
+            b"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+            b"Sec-WebSocket-Version: 13\r\n\r\n"
+        )
+        assert b" 101 " in await reader.readuntil(b"\r\n\r\n")
+        async with client.ws_connect(url + "/ws") as ws:
+            await receive(ws, "hello")
+            slow = min(page.viewers.values(), key=lambda v: v.ident)
+            rounds = 0
+            while slow.dropped < 5 and rounds < 400:  # frames of 2000 robots, 110 kB each
+                rounds += 1
+                live.put_state(state_payload(rounds, robots=2000, dx=0.01 * rounds))
+                page.tick()
+                frame = await receive(ws, "frame")
+                assert frame["tick"] == rounds  # the reading page is never behind
+            assert slow.dropped >= 5 and slow.sent < rounds, (rounds, slow.sent)
+            assert slow.frame is not None and slow.next_message() is not None  # one held
+        writer.close()
+
+    serve(check, live, timeout=90.0)
 
 
 def test_a_slow_viewer_holds_only_the_newest_frame() -> None:
