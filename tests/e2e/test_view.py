@@ -127,3 +127,24 @@ def test_up_records_the_scene_and_prints_the_viewer(
     for update in scenes:
         jsonschema.validate(update, schema)
     assert any(e["id"].startswith("obstacle/") for u in scenes for e in u["entities"])
+
+
+def test_replay_view_shows_a_recorded_run(procs: Procs, tmp_path: Path) -> None:
+    log = tmp_path / "small.mcap"
+    sim = procs.start("sim", "sim", str(SMALL), "--out", str(log))
+    assert procs.wait(sim, timeout=120) == 0, procs.log("sim")
+    http_port, foxglove_port = free_tcp_port(), free_tcp_port()
+    replay = procs.start("replay", "replay", str(log), "--rate", "5", "--view", "--progress", "0",
+                         "--http-port", str(http_port), "--foxglove-port", str(foxglove_port))  # fmt: skip
+
+    def watching() -> bool:
+        try:
+            got = stats(http_port)
+        except OSError:
+            return False
+        return got["received"].get("map", 0) >= 1 and got["received"].get("state", 0) > 50
+
+    assert wait_until(watching, 60.0), procs.log("replay")
+    assert stats(http_port)["rejected"] == {}
+    procs.stop(replay)
+    assert f"watch at http://127.0.0.1:{http_port}/" in procs.log("replay")
