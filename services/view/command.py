@@ -23,6 +23,7 @@ import zenoh
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
+from services.log import scene
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import StopFlag, exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
@@ -52,7 +53,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--fps", type=float, default=30.0, help="frames a second to each viewer, at most"
     )
     parser.add_argument(
-        "--scene-rate", type=float, default=10.0, metavar="HZ", help="Foxglove scenes a second"
+        "--scene-rate",
+        type=float,
+        default=1.0 / scene.PERIOD_S,
+        metavar="HZ",
+        help="Foxglove scenes a second (the logs' rate by default)",
     )
     parser.add_argument("--max-viewers", type=int, default=64, help="pages at once, at most")
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")

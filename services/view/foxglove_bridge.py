@@ -29,8 +29,6 @@ from services.log import scene
 from services.log.logfile import schema_for_topic
 from services.view.live import LiveRun
 
-MAP_IN_SCENE_S = 1.0
-"""Wall s between two scenes that carry the map's entities (a late panel gets them soon)."""
 SCENE_TRAIL_BUDGET = 4_000
 """Trail points in one scene, shared among the trails (20 robots: 190 each; 1000 robots: 4):
 about 45 bytes a point, so trails add at most 180 kB to a scene."""
@@ -45,7 +43,7 @@ class FoxgloveOptions:
     """0: a free port"""
     fps: float = 30.0
     """messages a second per state or status channel, at most"""
-    scene_rate_hz: float = 10.0
+    scene_rate_hz: float = 1.0 / scene.PERIOD_S
 
 
 class _Listener(foxglove.websocket.ServerListener):
@@ -151,7 +149,7 @@ class FoxgloveBridge:
             if snap.state is None or (snap.version == last_version and not map_wanted):
                 continue
             now = time.monotonic()
-            with_map = map_wanted or snap.gen != last_gen or now - last_map_at >= MAP_IN_SCENE_S
+            with_map = map_wanted or snap.gen != last_gen or now - last_map_at >= scene.MAP_PERIOD_S
             trails = self.live.trails(SCENE_TRAIL_BUDGET // max(1, len(snap.state.robots) + 1))
             update = scene.scene_update(
                 snap.state,

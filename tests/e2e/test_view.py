@@ -134,8 +134,10 @@ def test_replay_view_shows_a_recorded_run(procs: Procs, tmp_path: Path) -> None:
     sim = procs.start("sim", "sim", str(SMALL), "--out", str(log))
     assert procs.wait(sim, timeout=120) == 0, procs.log("sim")
     http_port, foxglove_port = free_tcp_port(), free_tcp_port()
-    replay = procs.start("replay", "replay", str(log), "--rate", "5", "--view", "--progress", "0",
-                         "--http-port", str(http_port), "--foxglove-port", str(foxglove_port))  # fmt: skip
+    replay = procs.start(
+        "replay", "replay", str(log), "--rate", "5", "--view", "--progress", "0",
+        "--http-port", str(http_port), "--foxglove-port", str(foxglove_port),
+    )  # fmt: skip
 
     def watching() -> bool:
         try:
