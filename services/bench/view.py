@@ -1,5 +1,7 @@
 """`pursuit bench view`: frames a second delivered to each page and the viewer's CPU, with 1,
-10 and 50 pages watching 1000 robots at 20 Hz.
+10 and 50 pages watching 1000 robots at 20 Hz, and how long a page waits for its hello (the
+map and the trails) when that many join at once. Frames are counted over `--seconds` after
+each page's hello.
 
 A synthetic world in a process of its own (`python -m services.bench.view ENDPOINT ROBOTS`, a
 zenoh router) publishes a WorldState of 1000 moving robots and an AgentStatus per robot 20 times
@@ -98,12 +100,19 @@ def _publish(session: zenoh.Session, robots: int, stop: StopFlag) -> None:
         stop.wait(max(0.0, next_at - time.monotonic()))
 
 
-async def _watch(url: str, pages: int, seconds: float) -> list[int]:
-    """Frames each of `pages` WebSocket clients received in `seconds`."""
-    counts = [0] * pages
+async def _watch(url: str, pages: int, seconds: float) -> list[tuple[int, float]]:
+    """(frames received in `seconds` after the hello, wall s from connecting to the hello) of
+    each of `pages` WebSocket clients, connecting at once."""
+    results = [(0, math.inf)] * pages
 
     async def page(i: int, client: aiohttp.ClientSession) -> None:
+        started = time.monotonic()
         async with client.ws_connect(url, max_msg_size=0) as ws:
+            message = await ws.receive(timeout=60)
+            if message.type != aiohttp.WSMsgType.TEXT or '"type":"hello"' not in message.data[:20]:
+                return
+            joined = time.monotonic() - started
+            frames = 0
             deadline = time.monotonic() + seconds
             while (left := deadline - time.monotonic()) > 0:
                 try:
@@ -113,11 +122,12 @@ async def _watch(url: str, pages: int, seconds: float) -> list[int]:
                 if message.type != aiohttp.WSMsgType.TEXT:
                     break
                 if message.data.startswith('{"type":"frame"'):
-                    counts[i] += 1
+                    frames += 1
+            results[i] = (frames, joined)
 
     async with aiohttp.ClientSession() as client:
         await asyncio.gather(*(page(i, client) for i in range(pages)))
-    return counts
+    return results
 
 
 def bench(args: argparse.Namespace) -> int:
@@ -141,14 +151,13 @@ def bench(args: argparse.Namespace) -> int:
             before = _stats(http_port)
             cpu0, wall0 = _cpu_s(view.pid), time.monotonic()
             if pages:
-                counts = _watch_in_processes(f"http://127.0.0.1:{http_port}/ws", pages, seconds)
+                results = _watch_in_processes(f"http://127.0.0.1:{http_port}/ws", pages, seconds)
             else:
                 time.sleep(seconds)
             wall = time.monotonic() - wall0
             cpu = (_cpu_s(view.pid) - cpu0) / wall
             after = _stats(http_port)
             states = (after["received"].get("state", 0) - before["received"].get("state", 0)) / wall
-            built = (after["frames_built"] - before["frames_built"]) / wall
             if not pages:
                 base = cpu
                 print(
@@ -156,17 +165,19 @@ def bench(args: argparse.Namespace) -> int:
                     f" states received {states:.1f}/s"
                 )
                 continue
-            rates = sorted(c / seconds for c in counts)
+            rates = sorted(n / seconds for n, _ in results)
+            joins = sorted(t for _, t in results)
             print(
                 f"  {pages:2d} pages: frames/s per page min {rates[0]:.1f}"
                 f" median {rates[len(rates) // 2]:.1f} max {rates[-1]:.1f}"
-                f" (frames built {built:.1f}/s, states {states:.1f}/s, cap 30);"
+                f" (states {states:.1f}/s, cap 30);"
+                f" hello after {joins[len(joins) // 2]:.2f} s median, {joins[-1]:.2f} s max;"
                 f" viewer CPU {cpu:.2f} cores ({cpu / max(base, 1e-9):.1f}x baseline)"
             )
     return 0
 
 
-def _watch_in_processes(url: str, pages: int, seconds: float) -> list[int]:
+def _watch_in_processes(url: str, pages: int, seconds: float) -> list[tuple[int, float]]:
     sizes = [PAGES_PER_PROCESS] * (pages // PAGES_PER_PROCESS)
     if pages % PAGES_PER_PROCESS:
         sizes.append(pages % PAGES_PER_PROCESS)
@@ -178,11 +189,11 @@ def _watch_in_processes(url: str, pages: int, seconds: float) -> list[int]:
         )
         for n in sizes
     ]
-    counts: list[int] = []
+    results: list[tuple[int, float]] = []
     for worker in workers:
         out, _ = worker.communicate(timeout=seconds + 120)
-        counts += json.loads(out)
-    return counts
+        results += [(int(n), float(t)) for n, t in json.loads(out)]
+    return results
 
 
 def _stats(http_port: int) -> dict[str, Any]:

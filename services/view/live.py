@@ -252,7 +252,7 @@ class LiveRun:
             trail = self._trails.get(ident)
             if trail is None:
                 trail = self._trails[ident] = deque(maxlen=self._trail_points)
-            x, y = body.pose.x, body.pose.y
+            x, y = round(body.pose.x, 3), round(body.pose.y, 3)  # mm: plenty, and short JSON
             if trail:
                 lx, ly = trail[-1]
                 if (x - lx) ** 2 + (y - ly) ** 2 < self._spacing2:

@@ -80,7 +80,7 @@ def hello(
             "gen": snap.gen,
             "palette": palette(),
             "map": _map_json(snap.world_map),
-            "trails": {k: [[round(x, 3), round(y, 3)] for x, y in t] for k, t in trails.items()},
+            "trails": trails,  # points already in mm (live.py)
             "trail_points": TRAIL_POINTS,
             "trail_budget": PAGE_TRAIL_BUDGET,
             "trail_spacing": TRAIL_SPACING_M,

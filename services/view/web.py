@@ -22,6 +22,7 @@ import contextlib
 import json
 import logging
 import re
+import time
 from collections import deque
 from dataclasses import dataclass
 from importlib import resources
@@ -37,6 +38,7 @@ from services.view.live import LiveRun, Snapshot
 MAX_BODY_BYTES = 4096
 MAX_WS_MESSAGE_BYTES = 4096
 MAX_BAD_MESSAGES = 20
+HELLO_MAX_AGE_S = 1.0
 CONTROL_BACKLOG = 16
 """Control messages (hello, map, error) a viewer may have waiting; past that it is closed."""
 
@@ -149,7 +151,7 @@ class PageServer:
         self._quiet = _CountBadRequests(self.refused)
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         self._last: Snapshot | None = None
-        self._hello: tuple[tuple[int, int, int], str] | None = None
+        self._hello: tuple[tuple[int, int], float, str] | None = None
 
     async def start(self) -> int:
         """Bind and serve; the port bound."""
@@ -223,7 +225,7 @@ class PageServer:
         self._next_id += 1
         viewer = Viewer(self._next_id, ws)
         self.viewers[viewer.ident] = viewer
-        snap = self.live.refresh()
+        snap = self._last or self.live.refresh()  # the ticker's, at most a frame old
         viewer.offer_control(self._hello_of(snap))
         last = page_frames.frame(snap)
         if last is not None:
@@ -297,11 +299,13 @@ class PageServer:
             viewer.wake.set()
 
     def _hello_of(self, snap: Snapshot) -> str:
-        """The hello of this snapshot, built once however many viewers join at once."""
-        key = (snap.gen, snap.version, snap.map_version)
-        if self._hello is None or self._hello[0] != key:
-            self._hello = (key, page_frames.hello(snap, self._trails(snap), self.world))
-        return self._hello[1]
+        """The hello of this run and map, rebuilt at most every HELLO_MAX_AGE_S however many
+        viewers join (1000 trails take about 0.1 s to encode); the frames that follow bring
+        the trails up to date."""
+        key, now = (snap.gen, snap.map_version), time.monotonic()
+        if self._hello is None or self._hello[0] != key or now - self._hello[1] > HELLO_MAX_AGE_S:
+            self._hello = (key, now, page_frames.hello(snap, self._trails(snap), self.world))
+        return self._hello[2]
 
     def _trails(self, snap: Snapshot) -> dict[str, list[tuple[float, float]]]:
         robots = len(snap.state.robots) if snap.state is not None else 0
