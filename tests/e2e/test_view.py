@@ -5,6 +5,7 @@ that `pursuit up --record` writes, checked against Foxglove's own schema."""
 from __future__ import annotations
 
 import json
+import subprocess
 import urllib.request
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,13 @@ import pytest
 from pursuit_msgs import keys
 from services.log.logfile import LogReader
 from services.runtime.zenoh_config import free_tcp_port
-from tests.support.js_clients import foxglove_schema, require_chromium, require_node, run_js
+from tests.support.js_clients import (
+    JS_DIR,
+    foxglove_schema,
+    require_chromium,
+    require_node,
+    run_js,
+)
 from tests.support.processes import REPO, Procs, wait_until
 
 pytestmark = pytest.mark.e2e
@@ -84,11 +91,29 @@ def test_foxglove_client_sees_channels_and_live_messages(procs: Procs, endpoint:
 
 
 def test_browser_draws_moving_robots_and_a_polar_diagram(procs: Procs, endpoint: str) -> None:
+    """Then the world is restarted: the page starts over (new run, trails cleared)."""
     require_chromium()
     http_port, _ = start_watched_run(procs, endpoint)
-    got = run_js("browser_check.mjs", f"http://127.0.0.1:{http_port}/", "--wait", "1.5",
-                 timeout=120)  # fmt: skip
-    assert got["_status"] == 0 and got["errors"] == [], got
+    browser = subprocess.Popen(
+        ["node", str(JS_DIR / "browser_check.mjs"), f"http://127.0.0.1:{http_port}/",
+         "--wait", "1.5", "--await-reset", "60"],
+        cwd=JS_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert browser.stdout is not None
+        ready = json.loads(browser.stdout.readline() or "{}")
+        assert ready.get("phase") == "ready", browser.stderr.read() if browser.stderr else ""
+        world = next(c for c in procs.started if c.name == "world")
+        procs.stop(world)  # a restarted world: its tick starts again from 0
+        procs.start("world2", "world", str(ARENA), "--mode", "realtime", "--rate",
+                    str(RATE_HZ), "--listen", endpoint)  # fmt: skip
+        out, err = browser.communicate(timeout=120)
+    finally:
+        if browser.poll() is None:
+            browser.kill()
+            browser.wait()
+    got = json.loads(out.splitlines()[-1])
+    assert browser.returncode == 0 and got["errors"] == [], (got, err)
     assert got["status"] == 200 and got["console"] == []
     first, second = got["first"], got["second"]
     assert len(first["drawn"]) == 6 and first["inked"] == 6  # every robot drawn on the canvas
@@ -98,6 +123,9 @@ def test_browser_draws_moving_robots_and_a_polar_diagram(procs: Procs, endpoint:
     polar = got["polar"]
     assert polar["hidden"] is False and polar["robot"] == got["clicked"] == polar["focusRobot"]
     assert polar["inkedPixels"] > 1000  # H1, H2 and H are drawn
+    reset = got["reset"]
+    assert reset["gen"] > reset["before"]["gen"] and reset["bodyGen"] == str(reset["gen"])
+    assert reset["drawn"] == 6 and reset["longest"] < reset["before"]["longest"]
     page = stats(http_port)
     assert page["frames_built"] > 0 and page["rejected"] == {}
 

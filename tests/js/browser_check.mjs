@@ -2,10 +2,13 @@
 // `pursuit view` and prints what it saw as one JSON object.
 //
 // node browser_check.mjs URL [--screenshot PATH] [--wait S] [--chromium PATH] [--prefer-mode M]
+//                          [--await-reset S]
 //
 // Loads the page, waits until robots are drawn, samples where they are drawn twice (WAIT s
 // apart) and the canvas pixels under them, clicks the robot nearest to the goal on the canvas
-// and waits for its polar diagram, then (with --screenshot) saves a picture of the page.
+// and waits for its polar diagram; with --await-reset it then prints {"phase": "ready"} and
+// waits up to S s for the page to start a new run (the caller restarts the world); with
+// --screenshot it saves a picture of the page.
 import { mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
@@ -21,6 +24,7 @@ const screenshot = option("--screenshot", null);
 const waitS = Number(option("--wait", "1.5"));
 const executablePath = option("--chromium", "/usr/bin/chromium");
 const preferMode = option("--prefer-mode", null);
+const awaitReset = Number(option("--await-reset", "0"));
 
 const FLAGS = [
   "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -85,6 +89,20 @@ try {
              blocked: window.pursuitView.focus.blocked.length, inkedPixels: inked,
              info: document.getElementById("polar-info").textContent };
   });
+  if (awaitReset > 0) {
+    // Say so, then wait for the page to start over (the caller restarts the world).
+    const before = await page.evaluate(() => ({ gen: window.pursuitView.gen,
+      longest: Math.max(...Object.values(window.pursuitView.trails).map((t) => t.length)) }));
+    process.stdout.write(JSON.stringify({ phase: "ready", ...before }) + "\n");
+    await page.waitForFunction((gen) => window.pursuitView.gen !== gen && window.pursuitView.frame
+                               && window.pursuitView.drawn.length > 0, before.gen,
+                               { timeout: awaitReset * 1000 });
+    result.reset = await page.evaluate(() => ({
+      gen: window.pursuitView.gen, tick: window.pursuitView.frame.tick,
+      bodyGen: document.body.dataset.gen, drawn: window.pursuitView.drawn.length,
+      longest: Math.max(...Object.values(window.pursuitView.trails).map((t) => t.length)) }));
+    result.reset.before = before;
+  }
   if (screenshot) {
     await page.waitForTimeout(300);
     await page.screenshot({ path: screenshot, fullPage: false });
