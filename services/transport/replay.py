@@ -28,7 +28,8 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import ConfigError
-from services.log.logfile import LogError, LogInfo, LogMessage, LogReader
+from services.log.errors import LogError
+from services.log.reader import LogInfo, LogMessage, LogReader
 from services.runtime.children import Children
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import StopFlag, exit_status, stop_on_signals

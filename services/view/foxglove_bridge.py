@@ -26,7 +26,7 @@ from foxglove.websocket import ChannelView, Client
 
 from pursuit_msgs import keys
 from services.log import scene
-from services.log.logfile import schema_for_topic
+from services.log.profile import schema_for_topic
 from services.view.live import LiveRun
 
 SCENE_TRAIL_BUDGET = 4_000

@@ -14,7 +14,7 @@ import jsonschema
 import pytest
 
 from pursuit_msgs import keys
-from services.log.logfile import LogReader
+from services.log.reader import LogReader
 from services.runtime.zenoh_config import free_tcp_port
 from tests.support.js_clients import (
     JS_DIR,
