@@ -152,6 +152,8 @@ class PageServer:
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         self._last: Snapshot | None = None
         self._hello: tuple[tuple[int, int], float, str] | None = None
+        self._last_frame: str | None = None
+        """the newest frame built, which a page that joins gets at once"""
 
     async def start(self) -> int:
         """Bind and serve; the port bound."""
@@ -227,9 +229,10 @@ class PageServer:
         self.viewers[viewer.ident] = viewer
         snap = self._last or self.live.refresh()  # the ticker's, at most a frame old
         viewer.offer_control(self._hello_of(snap))
-        last = page_frames.frame(snap)
-        if last is not None:
-            viewer.offer_frame(last)
+        if self._last_frame is None:
+            self._last_frame = page_frames.frame(snap)
+        if self._last_frame is not None:
+            viewer.offer_frame(self._last_frame)
         sender = asyncio.create_task(self._send_loop(viewer))
         try:
             async for message in ws:
@@ -277,7 +280,7 @@ class PageServer:
             while (message := viewer.next_message()) is not None:
                 try:
                     await asyncio.wait_for(ws.send_str(message), self.options.send_timeout_s)
-                except (TimeoutError, ConnectionError):
+                except (TimeoutError, ConnectionError, RuntimeError):  # stalled or gone
                     await ws.close(code=WSCloseCode.TRY_AGAIN_LATER, message=b"too slow")
                     return
                 viewer.sent += 1
@@ -324,10 +327,13 @@ class PageServer:
             message = page_frames.map_message(snap)
             for viewer in viewers:
                 viewer.offer_control(message)
-        if viewers and (last is None or snap.version != last.version or snap.gen != last.gen):
+        if not viewers:
+            self._last_frame = None  # nobody to show it to: a page that joins gets a new one
+        elif last is None or snap.version != last.version or snap.gen != last.gen:
             frame = page_frames.frame(snap)
             if frame is not None:
                 self.frames_built += 1
+                self._last_frame = frame
                 for viewer in viewers:
                     viewer.offer_frame(frame)
         for viewer in viewers:
