@@ -368,7 +368,7 @@ def _robot_entity(
     return entity
 
 
-SECTOR_STEP = math.radians(5.0)
+SECTOR_STEP = math.radians(10.0)
 """Angular spacing of the rays that fill a blocked sector, rad."""
 
 

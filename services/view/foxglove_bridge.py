@@ -8,8 +8,9 @@ messages' own JSON Schemas (`pursuit_msgs.WorldState`, ...), for the Plot and Ra
 panels (range, λ̇, mode). The wire payloads are passed on as they came, not re-encoded.
 
 Load: a state or status is passed on at most `fps` times a second per channel, and only to a
-channel somebody subscribed to; the scene is built at `scene_rate_hz` on its own thread and only
-while somebody subscribes to it. Foxglove's server keeps at most `backlog` messages per client
+channel somebody subscribed to; the scene is built at `scene_rate_hz` on its own thread, only
+while somebody subscribes to it, and slower when building it takes more than a quarter of the
+time. Foxglove's server keeps at most `backlog` messages per client
 and drops the oldest for a slow one. The server offers no client-publish capability: a Foxglove
 client cannot send anything on to zenoh. A new subscriber to the map or the scene gets the map
 (and the scene its static entities) with the next scene round.
@@ -32,8 +33,10 @@ from services.view.live import LiveRun
 SCENE_TRAIL_BUDGET = 4_000
 """Trail points in one scene, shared among the trails (20 robots: 190 each; 1000 robots: 4):
 about 45 bytes a point, so trails add at most 180 kB to a scene."""
-BACKLOG = 256
-"""Messages Foxglove's server holds per client before it drops the oldest."""
+SCENE_BUSY_FACTOR = 4.0
+BACKLOG = 32
+"""Messages Foxglove's server holds per client before it drops the oldest: a scene of 1000
+robots is about 1 MB, so a stalled client costs at most about 40 MB."""
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,9 @@ class FoxgloveBridge:
         """The scene thread: a SceneUpdate at the scene rate while somebody subscribes."""
         period = 1.0 / self.options.scene_rate_hz
         last_version, last_gen, last_map_at = -1, -1, -1e18
-        while not stop.wait(period):
+        pause = period
+        while not stop.wait(pause):
+            pause = period
             map_wanted = self.map_wanted.is_set()
             if map_wanted:
                 self.map_wanted.clear()
@@ -164,6 +169,10 @@ class FoxgloveBridge:
                 update["deletions"] = [{"timestamp": stamp, "type": 1, "id": ""}] if stamp else []
             self._scene.log(scene.encode(update))
             self.scenes += 1
+            # A big swarm's scene is slow to build (1000 robots: about 0.15 s, more with many
+            # in avoidance): wait long enough that scenes take at most 1/SCENE_BUSY_FACTOR of
+            # the time, leaving the rest to the page.
+            pause = max(period, SCENE_BUSY_FACTOR * (time.monotonic() - now))
             last_version, last_gen = snap.version, snap.gen
             if with_map and snap.world_map is not None:
                 last_map_at = now
