@@ -7,5 +7,7 @@ One process, a zenoh client of one world that never publishes on zenoh:
 - `foxglove_bridge.py`: the Foxglove WebSocket server and its channels;
 - `web.py`: the HTTP server of the page and its WebSocket, one newest frame per viewer;
 - `static/`: the page itself (plain HTML and JavaScript, no build step);
-- `command.py`: the command line.
+- `intake.py`: the zenoh subscriptions, drained by one thread;
+- `server.py`: the process, putting these together; `command.py`: the command line;
+- `options.py`: the flags that `pursuit up` and `pursuit replay` share to start a viewer.
 """

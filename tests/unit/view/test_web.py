@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import asyncio
 import json
+import socket
 from collections.abc import Awaitable, Callable
 from typing import Any
 
 import aiohttp
-import pytest
 
 from services.view.live import LiveRun
 from services.view.web import MAX_BAD_MESSAGES, PageServer, Viewer, WebOptions
@@ -130,7 +130,6 @@ def test_too_many_viewers_are_turned_away() -> None:
     serve(check, max_viewers=1)
 
 
-@pytest.mark.slow
 def test_a_page_that_never_reads_skips_frames_and_the_others_go_on() -> None:
     """A raw socket completes the WebSocket handshake and then reads nothing: its frames are
     skipped (counted) once the socket buffers are full, while a reading page gets every
@@ -139,7 +138,10 @@ def test_a_page_that_never_reads_skips_frames_and_the_others_go_on() -> None:
 
     async def check(page: PageServer, url: str, client: aiohttp.ClientSession) -> None:
         host, port = url.removeprefix("http://").split(":")
-        reader, writer = await asyncio.open_connection(host, int(port))
+        raw = socket.socket()
+        raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # fills up sooner
+        raw.connect((host, int(port)))
+        reader, writer = await asyncio.open_connection(sock=raw)
         writer.write(
             b"GET /ws HTTP/1.1\r\nHost: " + host.encode() + b"\r\nUpgrade: websocket\r\n"
             b"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
@@ -160,7 +162,7 @@ def test_a_page_that_never_reads_skips_frames_and_the_others_go_on() -> None:
             assert slow.frame is not None and slow.next_message() is not None  # one held
         writer.close()
 
-    serve(check, live, timeout=90.0)
+    serve(check, live, timeout=60.0)
 
 
 def test_a_slow_viewer_holds_only_the_newest_frame() -> None:
