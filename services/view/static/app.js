@@ -234,14 +234,17 @@ function draw() {
   view.draws += 1;
 }
 
+// Text from the wire goes into HTML escaped (a robot id is any string in a WorldState).
+const esc = (v) => String(v ?? "–").replace(/[&<>"']/g, (c) => `&#${c.charCodeAt(0)};`);
+
 function table(f) {
   const rows = f.robots.slice().sort((a, b) => (a[8] ?? 1e9) - (b[8] ?? 1e9));
   const shown = rows.slice(0, 200);
   $("table-note").textContent = rows.length > shown.length ? `(nearest ${shown.length} of ${rows.length})` : "";
   const fmt = (v, d) => (v === null || v === undefined ? "–" : v.toFixed(d));
   $("table").tBodies[0].innerHTML = shown.map(([id, , , , , law, mode, alpha, range]) =>
-    `<tr data-robot="${id}"${id === view.selected ? ' class="selected"' : ""}><td>${id}</td><td>${law ?? "–"}</td>` +
-    `<td>${fmt(alpha, 3)}</td><td>${mode ?? "–"}</td><td>${fmt(range, 2)}</td></tr>`).join("");
+    `<tr data-robot="${esc(id)}"${id === view.selected ? ' class="selected"' : ""}><td>${esc(id)}</td>` +
+    `<td>${esc(law)}</td><td>${fmt(alpha, 3)}</td><td>${esc(mode)}</td><td>${fmt(range, 2)}</td></tr>`).join("");
 }
 
 // ------------------------------------------------------------------------- polar diagram
