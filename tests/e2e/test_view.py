@@ -4,12 +4,15 @@ that `pursuit up --record` writes, checked against Foxglove's own schema."""
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import json
 import subprocess
 import urllib.request
 from pathlib import Path
 from typing import Any
 
+import aiohttp
 import jsonschema
 import pytest
 
@@ -88,6 +91,28 @@ def test_foxglove_client_sees_channels_and_live_messages(procs: Procs, endpoint:
     assert {"goal", "robot/r0", "robot/r5", "bounds", "trail/r0"} <= ids, ids
     assert any(i.startswith("obstacle/") for i in ids)  # a new subscriber gets the map
     assert "map" in {t.rsplit("/", 1)[-1] for t in topics}  # a late client gets the map
+    # Garbage on Foxglove's socket: the server goes on serving the next client.
+    asyncio.run(send_garbage(f"http://127.0.0.1:{foxglove_port}"))
+    again = run_js("foxglove_client.mjs", f"ws://127.0.0.1:{foxglove_port}", "1")
+    assert again["_status"] == 0 and again["serverInfo"] is not None
+
+
+async def send_garbage(url: str) -> None:
+    async with (
+        aiohttp.ClientSession() as client,
+        client.ws_connect(url, protocols=("foxglove.sdk.v1",)) as ws,
+    ):
+        for junk in (
+            "not json",
+            '{"op": "subscribe", "subscriptions": 7}',
+            '{"op": "advertise", "channels": [{"id": 1, "topic": "pursuit/x/cmd"}]}',
+        ):
+            await ws.send_str(junk)
+        await ws.send_bytes(b"\x01\xff\x00")
+        with contextlib.suppress(TimeoutError):  # what it answers (status messages), briefly
+            for _ in range(50):
+                if (await ws.receive(timeout=0.5)).type != aiohttp.WSMsgType.TEXT:
+                    break
 
 
 def test_browser_draws_moving_robots_and_a_polar_diagram(procs: Procs, endpoint: str) -> None:
