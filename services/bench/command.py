@@ -1,4 +1,4 @@
-"""`pursuit bench sim|loop|record|sweep`: benchmarks that print their figures (not tests).
+"""`pursuit bench sim|loop|record|sweep|view`: benchmarks that print their figures (not tests).
 
 Each prints its measurements beside a baseline measured in the same run, so the ratios mean
 something on a loaded or slow machine.
@@ -19,6 +19,7 @@ SUITES = {
     "loop": "services.bench.loop",
     "record": "services.bench.record",
     "sweep": "services.bench.sweep",
+    "view": "services.bench.view",
 }
 
 
