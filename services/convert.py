@@ -21,6 +21,7 @@ as the scenario says.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, get_args
 
@@ -29,7 +30,9 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import to_json
 
+from pursuit_msgs.codec import encode
 from pursuit_msgs.models import (
+    ROBOT_ID_PATTERN,
     AgentStatus,
     BodyState,
     CircleObstacle,
@@ -43,6 +46,9 @@ from pursuit_msgs.models import (
 )
 from pursuit_msgs.views import BodyView, CircleView, ObservationView
 from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
+from services.guidance.errors import InvalidParameterError
+
+ROBOT_ID = re.compile(ROBOT_ID_PATTERN)
 
 if TYPE_CHECKING:
     from sim_world.scenario import Scenario
@@ -70,7 +76,7 @@ class WorldMap(Map):
     A reader that knows only `Map` ignores the extra fields."""
 
     robots: list[RobotInfo] = Field([], description="resolved robot specs")
-    guidance: dict[str, float] = Field({}, description="GuidanceParams fields")
+    guidance: dict[str, float | str] = Field({}, description="GuidanceParams fields")
 
 
 # -- world -> wire -------------------------------------------------------------------------
@@ -286,7 +292,7 @@ def map_from(world: World, name: str, params: GuidanceParams) -> WorldMap:
         sensing_range=float(world.sensing_range),
         dt=float(world.dt),
         robots=[robot_info(spec) for spec in world.specs],
-        guidance={k: float(v) for k, v in params._asdict().items()},
+        guidance={k: v if isinstance(v, str) else float(v) for k, v in params._asdict().items()},
     )
 
 
@@ -340,8 +346,11 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
+        speeds = world.robot_velocities()[neighbor_idx, 0]
+        velocities = _velocities(speeds, poses[neighbor_idx, 2])
     else:
         neighbors = np.zeros((0, 3))
+        velocities = np.zeros((0, 2))
     return Perception(
         stamp=world.time,
         pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
@@ -349,7 +358,19 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
         obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
         neighbors=neighbors,
+        neighbor_velocities=velocities,
     )
+
+
+def robot_velocity_vectors(world: World) -> np.ndarray:
+    """(N, 2) [vx, vy] (m/s) of every robot: its speed over the last step along its heading,
+    what an observation's neighbour carries (`perception_from_observation`)."""
+    return _velocities(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
+
+
+def _velocities(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad)."""
+    return np.column_stack([speed * np.cos(heading), speed * np.sin(heading)])
 
 
 # -- wire -> guidance ------------------------------------------------------------------------
@@ -378,6 +399,10 @@ def perception_from_observation(obs: Observation | ObservationView) -> Perceptio
         goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
         obstacles=_circles(obs.obstacles),
         neighbors=_circles(obs.neighbors),
+        neighbor_velocities=_velocities(
+            np.array([b.twist.v for b in obs.neighbors], dtype=float),
+            np.array([b.pose.theta for b in obs.neighbors], dtype=float),
+        ),
     )
 
 
@@ -397,10 +422,22 @@ def spec_from_info(
 def params_from_map(world_map: WorldMap) -> GuidanceParams:
     """The map's guidance parameters; fields it lacks take GuidanceParams' defaults, and the
     sensing range and capture radius always follow the map's own."""
-    known = {k: v for k, v in world_map.guidance.items() if k in GuidanceParams._fields}
+    defaults = GuidanceParams()._asdict()
+    known: dict[str, Any] = {}
+    for k, v in world_map.guidance.items():
+        if k in defaults:
+            # Each field keeps its own type (a name stays a string, a number a float).
+            known[k] = str(v) if isinstance(defaults[k], str) else _number(k, v)
     known["sensing_range"] = world_map.sensing_range
     known["capture_radius"] = world_map.capture_radius
     return GuidanceParams(**known)
+
+
+def _number(field: str, value: float | str) -> float:
+    try:
+        return float(value)
+    except ValueError:
+        raise InvalidParameterError(field, value, "a number") from None
 
 
 # -- guidance -> wire ------------------------------------------------------------------------
@@ -412,9 +449,40 @@ def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> 
 
 
 def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
-    """`encode(decision_to_command(...))` from plain data: an agent host's hot path, one per
-    robot per tick. The caller has checked that v and w are finite; same bytes (tested)."""
+    """`encode(decision_to_command(...))` without building the model when the numbers are
+    finite (guidance's always are): the headless log's hot path. Same bytes (tested)."""
+    if not (math.isfinite(stamp) and math.isfinite(d.v) and math.isfinite(d.w)):
+        return encode(decision_to_command(robot_id, tick, stamp, d))
     return to_json({"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w})
+
+
+def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
+    """`encode(decision_to_status(...))` without building the model when the numbers are
+    finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
+    numbers = [stamp, spec.alpha, d.range, d.los, d.los_rate, d.theta_star]
+    if d.waypoint is not None:
+        numbers += d.waypoint
+    for sector in d.blocked:
+        numbers += sector
+    if not all(math.isfinite(x) for x in numbers) or not ROBOT_ID.fullmatch(spec.id):
+        return encode(decision_to_status(spec, tick, stamp, d))
+    return to_json(
+        {
+            "robot_id": spec.id,
+            "tick": tick,
+            "stamp": stamp,
+            "mode": d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting",
+            "law": spec.law,
+            "alpha": spec.alpha,
+            "detour": d.detour if d.detour in ("left", "right") else None,
+            "waypoint": d.waypoint,
+            "range": max(0.0, d.range),
+            "los": d.los,
+            "los_rate": d.los_rate,
+            "theta_star": d.theta_star,
+            "blocked": d.blocked,
+        }
+    )
 
 
 def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections import defaultdict
@@ -49,6 +50,7 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
+from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import LatestByKey, Received, received
@@ -58,8 +60,6 @@ from services.runtime.zenoh_config import options_from_args as zenoh_options
 
 GATHER_S = 0.002
 """wall s to wait after the first observation of a round for the other robots' ones"""
-BATCH_FROM = 64
-"""with --guidance auto, this many robots or more go through BatchPursuer"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +71,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
     parser.add_argument(
         "--guidance",
-        choices=("auto", "scalar", "batch"),
+        choices=CHOICES,
         default="auto",
         help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
     )
@@ -155,6 +155,7 @@ class HostDecider:
         self.goals = np.zeros((n, 2))
         self.goal_velocity = np.zeros((n, 2))
         self.seen = np.zeros(n, dtype=bool)
+        self.velocity = np.zeros((n, 2))  # [vx, vy] m/s, as each robot was last observed
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
     def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
@@ -180,6 +181,7 @@ class HostDecider:
         active = np.zeros(n, dtype=bool)
         obstacles: dict[str, tuple[float, float, float]] = {}
         neighbours: dict[str, tuple[float, float, float]] = {}
+        neighbour_velocity: dict[str, tuple[float, float]] = {}
         for obs in group:
             i = self.index[obs.robot.id]
             active[i] = self.seen[i] = True
@@ -187,6 +189,12 @@ class HostDecider:
             self.poses[i] = p.pose
             self.goals[i] = p.goal
             self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
+            twist = obs.robot.twist
+            self.velocity[i] = (twist.v * math.cos(p.pose[2]), twist.v * math.sin(p.pose[2]))
+            if p.neighbor_velocities is not None:
+                for b, vel in zip(obs.neighbors, p.neighbor_velocities.tolist(), strict=True):
+                    if b.id not in self.index:
+                        neighbour_velocity.setdefault(b.id, (vel[0], vel[1]))
             for o in obs.obstacles:
                 obstacles.setdefault(o.id, (o.x, o.y, o.radius))
             for b in obs.neighbors:
@@ -198,6 +206,14 @@ class HostDecider:
         self_index[rows] = np.arange(len(rows))
         own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
         others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        velocity = np.vstack(
+            [
+                self.velocity[rows],
+                np.array(
+                    [neighbour_velocity.get(k, (0.0, 0.0)) for k in neighbours], dtype=float
+                ).reshape(-1, 2),
+            ]
+        )
         circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
         out = batch.step(
             group[0].stamp,
@@ -208,6 +224,7 @@ class HostDecider:
             self_index,
             goal_velocity=self.goal_velocity,
             active=active,
+            other_velocity=velocity,
         )
         # The command needs the row's numbers only; its full Decision (blocked sectors and
         # point A, one polar diagram per row: most of the step's cost) only when a status is
@@ -237,8 +254,7 @@ def serve(options: HostOptions) -> int:
             return exit_status(stop)
         ids = list(options.robots or [r.id for r in world_map.robots])
         specs, params = resolve_specs(world_map, ids, options.scenario)
-        guidance = options.guidance
-        batch = guidance == "batch" or (guidance == "auto" and len(specs) >= BATCH_FROM)
+        batch = uses_batch(options.guidance, len(specs))
         decider = HostDecider(specs, params, batch=batch)
         costs = HostCosts(len(specs))
         with AgentHostIO(session, world, specs, options.host, slots, options.status_period) as io:
