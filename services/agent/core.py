@@ -2,9 +2,10 @@
 checking observations, putting commands and statuses, holding liveliness tokens.
 
 Hostile or broken observations are dropped: undecodable (`invalid`), non-finite
-(`non_finite`), for another robot than their key (`wrong_robot`), with a magnitude no world
-produces (`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or
-older than the last one answered while the world did not restart (`stale`). The robot keeps its
+(`non_finite`), larger than an observation can be (`oversized`: never copied out of zenoh),
+for another robot than their key (`wrong_robot`), with a magnitude no world produces
+(`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or older than
+the last one answered while the world did not restart (`stale`). The robot keeps its
 last good state and last command, the drop is counted, logged on stderr and reported as an
 `observation_rejected` Event, at most once a second per reason.
 
@@ -21,7 +22,7 @@ import sys
 import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
 from types import TracebackType
@@ -31,10 +32,11 @@ import zenoh
 from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, decode, encode
 from pursuit_msgs.errors import ConfigError, DecodeError
-from pursuit_msgs.models import Event, Observation
+from pursuit_msgs.models import Event
+from pursuit_msgs.views import ObservationView, decode_observation
 from services.convert import (
     WorldMap,
-    decision_to_command,
+    command_payload,
     decision_to_status,
     guidance_params,
     params_from_map,
@@ -44,6 +46,7 @@ from services.convert import (
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
 from services.runtime.mailbox import Received
+from services.runtime.rate_limit import RateLimitedCounter
 from services.runtime.signals import StopFlag
 from services.runtime.zenoh_config import add_zenoh_arguments
 
@@ -65,14 +68,15 @@ class UnusableDecisionError(GuidanceError):
         super().__init__(f"non-finite decision for {robot_id}: v={decision.v}, w={decision.w}")
 
 
-def _observation_in_range(obs: Observation) -> bool:
-    bodies = [obs.robot, obs.goal, *obs.neighbors]
+def _observation_in_range(obs: ObservationView) -> bool:
+    """Every magnitude within `OBS_LIMIT` (the view's floats are all finite)."""
     values = [obs.stamp / 1e3]
-    for b in bodies:
-        values += [b.pose.x, b.pose.y, b.pose.theta, b.twist.v, b.twist.w, b.radius]
+    for b in (obs.robot, obs.goal, *obs.neighbors):
+        pose, twist = b.pose, b.twist
+        values += (pose.x, pose.y, pose.theta, twist.v, twist.w, b.radius)
     for o in obs.obstacles:
-        values += [o.x, o.y, o.radius]
-    return all(abs(v) <= OBS_LIMIT for v in values)
+        values += (o.x, o.y, o.radius)
+    return max(map(abs, values)) <= OBS_LIMIT
 
 
 def _decision_finite(d: Decision) -> bool:
@@ -106,21 +110,24 @@ class Rejections:
     def __init__(self, name: str, *, quiet: bool = False) -> None:
         self.name = name
         self.quiet = quiet
-        self.counts: Counter[str] = Counter()
-        self._last_report: dict[str, float] = {}
+        self._counter = RateLimitedCounter(REPORT_INTERVAL)
+
+    @property
+    def counts(self) -> Counter[str]:
+        """Rejections per reason."""
+        return self._counter.totals
 
     def say(self, text: str) -> None:
         if not self.quiet:
             print(f"{self.name}: {text}", file=sys.stderr, flush=True)
 
     def count(self, reason: str, detail: str) -> str | None:
-        """Count one rejection; the report line when one is due, else None."""
-        self.counts[reason] += 1
-        now = time.monotonic()
-        if now - self._last_report.get(reason, float("-inf")) < REPORT_INTERVAL:
+        """Count one rejection; the report line when one is due, else None (a later one
+        reports it with its total)."""
+        report = self._counter.count(None, reason, detail, time.monotonic())
+        if report is None:
             return None
-        self._last_report[reason] = now
-        line = f"observation rejected ({reason}, {self.counts[reason]} so far): {detail[:200]}"
+        line = f"observation rejected ({reason}, {report.total} so far): {report.detail}"
         self.say(line)
         return line
 
@@ -199,13 +206,14 @@ class AgentIO:
         self._stack = ExitStack()
         enter = self._stack.enter_context
         # Commands block rather than drop when the link's queue is full: a host answers a
-        # burst of them, and a lost one would cost the lockstep world a re-send interval.
+        # burst of them, and a lost one would cost the lockstep world a re-send interval. Not
+        # `express`: a host's answers to one tick then leave in a few batches, not one send
+        # each (zenoh sends a batch at once when the link is free).
         self._cmd = {
             s.id: enter(
                 session.declare_publisher(
                     keys.cmd_key(world, s.id),
                     encoding=ENCODING,
-                    express=True,
                     congestion_control=zenoh.CongestionControl.BLOCK,
                 )
             )
@@ -218,6 +226,8 @@ class AgentIO:
         self._events = enter(session.declare_publisher(keys.events_key(world), encoding=ENCODING))
         self.last_tick: dict[str, int] = {}
         self.last_stamp: dict[str, float] = {}
+        self.encode_s = 0.0
+        """wall s spent encoding and putting commands and statuses (`answer`)"""
         self._last_cmd: dict[str, bytes] = {}
         liveliness = session.liveliness()
         # Each declaration of the world's token is a new epoch: the tick may start again.
@@ -234,14 +244,16 @@ class AgentIO:
         for s in specs:
             enter(liveliness.declare_token(keys.alive_key(world, "agent", s.id)))
 
-    def accept(self, sample: Received, log: Rejections) -> Observation | None:
+    def accept(self, sample: Received, log: Rejections) -> ObservationView | None:
         """The observation in `sample` if it is sound, else None (counted and reported)."""
         rid = keys.robot_id_of(sample.key)
+        if sample.oversized:
+            self.reject(log, rid, "oversized", f"observation of {sample.oversized} bytes")
+            return None
         try:
-            obs = decode(Observation, sample.payload)
+            obs = decode_observation(sample.payload)
         except DecodeError as exc:
-            reason = "non_finite" if "finite" in exc.reason else "invalid"
-            self.reject(log, rid, reason, exc.reason)
+            self.reject(log, rid, exc.category, exc.reason)
             return None
         if obs.robot.id != rid or rid not in self._cmd:
             self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")
@@ -277,27 +289,36 @@ class AgentIO:
         )
         self._events.put(encode(event))
 
-    def is_repeat(self, obs: Observation) -> bool:
+    def is_repeat(self, obs: ObservationView) -> bool:
         """The world put this tick again (it waits for our answer): answer it again."""
         return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
 
     def repeat(self, robot_id: str) -> None:
         self._cmd[robot_id].put(self._last_cmd[robot_id])
 
-    def restarted(self, obs: Observation) -> bool:
+    def restarted(self, obs: ObservationView) -> bool:
         last = self.last_tick.get(obs.robot.id)
         return last is not None and obs.tick < last
 
     @staticmethod
-    def perception(obs: Observation) -> Perception:
+    def perception(obs: ObservationView) -> Perception:
         return perception_from_observation(obs)
 
-    def answer(self, spec: RobotSpec, obs: Observation, decision: Decision) -> None:
-        """Put the command of `decision`, and its status when one is due (`status_period`);
-        UnusableDecisionError if not finite."""
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None:
+        """Put the command of `decision`, and its status when one is due (`status_period`,
+        or a change of mode or detour side), from `full()` if given (the same decision with
+        its blocked sectors and point A, made only then); UnusableDecisionError if not
+        finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
-        payload = encode(decision_to_command(spec.id, obs.tick, obs.stamp, decision))
+        t0 = time.perf_counter()
+        payload = command_payload(spec.id, obs.tick, obs.stamp, decision)
         self._cmd[spec.id].put(payload)
         self._last_cmd[spec.id] = payload
         self.last_tick[spec.id] = obs.tick
@@ -310,9 +331,11 @@ class AgentIO:
             or (decision.mode, decision.detour) != last[1:]
             or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
         ):
-            status = decision_to_status(spec, obs.tick, obs.stamp, decision)
+            whole = decision if full is None else full()
+            status = decision_to_status(spec, obs.tick, obs.stamp, whole)
             self._status[spec.id].put(encode(status))
             self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+        self.encode_s += time.perf_counter() - t0
 
     def close(self) -> None:
         self._stack.close()
