@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from typing import NamedTuple
 
 from pursuit_msgs.errors import KeyError_
 
@@ -56,6 +57,28 @@ def alive_key(world: str, role: str, ident: str) -> str:
     return f"{_base(world)}/alive/{check_chunk(role, 'role')}/{check_chunk(ident, 'id')}"
 
 
+def world_token_key(world: str, run_id: str) -> str:
+    """The token of the world's run `run_id`: a new run declares a new one."""
+    return alive_key(world, "world", run_id)
+
+
+def all_world_tokens(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/alive/world/*"
+
+
+def agent_token_key(world: str, robot_id: str, holder: str) -> str:
+    """`alive/agent/{robot}/{holder}`: the claim of process `holder` to drive `robot_id`.
+
+    The holder in the key makes every claim a token of its own, so two processes claiming one
+    robot are two tokens (zenoh merges tokens of one key), and a withdrawn second claim does
+    not hide the first."""
+    return f"{alive_key(world, 'agent', robot_id)}/{check_chunk(holder, 'holder id')}"
+
+
+def all_agent_tokens(world: str, robot_id: str = "*") -> str:
+    return f"{_base(world)}/alive/agent/{robot_id}/*"
+
+
 def all_cmd_keys(world: str = DEFAULT_WORLD) -> str:
     return f"{_base(world)}/robot/*/cmd"
 
@@ -84,11 +107,23 @@ def robot_id_of(key: str) -> str | None:
     return None
 
 
-def alive_parts(key: str) -> tuple[str, str] | None:
-    """(role, id) of a liveliness key `pursuit/{w}/alive/{role}/{id}`, else None."""
+class AliveToken(NamedTuple):
+    role: str
+    ident: str
+    holder: str = ""
+    """the process behind an agent's claim (`agent_token_key`); "" for other tokens"""
+
+
+def alive_parts(key: str) -> AliveToken | None:
+    """The parts of a liveliness key `pursuit/{w}/alive/{role}/{id}` or
+    `pursuit/{w}/alive/agent/{robot}/{holder}`, else None."""
     parts = str(key).split("/")
-    if len(parts) == 5 and parts[0] == PREFIX and parts[2] == "alive":
-        return parts[3], parts[4]
+    if len(parts) < 5 or parts[0] != PREFIX or parts[2] != "alive":
+        return None
+    if len(parts) == 5:
+        return AliveToken(parts[3], parts[4])
+    if len(parts) == 6 and parts[3] == "agent":
+        return AliveToken(parts[3], parts[4], parts[5])
     return None
 
 

@@ -68,6 +68,9 @@ Obstacle = Annotated[CircleObstacle | PolygonObstacle, Field(discriminator="kind
 
 class Map(_Message):
     world: str = "default"
+    run_id: str | None = Field(
+        None, description="the world's run: a new one each time a world starts (None: unknown)"
+    )
     bounds: tuple[tuple[Finite, Finite], tuple[Finite, Finite]] | None = Field(
         None, description="[[xmin, ymin], [xmax, ymax]], m; null for an unbounded plane"
     )
@@ -128,6 +131,7 @@ EventKind = Literal[
     "collision",
     "agent_joined",
     "agent_lost",
+    "agent_refused",
     "robot_stopped",
     "robot_resumed",
     "command_rejected",

@@ -159,6 +159,8 @@ class World:
         self.collisions: list[int] = [0] * self.n
         self.min_clearance: FloatArray = np.full(self.n, np.inf)
         self._capture_range: dict[str, float] = {}
+        self._start_range = np.hypot(goal.start[0] - self._pm[:, 1], goal.start[1] - self._pm[:, 2])
+        """(N,) range (m) from each robot to the goal at the start"""
 
         self._build_obstacles()
         self._build_space()
@@ -595,6 +597,7 @@ class World:
                     "alpha": float(spec.alpha),
                     "capture_time": self.capture_times.get(rid),
                     "path_length": float(self.path_length[i]),
+                    "start_range": float(self._start_range[i]),
                     "min_clearance": clearance if math.isfinite(clearance) else None,
                     "collisions": int(self.collisions[i]),
                     "final_range": float(self._capture_range.get(rid, now[i])),

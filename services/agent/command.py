@@ -35,6 +35,9 @@ from services.runtime.mailbox import LatestSlot, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import config_from_args, open_session
 
+EXIT_REFUSED = 2
+"""the world refused this agent: its robot has another one"""
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", required=True, help="robot id")
@@ -58,17 +61,31 @@ def run(args: argparse.Namespace) -> int:
             slot.push(received(sample))
 
         with session.declare_subscriber(keys.obs_key(world, robot), on_obs):
-            world_map = fetch_map(session, world, stop, log)
+            world_map = fetch_map(session, world, stop, log, run_id=args.run)
             if world_map is None:
                 return exit_status(stop)
             (spec,), params = resolve_specs(
                 world_map, [robot], args.scenario, law=args.law, alpha=args.alpha
             )
             pursuer = Pursuer(spec, params)
-            with AgentIO(session, world, [spec], host=None, status_period=period) as io:
-                log.say(f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad)")
+            with AgentIO(
+                session,
+                world,
+                [spec],
+                host=None,
+                status_period=period,
+                run_id=world_map.run_id,
+                pinned=args.run is not None,
+            ) as io:
+                log.say(
+                    f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad) in run "
+                    f"{world_map.run_id or 'unnamed'}"
+                )
                 settle()
                 while not stop:
+                    io.housekeeping(log)
+                    if io.finished:
+                        break
                     sample = slot.take(0.2)
                     if sample is None:
                         continue
@@ -79,13 +96,14 @@ def run(args: argparse.Namespace) -> int:
                         io.repeat(spec.id)
                         continue
                     if io.restarted(obs):
-                        log.say(f"tick went back to {obs.tick}: a new run, guidance reset")
+                        log.say(f"guidance reset for run {io.run_id}")
                         pursuer.reset()
                     try:
                         io.answer(spec, obs, pursuer.step(io.perception(obs)))
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
+            refused = spec.id in io.refused
     log.say("stopped")
     if log.counts or not args.quiet:
         print(log.summary(slot.overwritten), file=sys.stderr)
-    return exit_status(stop)
+    return EXIT_REFUSED if refused else exit_status(stop)

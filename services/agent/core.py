@@ -8,9 +8,16 @@ older than the last one answered while the world did not restart (`stale`). The 
 last good state and last command, the drop is counted, logged on stderr and reported as an
 `observation_rejected` Event, at most once a second per reason.
 
-A world restart is told by its liveliness token `alive/world/{w}` being declared again: only
-then may the tick go back (a new run, guidance reset). A tick that goes back otherwise is a
-replayed or forged observation.
+Runs: the world's token `alive/world/{run}` names its run, and so does its Map. A new run is
+told by a token of another run id: only then may the tick go back (guidance reset, once). A
+tick that goes back otherwise is a replayed or forged observation. An agent started for one
+run (`--run ID`, as `pursuit up` starts them) steers only that run: it waits for a world of
+that run and stops when the run ends; an agent started without one follows the runs of the
+world it finds, saying when one ends and another starts.
+
+One agent per robot: each robot's claim `alive/agent/{robot}/{holder}` names its process; the
+world refuses a second claim with an `agent_refused` Event naming the holder, which then stops
+steering that robot (a single agent exits with status 2).
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ from services.convert import (
     spec_from_info,
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
+from services.runtime.liveliness import process_ident, refused_holder
 from services.runtime.mailbox import Received
 from services.runtime.signals import StopFlag
 from services.runtime.zenoh_config import add_zenoh_arguments
@@ -89,6 +97,12 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
         "a change of mode or detour side is sent at once",
     )
+    parser.add_argument(
+        "--run",
+        metavar="ID",
+        help="steer only the world run ID (wait for it, stop when it ends); default: follow "
+        "the runs of the world found",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_zenoh_arguments(parser)
 
@@ -131,22 +145,34 @@ class Rejections:
 
 
 def fetch_map(
-    session: zenoh.Session, world: str, stop: StopFlag, log: Rejections
+    session: zenoh.Session, world: str, stop: StopFlag, log: Rejections, run_id: str | None = None
 ) -> WorldMap | None:
-    """Ask the world for its map until one answers (None if stopped first)."""
+    """Ask the world for its map until one answers (of run `run_id` when given; None if
+    stopped first)."""
     key = keys.map_key(world)
     waited = False
+    other_runs: set[str | None] = set()
     while not stop:
         for reply in session.get(key, timeout=1.0):
             sample = reply.ok
             if sample is None:
                 continue
             try:
-                return decode(WorldMap, sample.payload.to_bytes())
+                world_map = decode(WorldMap, sample.payload.to_bytes())
             except DecodeError as exc:
                 log.count("bad_map", str(exc))
+                continue
+            if run_id is None or world_map.run_id == run_id:
+                return world_map
+            if world_map.run_id not in other_runs:
+                other_runs.add(world_map.run_id)
+                log.say(
+                    f"the world {world} that answers runs run {world_map.run_id or 'unnamed'}, "
+                    f"not {run_id}: waiting for run {run_id}"
+                )
         if not waited:
-            log.say(f"waiting for the world {world!r} to answer on {key}")
+            which = f"world {world}" if run_id is None else f"run {run_id} of world {world}"
+            log.say(f"waiting for the {which} to answer on {key}")
             waited = True
         stop.wait(MAP_RETRY)
     return None
@@ -190,8 +216,24 @@ class AgentIO:
         *,
         host: str | None,
         status_period: float = 0.0,
+        holder: str | None = None,
+        run_id: str | None = None,
+        pinned: bool = False,
     ) -> None:
+        """`holder`: this process's id in its claims (default `host`, else host-pid);
+        `run_id`: the run of the map this agent took; `pinned`: steer only that run."""
         self.world = world
+        self.holder = holder or host or process_ident("agent-")
+        self.run_id = run_id
+        self.pinned = pinned
+        self.finished = False
+        """the run this agent was started for is over, or every robot was refused"""
+        self.refused: set[str] = set()
+        self._news: list[str] = []
+        self._new_run = False
+        self._over: str | None = None
+        """the run whose end was told"""
+        self._refusals: list[tuple[str, str]] = []
         self.status_period = status_period
         """sim s between AgentStatus puts (0: every tick); a mode or detour change is put at
         once"""
@@ -220,23 +262,28 @@ class AgentIO:
         self.last_stamp: dict[str, float] = {}
         self._last_cmd: dict[str, bytes] = {}
         liveliness = session.liveliness()
-        # Each declaration of the world's token is a new epoch: the tick may start again.
+        # Each new run's token is a new epoch: the tick may start again.
         self._world_epoch = 0
         self._epoch_lock = threading.Lock()
         self._epoch_of_answer: dict[str, int] = {}
         enter(
             liveliness.declare_subscriber(
-                keys.alive_key(world, "world", world), self._on_world_token, history=True
+                keys.all_world_tokens(world), self._on_world_token, history=True
             )
         )
+        enter(session.declare_subscriber(keys.events_key(world), self._on_event))
         if host is not None:
             enter(liveliness.declare_token(keys.alive_key(world, "agents", host)))
-        for s in specs:
-            enter(liveliness.declare_token(keys.alive_key(world, "agent", s.id)))
+        self._claims = {
+            s.id: liveliness.declare_token(keys.agent_token_key(world, s.id, self.holder))
+            for s in specs
+        }
 
     def accept(self, sample: Received, log: Rejections) -> Observation | None:
         """The observation in `sample` if it is sound, else None (counted and reported)."""
         rid = keys.robot_id_of(sample.key)
+        if rid in self.refused:
+            return None  # another agent steers it
         try:
             obs = decode(Observation, sample.payload)
         except DecodeError as exc:
@@ -256,9 +303,66 @@ class AgentIO:
         return obs
 
     def _on_world_token(self, sample: zenoh.Sample) -> None:
-        if sample.kind == zenoh.SampleKind.PUT:
-            with self._epoch_lock:
-                self._world_epoch += 1
+        token = keys.alive_parts(str(sample.key_expr))
+        if token is None:
+            return
+        run = token.ident
+        with self._epoch_lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                if self.run_id is None:
+                    self.run_id = run
+                elif run != self.run_id:
+                    if self.pinned:
+                        self._run_over(f"a new run {run} started")
+                    else:
+                        self._news.append(f"a new run {run} started")
+                        self.run_id = run
+                        self._world_epoch += 1
+                        self._new_run = True
+            elif run == self.run_id:
+                self._run_over(f"the world of run {run} is gone")
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        try:
+            event = decode(Event, sample.payload.to_bytes())
+        except DecodeError:
+            return  # the world reports what it cannot read; an agent only listens here
+        with self._epoch_lock:
+            if event.kind == "end":
+                self._run_over(f"run {self.run_id or 'of the world'} ended: {event.detail}")
+            elif (
+                event.kind == "agent_refused"
+                and event.robot_id in self._claims
+                and refused_holder(event.detail) == self.holder
+            ):
+                self._refusals.append((event.robot_id, event.detail))
+
+    def _run_over(self, what: str) -> None:
+        """Note the end of the current run, once (the caller holds the lock)."""
+        if self._over == self.run_id:
+            return
+        self._over = self.run_id
+        if self.pinned:
+            self._news.append(f"{what}; this agent was started for run {self.run_id}: stopping")
+            self.finished = True
+        else:
+            self._news.append(f"{what}; waiting for the next run")
+
+    def housekeeping(self, log: Rejections) -> None:
+        """Say what happened to the runs; stop steering refused robots (main thread)."""
+        with self._epoch_lock:
+            news, self._news = self._news, []
+            refusals, self._refusals = self._refusals, []
+        for line in news:
+            log.say(line)
+        for robot, detail in refusals:
+            if robot in self.refused:
+                continue
+            self.refused.add(robot)
+            self._claims[robot].undeclare()
+            log.say(f"the world refused {robot}: {detail.partition(' refused: ')[2]}")
+        if self.refused and self.refused >= set(self._claims):
+            self.finished = True
 
     def _world_restarted_since(self, robot_id: str) -> bool:
         """The world's token was declared again since `robot_id`'s last answer."""
@@ -285,8 +389,11 @@ class AgentIO:
         self._cmd[robot_id].put(self._last_cmd[robot_id])
 
     def restarted(self, obs: Observation) -> bool:
-        last = self.last_tick.get(obs.robot.id)
-        return last is not None and obs.tick < last
+        """A new run started since the last call (guidance must reset once); `obs` is the
+        first observation taken since."""
+        with self._epoch_lock:
+            new, self._new_run = self._new_run, False
+        return new
 
     @staticmethod
     def perception(obs: Observation) -> Perception:
@@ -315,6 +422,10 @@ class AgentIO:
             self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
 
     def close(self) -> None:
+        for robot, claim in self._claims.items():
+            if robot not in self.refused:
+                claim.undeclare()
+        self._claims.clear()
         self._stack.close()
 
     def __enter__(self) -> AgentIO:

@@ -89,7 +89,7 @@ class HostDecider:
 
     def decide(self, observations: list[Observation], io: AgentIO, log: Rejections) -> None:
         if any(io.restarted(obs) for obs in observations):
-            log.say("tick went back: a new run, guidance reset")
+            log.say(f"guidance reset for run {io.run_id}")
             for pursuer in self.scalar:
                 pursuer.reset()
             if self.batch is not None:
@@ -153,18 +153,23 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args, mode="client")
     slots: LatestByKey[Received] = LatestByKey()
     with stop_on_signals() as stop, open_session(config) as session:
-        world_map = fetch_map(session, world, stop, log)
+        world_map = fetch_map(session, world, stop, log, run_id=args.run)
         if world_map is None:
             return exit_status(stop)
         ids = wanted if wanted is not None else [r.id for r in world_map.robots]
         specs, params = resolve_specs(world_map, ids, args.scenario)
         batch = args.guidance == "batch" or (args.guidance == "auto" and len(specs) >= BATCH_FROM)
         decider = HostDecider(specs, params, batch=batch)
-        with AgentHostIO(session, world, specs, host, slots, period) as io:
-            log.say(f"steering {len(specs)} robots")
+        with AgentHostIO(
+            session, world, specs, host, slots, period, world_map.run_id, args.run is not None
+        ) as io:
+            log.say(f"steering {len(specs)} robots in run {world_map.run_id or 'unnamed'}")
             settle()
             n = len(specs)
             while not stop:
+                io.housekeeping(log)
+                if io.finished:
+                    break
                 if not slots.wait_any(0.2):
                     continue
                 slots.wait_for(lambda items: len(items) >= n, GATHER_S)
@@ -182,10 +187,11 @@ def run(args: argparse.Namespace) -> int:
                         decider.decide(fresh, io, log)
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
+            refused = bool(io.refused) and io.refused >= set(ids)
     log.say("stopped")
     if log.counts or not args.quiet:
         print(log.summary(slots.overwritten), file=sys.stderr)
-    return exit_status(stop)
+    return 2 if refused else exit_status(stop)
 
 
 def _into(slots: LatestByKey[Received], robot_id: str) -> Callable[[zenoh.Sample], None]:
@@ -206,11 +212,21 @@ class AgentHostIO(AgentIO):
         host: str,
         slots: LatestByKey[Received],
         status_period: float,
+        run_id: str | None = None,
+        pinned: bool = False,
     ) -> None:
         self._subs = [
             session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
         ]
-        super().__init__(session, world, specs, host=host, status_period=status_period)
+        super().__init__(
+            session,
+            world,
+            specs,
+            host=host,
+            status_period=status_period,
+            run_id=run_id,
+            pinned=pinned,
+        )
 
     def close(self) -> None:
         super().close()

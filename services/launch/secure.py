@@ -81,7 +81,7 @@ def _rule(rid: str, flow: str, messages: list[str], exprs: list[str]) -> Rule:
 def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
     """(flow, messages, key expressions) that principal `p` is allowed."""
     map_key, state, events = keys.map_key(world), keys.state_key(world), keys.events_key(world)
-    world_token = keys.alive_key(world, "world", world)
+    world_token = keys.all_world_tokens(world)
     alive = f"{keys.PREFIX}/{world}/alive/**"
     if p.role == "world":
         mine = [map_key, state, events, keys.all_obs_keys(world)]
@@ -111,7 +111,7 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
             k for r in p.robots for k in (keys.cmd_key(world, r), keys.status_key(world, r))
         ]
         in_keys = [keys.obs_key(world, r) for r in p.robots] + [map_key, events]
-        tokens = [keys.alive_key(world, "agent", r) for r in p.robots]
+        tokens = [keys.all_agent_tokens(world, r) for r in p.robots]
         if p.host is not None:
             tokens.append(keys.alive_key(world, "agents", p.host))
         return [

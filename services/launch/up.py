@@ -24,26 +24,52 @@ import argparse
 import contextlib
 import importlib.util
 import signal
+import socket
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
 from services.launch.secure import Profile, principals_for, temporary_profile
 from services.runtime.children import Child, Children, pursuit_argv
 from services.runtime.signals import StopFlag, stop_on_signals
 from services.runtime.zenoh_config import DEFAULT_ENDPOINT, free_tcp_port, loopback_endpoint
+from services.world.options import (
+    WorldOptions,
+    add_world_flags,
+    new_run_id,
+    world_argv,
+    world_options,
+)
 from sim_world.scenario import load_scenario
 
+DEFAULT_PORT = int(DEFAULT_ENDPOINT.rsplit(":", 1)[1])
 POLL_S = 0.05
 RECORDER_GRACE = 15.0
 """wall s the recorder gets to finish its file"""
 
 
+WAIT_AGENTS_S = 60.0
+"""wall s the world waits for the agents `up` starts: they come within seconds, or failed"""
+
+
+@dataclass(frozen=True)
+class UpOptions:
+    """`pursuit up`'s flags, checked."""
+
+    run: WorldOptions
+    agents_per_process: int = 1
+    record: Path | None = None
+    port: int = DEFAULT_PORT
+    """0: a free one"""
+    quiet: bool = False
+    secure: bool = False
+    tls: bool = False
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario YAML file")
-    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    add_world_flags(parser, wait_agents=WAIT_AGENTS_S)
     parser.add_argument(
         "--agents-per-process",
         type=int,
@@ -52,24 +78,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="robots per agent process (K > 1: agent hosts)",
     )
     parser.add_argument("--record", type=Path, metavar="F.mcap", help="record the run")
-    parser.add_argument("--summary", type=Path, metavar="F.json", help="write the summary")
-    parser.add_argument("--rate", type=float, help="realtime control rate, Hz of sim time")
-    parser.add_argument("--time-scale", type=float, help="realtime: sim s per wall s")
-    parser.add_argument("--command-timeout", type=float, metavar="S")
-    parser.add_argument(
-        "--wait-agents",
-        type=float,
-        default=60.0,
-        metavar="S",
-        help="wall s the world waits for every agent to be up",
-    )
-    parser.add_argument("--seed", type=int, help="override the scenario's seed")
-    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
     parser.add_argument(
         "--port",
         type=int,
-        default=int(DEFAULT_ENDPOINT.rsplit(":", 1)[1]),
-        help="the world's port on 127.0.0.1 (0: a free one)",
+        default=DEFAULT_PORT,
+        help=f"the world's port on 127.0.0.1 (default {DEFAULT_PORT}; 0: a free one)",
     )
     parser.add_argument("--quiet", action="store_true", help="children quiet but the world")
     parser.add_argument(
@@ -80,30 +93,49 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tls", action="store_true", help="with --secure: TLS links too")
 
 
-def _world_argv(args: argparse.Namespace, endpoint: str, recorder: bool) -> list[str]:
-    argv = [
-        "world", str(args.scenario), "--mode", args.mode, "--listen", endpoint,
-        "--world", args.world, "--wait-agents", str(args.wait_agents),
-    ]  # fmt: skip
-    for flag, value in (
-        ("--rate", args.rate),
-        ("--time-scale", args.time_scale),
-        ("--command-timeout", args.command_timeout),
-        ("--seed", args.seed),
-        ("--summary", args.summary),
-    ):
-        if value is not None:
-            argv += [flag, str(value)]
+def options_from(args: argparse.Namespace) -> UpOptions:
+    if args.agents_per_process < 1:
+        raise ConfigError("--agents-per-process must be at least 1")
+    if args.tls and not args.secure:
+        raise ConfigError("--tls goes with --secure")
+    if not 0 <= args.port < 65536:
+        raise ConfigError(f"--port must be 0-65535, not {args.port}")
+    return UpOptions(
+        run=world_options(args, run_id=new_run_id()),
+        agents_per_process=args.agents_per_process,
+        record=args.record,
+        port=args.port,
+        quiet=args.quiet,
+        secure=args.secure,
+        tls=args.tls,
+    )
+
+
+def check_port_free(port: int) -> None:
+    """ConfigError when something listens on 127.0.0.1:`port` already."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError:
+            raise ConfigError(
+                f"port {port} on 127.0.0.1 is taken (another world or router?): stop it, or "
+                "pass --port N for another port (--port 0: a free one)"
+            ) from None
+
+
+def _world_argv(opts: UpOptions, endpoint: str, recorder: bool) -> list[str]:
+    argv = ["world", *world_argv(opts.run), "--listen", endpoint]
     if recorder:
         argv += ["--expect", "recorder"]
     return pursuit_argv(*argv)
 
 
-def _agent_argvs(args: argparse.Namespace, robot_ids: list[str], endpoint: str) -> list[list[str]]:
-    common = ["--connect", endpoint, "--world", args.world]
-    if args.quiet:
+def _agent_argvs(opts: UpOptions, robot_ids: list[str], endpoint: str) -> list[list[str]]:
+    common = ["--connect", endpoint, "--world", opts.run.world, "--run", str(opts.run.run_id)]
+    if opts.quiet:
         common.append("--quiet")
-    k = args.agents_per_process
+    k = opts.agents_per_process
     if k == 1:
         return [pursuit_argv("agent", "--robot", rid, *common) for rid in robot_ids]
     groups = [robot_ids[i : i + k] for i in range(0, len(robot_ids), k)]
@@ -116,37 +148,40 @@ def _login(profile: Profile | None, user: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.agents_per_process < 1:
-        raise ConfigError("--agents-per-process must be at least 1")
-    if args.tls and not args.secure:
-        raise ConfigError("--tls goes with --secure")
-    keys.check_chunk(args.world, "world name")
-    scenario = load_scenario(args.scenario, seed=args.seed)
+    return launch(options_from(args))
+
+
+def launch(opts: UpOptions) -> int:
+    scenario = load_scenario(opts.run.scenario, seed=opts.run.seed)
     robot_ids = [r.id for r in scenario.robots]
-    endpoint = loopback_endpoint(args.port or free_tcp_port())
+    if opts.port:
+        check_port_free(opts.port)
+    endpoint = loopback_endpoint(opts.port or free_tcp_port())
     record = (
-        args.record is not None
+        opts.record is not None
         and importlib.util.find_spec("services.transport.recorder") is not None
     )
-    if args.record is not None and not record:
+    if opts.record is not None and not record:
         print("pursuit up: no recorder module in this install; not recording", file=sys.stderr)
-    principals = principals_for(robot_ids, args.agents_per_process) if args.secure else []
+    principals = principals_for(robot_ids, opts.agents_per_process) if opts.secure else []
+    world_name = opts.run.world
     with contextlib.ExitStack() as stack:
         stop = stack.enter_context(stop_on_signals())
         # Entered before the children, so its folder goes only once they are all stopped.
         profile = None
-        if args.secure:
-            profile = stack.enter_context(temporary_profile(args.world, principals, tls=args.tls))
+        if opts.secure:
+            profile = stack.enter_context(temporary_profile(world_name, principals, tls=opts.tls))
             endpoint = profile.endpoint("127.0.0.1", int(endpoint.rsplit(":", 1)[1]))
         children = stack.enter_context(Children(grace=5.0))
-        world_argv = _world_argv(args, endpoint, record) + _login(profile, "world")
+        world_argv = _world_argv(opts, endpoint, record) + _login(profile, "world")
         world = children.start("world", world_argv, stop_signal=signal.SIGINT)
         others: list[Child] = []
         if record:
-            argv = pursuit_argv("record", "--out", str(args.record), "--connect", endpoint,
-                                "--world", args.world, *_login(profile, "recorder"))  # fmt: skip
+            argv = pursuit_argv("record", "--out", str(opts.record), "--connect", endpoint,
+                                "--world", world_name, "--run", str(opts.run.run_id),
+                                *_login(profile, "recorder"))  # fmt: skip
             others.append(children.start("recorder", argv, stop_signal=signal.SIGINT))
-        agent_argvs = _agent_argvs(args, robot_ids, endpoint)
+        agent_argvs = _agent_argvs(opts, robot_ids, endpoint)
         logins = [
             _login(profile, p.user) + (["--id", p.host] if p.host else [])
             for p in principals
@@ -155,7 +190,8 @@ def run(args: argparse.Namespace) -> int:
         for i, (argv, login) in enumerate(zip(agent_argvs, logins, strict=True)):
             others.append(children.start(f"agent-{i}", argv + login))
         print(
-            f"pursuit up: world on {endpoint}, {len(others) - record} agent processes"
+            f"pursuit up: run {opts.run.run_id}, world on {endpoint}, "
+            f"{len(others) - record} agent processes"
             f" for {len(robot_ids)} robots{', recorder' if record else ''}",
             file=sys.stderr,
             flush=True,
@@ -165,8 +201,8 @@ def run(args: argparse.Namespace) -> int:
         children.stop(agents)
         children.stop([world], grace=10.0)
         children.stop([c for c in others if c.name == "recorder"], grace=RECORDER_GRACE)
-    if args.summary is not None and status == 0:
-        print(f"pursuit up: summary in {args.summary}", file=sys.stderr)
+    if opts.run.summary is not None and status == 0:
+        print(f"pursuit up: summary in {opts.run.summary}", file=sys.stderr)
     return status
 
 
@@ -176,6 +212,9 @@ def _supervise(world: Child, others: list[Child], stop: StopFlag) -> int:
     while True:
         code = world.poll()
         if code is not None:
+            if code != 0:
+                print(f"pursuit up: the world exited with status {code}; see its messages above",
+                      file=sys.stderr)  # fmt: skip
             return code
         if stop:
             world.signal_group(signal.SIGINT)

@@ -22,7 +22,7 @@ import numpy as np
 
 from services.convert import guidance_params, perception_for, robot_specs
 from services.guidance import BatchPursuer, Decision, Pursuer
-from services.runtime.report import robot_table
+from services.runtime.report import run_report
 from services.runtime.signals import stop_on_signals
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World, WorldEvent
@@ -186,6 +186,10 @@ def run(args: argparse.Namespace) -> int:
             should_stop=stopped.is_set,
         )
     summary = result.summary
+    world = result.world
+    summary["end"] = (
+        "interrupted" if stopped.is_set() else f"{world.end_reason} (t = {world.time:.2f} s)"
+    )
     if args.summary is not None:
         args.summary.parent.mkdir(parents=True, exist_ok=True)
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
@@ -202,9 +206,4 @@ def run(args: argparse.Namespace) -> int:
 
 
 def print_table(summary: dict[str, Any]) -> None:
-    print(
-        f"{summary['scenario']}: captured={summary['captured']} "
-        f"capture_time={summary['capture_time']} sim_time={summary['sim_time']:.2f} s "
-        f"ticks={summary['ticks']} wall={summary['wall_time']:.2f} s"
-    )
-    print("\n".join(robot_table(summary)))
+    print("\n".join(run_report(summary)), flush=True)

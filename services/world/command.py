@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -21,58 +21,37 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.errors import ConfigError
 from services.convert import guidance_params, map_from
-from services.runtime.report import robot_table
+from services.runtime.report import run_report
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.runtime.zenoh_config import (
+    ZenohOptions,
+    add_zenoh_arguments,
+    build_config,
+    open_session,
+    options_from_args,
+)
 from services.world.command_gate import CommandGate
 from services.world.link import WorldLink
+from services.world.options import WorldOptions, add_world_flags, new_run_id, world_options
 from services.world.runner import RunOptions, WorldRunner
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 
-REALTIME_COMMAND_TIMEOUT_S = 0.5
-LOCKSTEP_COMMAND_TIMEOUT_S = 5.0
+
+@dataclass(frozen=True)
+class WorldCommand:
+    """`pursuit world`'s flags, checked."""
+
+    run: WorldOptions
+    expect_roles: tuple[str, ...] = ()
+    duration: float | None = None
+    """wall s of stepping after which the run ends (None: the scenario's end only)"""
+    quiet: bool = False
+    zenoh: ZenohOptions = field(default_factory=lambda: ZenohOptions(mode="router"))
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario YAML file")
-    parser.add_argument(
-        "--mode",
-        choices=("lockstep", "realtime"),
-        default="lockstep",
-        help="lockstep: each tick waits for every live agent's command (deterministic); "
-        "realtime: wall-clock ticks at rate x time-scale Hz, each round(1 / (rate dt)) physics "
-        "steps, with the newest commands (default lockstep)",
-    )
-    parser.add_argument(
-        "--rate",
-        type=float,
-        default=50.0,
-        help="realtime: control rate, Hz of sim time (default 50)",
-    )
-    parser.add_argument(
-        "--time-scale",
-        type=float,
-        default=1.0,
-        help="realtime: sim seconds per wall second (default 1)",
-    )
-    parser.add_argument(
-        "--command-timeout",
-        type=float,
-        default=None,
-        metavar="S",
-        help="wall s: a robot whose newest command is older stops (realtime, default "
-        f"{REALTIME_COMMAND_TIMEOUT_S}); lockstep: the longest wait for a live agent's answer "
-        f"to a tick (default {LOCKSTEP_COMMAND_TIMEOUT_S}: a loaded machine must not break "
-        "determinism; a killed agent is seen lost at once through its liveliness token)",
-    )
-    parser.add_argument(
-        "--wait-agents",
-        type=float,
-        default=10.0,
-        metavar="S",
-        help="wall s to wait at start for every robot's agent",
-    )
+    add_world_flags(parser, wait_agents=None)
     parser.add_argument(
         "--expect",
         action="append",
@@ -86,44 +65,51 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="end after S wall seconds of stepping (benchmarks, demos)",
     )
-    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
-    parser.add_argument("--seed", type=int, help="override the scenario's seed")
-    parser.add_argument("--summary", type=Path, help="write the summary JSON here")
+    parser.add_argument(
+        "--run-id",
+        metavar="ID",
+        help="this run's id in the map and the world's token (default: date, time, random)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress or table")
     add_zenoh_arguments(parser, listens=True)
 
 
-def options_from(args: argparse.Namespace) -> RunOptions:
-    if args.command_timeout is None:
-        lockstep = args.mode == "lockstep"
-        args.command_timeout = (
-            LOCKSTEP_COMMAND_TIMEOUT_S if lockstep else REALTIME_COMMAND_TIMEOUT_S
-        )
-    for name in ("rate", "time_scale", "command_timeout", "duration"):
-        value = getattr(args, name)
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise ConfigError(f"--{name.replace('_', '-')} must be a positive number, not {value}")
-    if not (np.isfinite(args.wait_agents) and args.wait_agents >= 0):
-        raise ConfigError(f"--wait-agents must be >= 0, not {args.wait_agents}")
-    for role in args.expect:
-        keys.check_chunk(role, "role")
-    return RunOptions(
-        mode=args.mode,
-        rate=args.rate,
-        time_scale=args.time_scale,
-        command_timeout=args.command_timeout,
-        wait_agents=args.wait_agents,
-        expect_roles=tuple(args.expect),
+def command_from(args: argparse.Namespace) -> WorldCommand:
+    if args.duration is not None and not (np.isfinite(args.duration) and args.duration > 0):
+        raise ConfigError(f"--duration must be a positive number, not {args.duration:g}")
+    return WorldCommand(
+        run=world_options(args, run_id=args.run_id or new_run_id()),
+        expect_roles=tuple(keys.check_chunk(role, "role") for role in args.expect),
         duration=args.duration,
-        progress=not args.quiet,
+        quiet=args.quiet,
+        zenoh=options_from_args(args, mode="router"),
+    )
+
+
+def run_options(command: WorldCommand) -> RunOptions:
+    opts = command.run
+    return RunOptions(
+        mode=opts.mode,
+        rate=opts.rate or 50.0,
+        time_scale=opts.time_scale or 1.0,
+        command_timeout=opts.command_timeout_s,
+        wait_agents=opts.wait_agents,
+        expect_roles=command.expect_roles,
+        duration=command.duration,
+        progress=not command.quiet,
     )
 
 
 def run(args: argparse.Namespace) -> int:
-    options = options_from(args)
-    keys.check_chunk(args.world, "world name")
-    scenario = load_scenario(args.scenario, seed=args.seed)
-    world = World(scenario, seed=args.seed)
+    return serve(command_from(args))
+
+
+def serve(command: WorldCommand) -> int:
+    opts = command.run
+    run_id = opts.run_id or new_run_id()
+    options = run_options(command)
+    scenario = load_scenario(opts.scenario, seed=opts.seed)
+    world = World(scenario, seed=opts.seed)
     specs = world.specs
     gate = CommandGate(
         robot_ids=list(world.robot_ids),
@@ -131,23 +117,24 @@ def run(args: argparse.Namespace) -> int:
         max_turn_rate=np.array([s.max_turn_rate for s in specs], dtype=float),
         command_timeout=options.command_timeout,
     )
-    map_payload = encode(map_from(world, args.world, guidance_params(scenario)))
+    world_map = map_from(world, opts.world, guidance_params(scenario))
+    map_payload = encode(world_map.model_copy(update={"run_id": run_id}))
     started = time.perf_counter()
-    config = config_from_args(args, mode="router")
-    with stop_on_signals() as stop, open_session(config) as session:
+    with stop_on_signals() as stop, open_session(build_config(command.zenoh)) as session:
         capacity = max(1024, 64 * len(world.robot_ids))
         with WorldLink(
             session,
-            args.world,
+            opts.world,
             world.robot_ids,
             inbox_capacity=capacity,
             drop_stale_observations=options.mode == "realtime",
+            run_id=run_id,
         ) as link:
             runner = WorldRunner(world, link, gate, options, map_payload)
-            if not args.quiet:
+            if not command.quiet:
                 print(
                     f"pursuit world: {scenario.name}, {len(world.robot_ids)} robots, "
-                    f"{options.mode}; zenoh {session.zid()}",
+                    f"{options.mode}, run {run_id}; zenoh {session.zid()}",
                     file=sys.stderr,
                     flush=True,
                 )
@@ -155,31 +142,18 @@ def run(args: argparse.Namespace) -> int:
             runner.event("end", None, reason)
             time.sleep(0.2)  # let the end Event leave before the session closes
     summary: dict[str, Any] = world.summary(wall_time=time.perf_counter() - started)
+    summary["run_id"] = run_id
     summary["end"] = reason
     summary["final_poses"] = dict(zip(world.robot_ids, world.robot_poses().tolist(), strict=True))
     summary["network"] = runner.network_summary()
-    if args.summary is not None:
-        args.summary.parent.mkdir(parents=True, exist_ok=True)
-        args.summary.write_text(json.dumps(summary, indent=2) + "\n")
-    if not args.quiet:
+    if opts.summary is not None:
+        opts.summary.parent.mkdir(parents=True, exist_ok=True)
+        opts.summary.write_text(json.dumps(summary, indent=2) + "\n")
+    if not command.quiet:
         print_summary(summary)
     return exit_status(stop)
 
 
 def print_summary(summary: dict[str, Any]) -> None:
-    """The summary as a short table on stdout."""
-    ct = summary["capture_time"]
-    print(
-        f"{summary['scenario']}: {summary['end']}; captured by "
-        f"{', '.join(summary['captured_by']) or 'nobody'}"
-        f"{'' if ct is None else f' at {ct:.2f} s'}; {summary['ticks']} ticks, "
-        f"wall {summary['wall_time']:.2f} s"
-    )
-    print("\n".join(robot_table(summary)))
-    net = summary["network"]
-    latency = net["loop_latency_ms"]
-    print(
-        f"  network: {net['commands_accepted']} commands taken, rejected "
-        f"{net['commands_rejected'] or 'none'}; agents lost {net['agents_lost'] or 'none'}; "
-        f"obs->cmd p50 {latency['p50']} ms, p99 {latency['p99']} ms"
-    )
+    """The end of the run on stdout (services/runtime/report.py)."""
+    print("\n".join(run_report(summary)), flush=True)

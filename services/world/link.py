@@ -31,6 +31,7 @@ class WorldLink:
         *,
         inbox_capacity: int,
         drop_stale_observations: bool = False,
+        run_id: str | None = None,
     ) -> None:
         self.session = session
         self.world = world
@@ -93,7 +94,9 @@ class WorldLink:
         )
         queries = self.queries
         enter(session.declare_queryable(keys.map_key(world), queries.push, complete=True))
-        enter(session.liveliness().declare_token(keys.alive_key(world, "world", world)))
+        # The token names the run: an agent or recorder tells a new run by a new token.
+        token = keys.world_token_key(world, run_id or world)
+        enter(session.liveliness().declare_token(token))
 
     def put_map(self, payload: bytes) -> None:
         self._map_payload = payload

@@ -30,7 +30,7 @@ from pursuit_msgs.models import Event
 from services.convert import event_from, observation_payload, world_state_payload
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
-from services.runtime.liveliness import AliveTracker
+from services.runtime.liveliness import AGENT_ROLE, AliveTracker, Change, refusal_detail
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
 from services.world.link import WorldLink
@@ -41,6 +41,8 @@ RESEND_INTERVAL = 0.1
 MAP_REPEAT = 2.0
 """wall s between re-puts of the map while waiting for agents"""
 MAX_LATENCY_SAMPLES = 1_000_000
+WAIT_NOTE_INTERVAL = 3.0
+"""wall s between two lines saying who the world still waits for"""
 
 
 @dataclass
@@ -51,8 +53,9 @@ class RunOptions:
     time_scale: float = 1.0
     command_timeout: float = 0.5
     """wall s"""
-    wait_agents: float = 10.0
-    """wall s to wait at start for every robot's agent (and the expected roles)"""
+    wait_agents: float | None = None
+    """wall s to wait at start for every robot's agent (and the expected roles); None: until
+    they come"""
     expect_roles: tuple[str, ...] = ()
     duration: float | None = None
     """wall s after the start after which the run ends (None: the scenario's end only)"""
@@ -73,6 +76,8 @@ class LinkStats:
     realtime_overruns: int = 0
     agents_joined: Counter[str] = field(default_factory=Counter)
     agents_lost: Counter[str] = field(default_factory=Counter)
+    agents_refused: list[str] = field(default_factory=list)
+    """`robot by holder` of every second claim on a robot the world refused"""
     wake_late: list[float] = field(default_factory=list)
     """realtime: wall s by which each wall tick started after its due time"""
     latencies: list[float] = field(default_factory=list)
@@ -161,18 +166,8 @@ class WorldRunner:
         """Handle whatever arrived (waiting up to `timeout` s for `expected` commands when
         fewer did): liveliness changes, map queries, commands."""
         for sample in self.link.liveliness.drain():
-            change = self.alive.update(sample)
-            if change is None:
-                continue
-            who = f"{change.role}/{change.ident}"
-            robot = change.ident if change.role == "agent" else None
-            if change.joined:
-                self.stats.agents_joined[change.role] += 1
-                self.event("agent_joined", robot, who)
-                self.link.put_map(self._map_payload)
-            else:
-                self.stats.agents_lost[change.role] += 1
-                self.event("agent_lost", robot, who)
+            for change in self.alive.update(sample):
+                self._on_alive(change)
         self.link.answer_queries()
         now = time.monotonic()
         tick = self.world.tick
@@ -187,6 +182,22 @@ class WorldRunner:
                     self._in_time.add(rid)
         self.gate.note_inbox_drops(self.link.commands.dropped, now)
         self.notices(self.gate.reports(now))
+
+    def _on_alive(self, change: Change) -> None:
+        robot = change.ident if change.role == AGENT_ROLE else None
+        who = f"{change.role}/{change.ident}" + (f" ({change.holder})" if change.holder else "")
+        if change.kind == "joined":
+            self.stats.agents_joined[change.role] += 1
+            self.event("agent_joined", robot, who)
+            self.link.put_map(self._map_payload)
+        elif change.kind == "lost":
+            self.stats.agents_lost[change.role] += 1
+            self.event("agent_lost", robot, who)
+        else:
+            # The holder named in the detail stops steering the robot (services/agent/core.py).
+            self.stats.agents_refused.append(f"{change.ident} by {change.holder}")
+            self.event("agent_refused", robot, refusal_detail(change))
+            self._log(f"refused a second agent for {change.ident}: {refusal_detail(change)}")
 
     def unanswered(self) -> list[int]:
         """Robots with a live agent and no command for the current tick."""
@@ -205,10 +216,10 @@ class WorldRunner:
         self.link.put_map(self._map_payload)
         self.publish_tick()
         start = time.monotonic()
-        deadline = start + opts.wait_agents
+        deadline = start + (float("inf") if opts.wait_agents is None else opts.wait_agents)
         next_resend = start + RESEND_INTERVAL
         next_map = start + MAP_REPEAT
-        next_note = start + 2.0
+        next_note = start
         while not stop:
             self.take_inputs(0.02)
             now = time.monotonic()
@@ -217,7 +228,8 @@ class WorldRunner:
             if not missing and not roles and not self.unanswered():
                 break
             if now >= deadline:
-                self._log(f"started without agents for {missing or 'none'}, roles {roles or 'ok'}")
+                note = self._wait_note(missing, roles)
+                self._log(f"waited {opts.wait_agents:g} s: starting with {note}")
                 break
             if now >= next_resend:
                 tick = self.world.tick
@@ -227,13 +239,24 @@ class WorldRunner:
                 self.link.put_map(self._map_payload)
                 next_map = now + MAP_REPEAT
             if now >= next_note:
-                self._log(f"waiting for {len(missing)} agents {missing[:5]} and roles {roles}")
-                next_note = now + 2.0
+                self._log(f"waiting: {self._wait_note(missing, roles)}")
+                next_note = now + WAIT_NOTE_INTERVAL
         self.stats.startup_wait_s = round(time.monotonic() - start, 3)
         self.event("started", None, f"mode {opts.mode}; agents {len(self.alive.driven_robots())}")
         self.stats.latencies.clear()  # tick 0 was answered while agents were still starting
         if opts.duration is not None:
             self._ends_at = time.monotonic() + opts.duration
+
+    def _wait_note(self, missing: list[str], roles: list[str]) -> str:
+        """`3 of 20 agents up, missing d0, d1, ... (17); recorder: waiting`"""
+        total = len(self.ids)
+        text = f"{total - len(missing)} of {total} agents up"
+        if missing:
+            shown = ", ".join(missing[:8]) + (", ..." if len(missing) > 8 else "")
+            text += f", missing {shown} ({len(missing)})"
+        for role in self.options.expect_roles:
+            text += f"; {role}: {'waiting' if role in roles else 'up'}"
+        return text
 
     def run(self, stop: StopFlag) -> str:
         """Step until the scenario ends or `stop` is set; the reason it ended."""
@@ -350,6 +373,7 @@ class WorldRunner:
             "lockstep_waits_timed_out": s.waits_timed_out,
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),
+            "agents_refused": list(s.agents_refused),
             "loop_latency_ms": latency_figures(s.latencies),
         }
         if self.options.mode == "realtime":

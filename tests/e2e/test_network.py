@@ -55,7 +55,7 @@ def test_agent_keeps_steering_through_hostile_observations(procs: Procs, endpoin
         alive: BoundedFifo[Received] = BoundedFifo(100)
         subs.append(
             session.liveliness().declare_subscriber(
-                keys.all_alive_keys(W, "agent"), lambda s: alive.push(received(s)), history=True
+                keys.all_agent_tokens(W), lambda s: alive.push(received(s)), history=True
             )
         )
         agent = procs.start("agent", "agent", "--robot", "r0", "--connect", endpoint)

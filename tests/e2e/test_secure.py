@@ -186,8 +186,9 @@ def test_an_agent_cannot_act_for_another_robot(
         ]
         liveliness = session.liveliness()
         tokens = [
-            liveliness.declare_token(keys.alive_key("default", "agent", "r2")),
-            liveliness.declare_token(keys.alive_key("default", "agent", "r0")),  # a false claim
+            liveliness.declare_token(keys.agent_token_key("default", "r2", "intruder")),
+            # a false claim
+            liveliness.declare_token(keys.agent_token_key("default", "r0", "intruder")),
         ]
         assert wait_until(lambda: heard.latest_obs is not None, 10)
         deadline = time.monotonic() + 3.0

@@ -130,7 +130,10 @@ def test_keys_follow_the_spec() -> None:
     assert keys.alive_key("w1", "agent", "r7") == "pursuit/w1/alive/agent/r7"
     assert keys.robot_id_of("pursuit/w1/robot/r7/cmd") == "r7"
     assert keys.robot_id_of("pursuit/w1/state") is None
-    assert keys.alive_parts("pursuit/w1/alive/agent/r7") == ("agent", "r7")
+    assert keys.alive_parts("pursuit/w1/alive/agent/r7") == ("agent", "r7", "")
+    assert keys.agent_token_key("w1", "r7", "h-1") == "pursuit/w1/alive/agent/r7/h-1"
+    assert keys.alive_parts("pursuit/w1/alive/agent/r7/h-1") == ("agent", "r7", "h-1")
+    assert keys.alive_parts("pursuit/w1/alive/world/r7/h-1") is None
     assert keys.topic_kind("pursuit/w1/robot/r7/status") == "status"
     assert keys.topic_kind("pursuit/w1/other") is None
 
