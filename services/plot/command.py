@@ -103,11 +103,56 @@ def _xy_lists() -> tuple[list[float], list[float], list[float]]:
     return [], [], []
 
 
-def load_run(path: Path, world: str | None = None, statuses: bool = True) -> LogRun:
+class RunBoundaries:
+    """Tells the runs of one world in a log apart: a Map of another run id, or a world state
+    whose tick goes back (a log without run ids), starts the next run."""
+
+    def __init__(self) -> None:
+        self.number = 1
+        """the run the messages read now belong to (from 1)"""
+        self.labels: list[str] = []
+        """one label per run seen: its run id, or `run N`"""
+        self._run_id: str | None = None
+        self._tick = -1
+        self._states = 0
+
+    def _next(self, label: str) -> None:
+        self.number += 1
+        self.labels.append(label)
+        self._tick, self._states = -1, 0
+
+    def on_map(self, run_id: str | None) -> None:
+        if run_id is None:
+            return
+        if self._run_id is None:
+            self._run_id = run_id
+            if self.labels:
+                self.labels[0] = run_id
+            else:
+                self.labels.append(run_id)
+        elif run_id != self._run_id:
+            self._run_id = run_id
+            self._next(run_id)
+
+    def on_state(self, tick: int) -> None:
+        if not self.labels:
+            self.labels.append("run 1")
+        if tick < self._tick:
+            self._next(f"run {self.number + 1}")
+        self._tick = tick
+        self._states += 1
+
+
+def load_run(
+    path: Path, world: str | None = None, statuses: bool = True, run: int | None = None
+) -> LogRun:
     """Trajectories, map, captures and agent statuses of one world in a log (the first world
-    with states when `world` is None)."""
+    with states when `world` is None), of its run number `run` (from 1). A log that holds
+    several runs is refused unless `run` says which."""
     from services.log.logfile import LogReader
 
+    runs = RunBoundaries()
+    wanted = run or 1
     goal: tuple[list[float], list[float], list[float]] = _xy_lists()
     robots: dict[str, tuple[list[float], list[float], list[float]]] = {}
     captures: list[tuple[str, float]] = []
@@ -126,6 +171,9 @@ def load_run(path: Path, world: str | None = None, statuses: bool = True) -> Log
                 if world is None:
                     world = name
                 state = json.loads(message.data)  # fast path: only poses are needed
+                runs.on_state(int(state["tick"]))
+                if runs.number != wanted:
+                    continue
                 t = float(state["stamp"])
                 for body, lists in [(state["goal"], goal)] + [
                     (r, robots.setdefault(r["id"], _xy_lists())) for r in state["robots"]
@@ -135,9 +183,14 @@ def load_run(path: Path, world: str | None = None, statuses: bool = True) -> Log
                     lists[2].append(float(body["pose"]["y"]))
             elif kind == "map":
                 try:
-                    world_map = codec.decode(Map, message.data)
+                    decoded = codec.decode(Map, message.data)
                 except DecodeError:
                     continue
+                runs.on_map(decoded.run_id)
+                if runs.number == wanted:
+                    world_map = decoded
+            elif runs.number != wanted:
+                continue
             elif kind == "events":
                 event = json.loads(message.data)
                 if event.get("kind") == "captured" and event.get("robot_id"):
@@ -148,6 +201,14 @@ def load_run(path: Path, world: str | None = None, statuses: bool = True) -> Log
                 except DecodeError:
                     continue
                 agent.setdefault(status.robot_id, []).append(status)
+    if run is None and len(runs.labels) > 1:
+        choices = ", ".join(f"--run {i} ({label})" for i, label in enumerate(runs.labels, 1))
+        raise ConfigError(
+            f"{path} holds {len(runs.labels)} runs of world {world}, drawn over each other they "
+            f"mean nothing: choose one with {choices}"
+        )
+    if run is not None and run > len(runs.labels):
+        raise ConfigError(f"{path}: --run {run}, but the log holds {len(runs.labels)} run(s)")
     if not goal[0]:
         raise ConfigError(f"{path}: no world states to draw")
 
@@ -412,6 +473,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="also F-polar.png: polar diagrams at sim time T (repeatable)",
     )
     parser.add_argument("--robot", default=None, help="robot of the polar diagrams")
+    parser.add_argument(
+        "--run",
+        type=int,
+        default=None,
+        metavar="N",
+        help="draw run N (from 1) of a log that holds several runs of the world",
+    )
     parser.add_argument("--title", default=None)
 
 
@@ -421,7 +489,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.file.is_file():
         raise ConfigError(f"{args.file}: no such file")
     try:
-        log = load_run(args.file, args.world, statuses=bool(args.polar_at))
+        if args.run is not None and args.run < 1:
+            raise ConfigError(f"--run counts from 1, not {args.run}")
+        log = load_run(args.file, args.world, statuses=bool(args.polar_at), run=args.run)
     except LogError as exc:
         raise ConfigError(str(exc)) from None
     written = [args.out]

@@ -17,6 +17,7 @@ written again at the start of every part of a split log (`F-000.mcap`, `F-001.mc
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shlex
 import sys
 import threading
@@ -32,7 +33,10 @@ from services.log.logfile import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
-from services.transport.recording import QUEUE_CAPACITY, Recording, package_versions
+from services.transport.recording import QUEUE_CAPACITY, Recording, package_versions, run_path
+
+END_GRACE_S = 0.5
+"""wall s recorded after the `end` event with --stop-at-end (the last statuses and events)"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -75,6 +79,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--queue", type=int, default=QUEUE_CAPACITY, metavar="N", help="FIFO capacity (messages)"
     )
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
+    parser.add_argument(
+        "--stop-at-end",
+        action="store_true",
+        help="stop when the world's run ends (its `end` event, or another run starts); "
+        "default: a new file for each run, F-run2.mcap, F-run3.mcap, ...",
+    )
     parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
     add_zenoh_arguments(parser)
 
@@ -126,15 +136,28 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--keys: not a key expression: {reason}") from None
     args.out.parent.mkdir(parents=True, exist_ok=True)
     config = config_from_args(args, mode="client")
-    out = SplitLogWriter(
-        args.out,
-        split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
-        split_duration_s=args.split_duration,
-        metadata=_start_metadata(args, exprs, ident),
-        max_chunk_age_s=args.chunk_age,
-    )
+    metadata = _start_metadata(args, exprs, ident)
+
+    def open_log(number: int) -> SplitLogWriter:
+        path = run_path(args.out, number)
+        if number > 1:
+            print(f"pursuit record: a new run of the world: now recording to {path}",
+                  file=sys.stderr, flush=True)  # fmt: skip
+        return SplitLogWriter(
+            path,
+            split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
+            split_duration_s=args.split_duration,
+            metadata=metadata,
+            max_chunk_age_s=args.chunk_age,
+        )
+
+    out = open_log(1)
     writer_stop = threading.Event()
-    with stop_on_signals() as stop, out, open_session(config) as session:
+    with (
+        stop_on_signals() as stop,
+        contextlib.ExitStack() as finish,
+        open_session(config) as session,
+    ):
         publisher = session.declare_publisher(
             keys.events_key(world),
             encoding=codec.ENCODING,
@@ -146,7 +169,9 @@ def run(args: argparse.Namespace) -> int:
             capacity=args.queue,
             scene_rate_hz=args.scene_rate if args.scene else None,
             publish=lambda _topic, payload: publisher.put(payload),
+            new_file=None if args.stop_at_end else open_log,
         )
+        finish.callback(lambda: rec.out.finish())
 
         def on_sample(sample: zenoh.Sample) -> None:
             rec.push(str(sample.key_expr), sample.payload.to_bytes())
@@ -160,13 +185,19 @@ def run(args: argparse.Namespace) -> int:
             print(f"pursuit record: recording {' '.join(exprs)} -> {args.out}", file=sys.stderr)
             started = last = time.monotonic()
             count_before = 0
+            ended_at: float | None = None
             while not stop.wait(0.1) and not writer_stop.is_set():
                 now = time.monotonic()
                 if args.duration is not None and now - started >= args.duration:
                     break
+                if args.stop_at_end and (rec.run_ended or rec.halted):
+                    ended_at = ended_at or now
+                    if rec.halted or now - ended_at >= END_GRACE_S:
+                        print("pursuit record: the run ended; stopping", file=sys.stderr)
+                        break
                 if args.progress > 0 and now - last >= args.progress:
                     print(_progress(rec, last, count_before, now), file=sys.stderr)
-                    last, count_before = now, out.message_count
+                    last, count_before = now, rec.out.message_count
             for subscriber in subscribers:
                 subscriber.undeclare()
             token.undeclare()
@@ -174,19 +205,20 @@ def run(args: argparse.Namespace) -> int:
             writer_stop.set()
             writer.join()
         publisher.undeclare()
-        out.add_metadata(
+        rec.out.add_metadata(
             "pursuit.recorder.end",
             {
                 "end_time": datetime.now(UTC).isoformat(),
-                "messages": str(out.message_count),
+                "messages": str(rec.out.message_count),
                 "dropped": str(rec.inbox.dropped),
                 "stopped_by": "signal" if stop.signal else "end",
             },
         )
     if rec.error is not None:
-        raise ConfigError(f"writing {out.paths[-1]} failed: {rec.error}")
+        raise ConfigError(f"writing {rec.out.paths[-1]} failed: {rec.error}")
     print(_progress(rec, started, 0, time.monotonic()), file=sys.stderr)
-    print(f"pursuit record: wrote {', '.join(map(str, out.paths))}", file=sys.stderr)
+    paths = [*rec.paths, *rec.out.paths]
+    print(f"pursuit record: wrote {', '.join(map(str, paths))}", file=sys.stderr)
     return exit_status(stop)
 
 

@@ -11,6 +11,7 @@ import threading
 import time
 from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import DecodeError
@@ -31,6 +32,21 @@ _HEAD = 512  # `tick` and `stamp` come first in every stamped message (after a r
 
 Item = tuple[str, bytes, int]
 """(key, payload, receive time in Unix ns)"""
+
+NewFile = Callable[[int], SplitLogWriter]
+"""Opens the log of run number n (from 2) when a new run of the world starts."""
+
+
+def run_path(base: Path, number: int) -> Path:
+    """The log of the recorder's run `number`: `F.mcap` for the first, `F-run2.mcap`, ..."""
+    return base if number == 1 else base.with_name(f"{base.stem}-run{number}{base.suffix}")
+
+
+def _run_id_of(payload: bytes) -> str | None:
+    try:
+        return codec.decode(Map, payload).run_id
+    except DecodeError:
+        return None
 
 
 def _stamp_of(payload: bytes) -> tuple[int | None, float | None]:
@@ -66,8 +82,20 @@ class Recording:
         capacity: int = QUEUE_CAPACITY,
         scene_rate_hz: float | None = None,
         publish: Callable[[str, bytes], None] | None = None,
+        new_file: NewFile | None = None,
     ) -> None:
+        """`new_file`: a new log per run of the world (a Map of another run id); None: stop
+        recording when another run starts (`halted`)."""
         self.out = out
+        self.new_file = new_file
+        self.run_id: str | None = None
+        self.runs = 1
+        self.paths: list[Path] = []
+        """logs of the runs already finished"""
+        self.run_ended = False
+        """the world's `end` Event of the current run was recorded"""
+        self.halted = False
+        """another run started and there is no `new_file`: nothing more is written"""
         self.world = world
         self.inbox: BoundedFifo[Item] = BoundedFifo(capacity)
         self._publish = publish
@@ -80,12 +108,35 @@ class Recording:
         self.last_tick = 0
         self.last_stamp = 0.0
         self.error: BaseException | None = None
+        self._prepare(out)
+
+    def _prepare(self, out: SplitLogWriter) -> None:
         out.on_open = self.rewrite_maps
         if self._scene_period_ns is not None:
             out.register_topic(
-                keys.scene_key(world),
+                keys.scene_key(self.world),
                 TopicSchema(scene.SCHEMA_NAME, "jsonschema", scene.schema_bytes()),
             )
+
+    def _on_run(self, run_id: str) -> None:
+        """A Map of run `run_id` is about to be written: start a new log if it is a new run."""
+        if self.run_id == run_id:
+            return
+        if self.run_id is not None:
+            if self.new_file is None:
+                self.halted = True
+                return
+            self.out.add_metadata("pursuit.recorder.end", {"stopped_by": f"new run {run_id}"})
+            self.out.finish()
+            self.paths += self.out.paths
+            self.runs += 1
+            self._maps.clear()  # the new log starts with the new run's map, not the old one
+            self._map_models.clear()
+            self.run_ended = False
+            self.out = self.new_file(self.runs)
+            self._prepare(self.out)
+        self.run_id = run_id
+        self.out.add_metadata("pursuit.run", {"run_id": run_id})
 
     def push(self, key: str, payload: bytes) -> None:
         """Called on zenoh's thread: copy and return."""
@@ -97,11 +148,23 @@ class Recording:
             writer.write(topic, payload, log_ns, log_ns)
 
     def record(self, key: str, payload: bytes, log_ns: int) -> None:
+        kind = keys.topic_kind(key)
+        if kind == "map":
+            run_id = _run_id_of(payload)
+            if run_id is not None:
+                self._on_run(run_id)
+        if self.halted:
+            return
         tick, stamp = _stamp_of(payload)
         publish_ns = log_ns if stamp is None else stamp_ns(stamp)
         self.out.write(key, payload, log_ns, publish_ns)
-        kind = keys.topic_kind(key)
-        if kind == "map":
+        if kind == "events" and b'"end"' in payload:
+            try:
+                ended = codec.decode(Event, payload).kind == "end"
+            except DecodeError:
+                ended = False  # a bad Event is recorded as it came; it ends nothing
+            self.run_ended = self.run_ended or ended
+        elif kind == "map":
             self._maps[key] = (payload, log_ns)
             if self._scene_period_ns is not None:
                 self._keep_map(key, payload)

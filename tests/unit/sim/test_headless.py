@@ -33,6 +33,7 @@ ROBOT_KEYS = {
     "alpha",
     "capture_time",
     "path_length",
+    "start_range",
     "min_clearance",
     "collisions",
     "final_range",
