@@ -89,15 +89,20 @@ def test_agents_and_recorder_survive_a_world_restart(
     assert result["captured"] and result["capture_time"] == pytest.approx(expected, abs=1e-9)
     for robot in ROBOTS:
         log = procs.log(f"agent-{robot}")
-        assert "tick went back to 0" in log, log
+        assert log.count("a new run") == 1 and log.count("guidance reset") == 1, log
         assert "Traceback" not in log
-    # The recorder kept going (the world waited for it: `--expect recorder`): both runs are in
-    # its one file, the second from its first ticks.
-    ticks = [
+    # The recorder kept going (the world waited for it: `--expect recorder`): one file per
+    # run, the second from its first ticks.
+    second_log = mcap.with_name("run-run2.mcap")
+    assert second_log.is_file(), procs.log("recorder")
+    first_ticks = [
         json.loads(m.data)["tick"] for m in LogReader(mcap).messages({keys.state_key("default")})
     ]
-    restart = next(i for i in range(1, len(ticks)) if ticks[i] < ticks[i - 1])
-    second_run = ticks[restart:]
+    assert first_ticks == sorted(first_ticks) and first_ticks[-1] >= 300
+    second_run = [
+        json.loads(m.data)["tick"]
+        for m in LogReader(second_log).messages({keys.state_key("default")})
+    ]
     # (the world ends on the capturing step without publishing its state)
     assert second_run[0] <= 1 and second_run[-1] >= result["ticks"] - 1
     # States go out with congestion control DROP (they are for the record, not for the loop):
