@@ -23,3 +23,12 @@ class KeyError_(PursuitError):
 
 class ConfigError(PursuitError):
     """A scenario, config file or command-line value that cannot be used."""
+
+
+NO_SUCH_FILE = "no such file"
+"""The one wording for a file that is not there: `{path}: no such file`."""
+
+
+def no_such_file(path: object) -> ConfigError:
+    """The error for an input file that is not there (raise it)."""
+    return ConfigError(f"{path}: {NO_SUCH_FILE}")

@@ -8,9 +8,12 @@ never loads zenoh and `pursuit --help` is quick.
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
+import os
 import sys
 from collections.abc import Sequence
+from importlib.metadata import PackageNotFoundError, version
 from types import ModuleType
 from typing import NoReturn
 
@@ -36,6 +39,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 EXIT_USAGE = 2
+EXIT_PIPE = 128 + 13
+"""128 + SIGPIPE, as a shell reports a process that wrote into a closed pipe"""
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -50,8 +55,13 @@ def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, ModuleTy
         prog="pursuit",
         description="Networked multi-robot pursuit of a moving goal over Eclipse Zenoh.",
     )
+    parser.add_argument("--version", action="version", version=f"pursuit {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     wanted = next((a for a in argv if not a.startswith("-")), None)
+    if wanted is not None and wanted not in COMMANDS:
+        close = difflib.get_close_matches(wanted, list(COMMANDS), n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]}?" if close else f"; the commands: {', '.join(COMMANDS)}"
+        parser.error(f"no command {wanted}{hint}")
     module = None
     for name, (module_name, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -61,21 +71,46 @@ def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, ModuleTy
     return parser, module
 
 
+def package_version() -> str:
+    try:
+        return version("pursuit")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser, module = build_parser(argv)
-    args = parser.parse_args(argv)
-    if module is None:
-        parser.print_help()
-        return EXIT_USAGE
     try:
-        return int(module.run(args))
-    except PursuitError as exc:
-        print(f"pursuit {args.command}: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print(f"pursuit {args.command}: interrupted", file=sys.stderr)
-        return 130
+        parser, module = build_parser(argv)
+        args = parser.parse_args(argv)
+        if module is None:
+            parser.print_help()
+            return EXIT_USAGE
+        try:
+            return int(module.run(args))
+        except PursuitError as exc:
+            print(f"pursuit {args.command}: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            print(f"pursuit {args.command}: interrupted", file=sys.stderr)
+            return 130
+    except BrokenPipeError:
+        return closed_pipe()
+
+
+def closed_pipe() -> int:
+    """The reader of our output went away (`pursuit log info F | head`): end quietly, with
+    the status of a process ended by SIGPIPE."""
+    # Further writes (the interpreter's own flush at exit included) go nowhere instead of
+    # raising again.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            os.dup2(devnull, stream.fileno())
+        except (OSError, ValueError):
+            continue  # a stream without a file descriptor (a test's capture)
+    os.close(devnull)
+    return EXIT_PIPE
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ vpgl/dpgl, λ for pn).
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from pathlib import Path
@@ -32,7 +33,7 @@ from pydantic import (
     model_validator,
 )
 
-from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.errors import NO_SUCH_FILE, ConfigError
 from sim_world.geometry import ObstacleGeometry, Shape, circle_shape, polygon_shape
 
 ROBOT_ID_PATTERN = r"^[A-Za-z0-9_\-]{1,64}$"
@@ -415,6 +416,23 @@ _UNION_MEMBERS = frozenset({"Swarm", "list[Swarm]"})
 """Names pydantic puts in an error's location for the members of a plain union."""
 
 
+def _field_names() -> set[str]:
+    """Every field name of the scenario's models (the words a scenario file may use)."""
+    names: set[str] = set()
+    todo: list[type[BaseModel]] = [_Model]
+    while todo:
+        model = todo.pop()
+        names.update(model.model_fields)
+        todo.extend(model.__subclasses__())
+    return names
+
+
+def _did_you_mean(word: str) -> str:
+    """`; did you mean X?` for the field name closest to a misspelt `word`, or ``."""
+    close = difflib.get_close_matches(word, sorted(_field_names()), n=1, cutoff=0.7)
+    return f"; did you mean {close[0]}?" if close else ""
+
+
 def _field_path(loc: tuple[int | str, ...]) -> str:
     return ".".join(str(part) for part in loc if part not in _UNION_MEMBERS)
 
@@ -429,6 +447,8 @@ def _format_error(error: Any) -> tuple[str, str]:
     elif msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     path = _field_path(loc)
+    if error.get("type") == "extra_forbidden":
+        return path or "(top level)", "unknown field" + _did_you_mean(str(loc[-1]) if loc else "")
     # Model-level checks name their own sub-field as "field.path: problem".
     head, sep, rest = msg.partition(": ")
     if sep and head and " " not in head and "|" not in head:
@@ -460,7 +480,7 @@ def load_scenario(path: str | Path, seed: int | None = None) -> Scenario:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ScenarioError(source, "", "file not found") from None
+        raise ScenarioError(source, "", NO_SUCH_FILE) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(source, "", f"cannot read: {exc}") from None
     try:

@@ -271,7 +271,11 @@ class AgentIO:
                 keys.all_world_tokens(world), self._on_world_token, history=True
             )
         )
-        enter(session.declare_subscriber(keys.events_key(world), self._on_event))
+        enter(
+            session.declare_subscriber(
+                keys.events_key(world), self._on_event, allowed_origin=zenoh.Locality.REMOTE
+            )
+        )
         if host is not None:
             enter(liveliness.declare_token(keys.alive_key(world, "agents", host)))
         self._claims = {

@@ -178,7 +178,7 @@ def launch(opts: UpOptions) -> int:
         others: list[Child] = []
         if record:
             argv = pursuit_argv("record", "--out", str(opts.record), "--connect", endpoint,
-                                "--world", world_name, "--run", str(opts.run.run_id),
+                                "--world", world_name,
                                 *_login(profile, "recorder"))  # fmt: skip
             others.append(children.start("recorder", argv, stop_signal=signal.SIGINT))
         agent_argvs = _agent_argvs(opts, robot_ids, endpoint)

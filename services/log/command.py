@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import TextIO
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.errors import ConfigError, DecodeError
+from pursuit_msgs.errors import ConfigError, DecodeError, no_such_file
 from pursuit_msgs.models import Event, WorldState
 from services.log.logfile import LogError, LogInfo, LogReader, recover
 
@@ -48,7 +48,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if not args.file.is_file():
-        raise ConfigError(f"{args.file}: no such file")
+        raise no_such_file(args.file)
     try:
         if args.log_command == "info":
             with LogReader(args.file) as reader:

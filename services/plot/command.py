@@ -33,7 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.errors import ConfigError, DecodeError
+from pursuit_msgs.errors import ConfigError, DecodeError, no_such_file
 from pursuit_msgs.models import (
     AgentStatus,
     CircleObstacle,
@@ -487,7 +487,7 @@ def run(args: argparse.Namespace) -> int:
     from services.log.logfile import LogError
 
     if not args.file.is_file():
-        raise ConfigError(f"{args.file}: no such file")
+        raise no_such_file(args.file)
     try:
         if args.run is not None and args.run < 1:
             raise ConfigError(f"--run counts from 1, not {args.run}")

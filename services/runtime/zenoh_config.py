@@ -20,7 +20,7 @@ from pathlib import Path
 import json5
 import zenoh
 
-from pursuit_msgs.errors import ConfigError, PursuitError
+from pursuit_msgs.errors import ConfigError, PursuitError, no_such_file
 from services.runtime.signals import StopFlag, current_stop_flag
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -138,7 +138,7 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
     if options.config_file is not None:
         path = Path(options.config_file)
         if not path.is_file():
-            raise ConfigError(f"{path}: zenoh config file not found")
+            raise no_such_file(path)
         try:
             config = zenoh.Config.from_file(str(path))
         except Exception as exc:  # zenoh raises ZError and others for a bad file
@@ -192,13 +192,25 @@ def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Se
             if "Unable to connect" not in reason:
                 raise SessionError(f"cannot open zenoh session: {reason}") from None
         if not waiting:
-            where = config.get_json("connect/endpoints")
-            print(f"pursuit: waiting for a zenoh router at {where}", file=sys.stderr, flush=True)
+            print(waiting_line(config), file=sys.stderr, flush=True)
             waiting = True
         if flag is None:
             time.sleep(RETRY_PAUSE_S)
         elif flag.wait(RETRY_PAUSE_S):
             raise SessionInterrupted()
+
+
+def waiting_line(config: zenoh.Config) -> str:
+    """What a client says while no router answers: where it looks and what would answer."""
+    try:
+        endpoints = json.loads(config.get_json("connect/endpoints"))
+    except (ValueError, zenoh.ZError):
+        endpoints = []
+    where = ", ".join(map(str, endpoints)) if isinstance(endpoints, list) else str(endpoints)
+    return (
+        f"pursuit: no zenoh router answers at {where or 'the configured endpoints'}: waiting "
+        "for one (a `pursuit world` or `pursuit router`; Ctrl-C to stop)"
+    )
 
 
 def _mode_in_file(path: Path) -> str | None:

@@ -22,6 +22,7 @@ import numpy as np
 
 from services.convert import guidance_params, perception_for, robot_specs
 from services.guidance import BatchPursuer, Decision, Pursuer
+from services.runtime.progress import RunProgress
 from services.runtime.report import run_report
 from services.runtime.signals import stop_on_signals
 from sim_world.scenario import Scenario, load_scenario
@@ -168,15 +169,12 @@ def run(args: argparse.Namespace) -> int:
 
         sink = SimLogSink(args.out, scenario, command_line=sys.argv)
 
-    def show(world: World) -> None:
-        if not args.quiet:
-            print(
-                f"  t = {world.time:8.2f} s  tick {world.tick:7d}  "
-                f"captured {len(world.captured_by)}/{len(world.robot_ids)}",
-                file=sys.stderr,
-            )
+    bar = RunProgress(scenario.end.max_time, desc=scenario.name, enabled=not args.quiet)
 
-    with stop_on_signals() as stopped:
+    def show(world: World) -> None:
+        bar.update(world.time, world.tick)
+
+    with stop_on_signals() as stopped, bar:
         result = simulate(
             scenario,
             seed=args.seed,
@@ -185,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
             progress=show,
             should_stop=stopped.is_set,
         )
+        show(result.world)
     summary = result.summary
     world = result.world
     summary["end"] = (

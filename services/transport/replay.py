@@ -21,7 +21,7 @@ from pathlib import Path
 import zenoh
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.errors import ConfigError, no_such_file
 from services.log.logfile import LogError, LogInfo, LogMessage, LogReader
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import StopFlag, exit_status, stop_on_signals
@@ -142,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
     if args.rate < 0 or args.start_offset < 0:
         raise ConfigError("--rate and --start-offset must not be negative")
     keep = Selection.of(args.keys, args.exclude)
+    if not args.file.is_file():
+        raise no_such_file(args.file)
     try:
         reader = LogReader(args.file)
     except LogError as exc:
@@ -194,5 +196,6 @@ def run(args: argparse.Namespace) -> int:
             for publisher in publishers.values():
                 publisher.undeclare()
     note = f" (log ends early: {reader.stop_reason})" if reader.stop_reason else ""
-    print(f"pursuit replay: published {total} messages in {loops} passes{note}", file=sys.stderr)
+    passes = "1 pass" if loops == 1 else f"{loops} passes"
+    print(f"pursuit replay: published {total} messages in {passes}{note}", file=sys.stderr)
     return exit_status(stop)

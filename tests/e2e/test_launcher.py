@@ -53,7 +53,7 @@ def test_a_world_that_cannot_start_stops_the_run(procs: Procs, free_port: int) -
         busy.listen()
         up = procs.start("up", "up", str(LONG), "--port", str(free_port))
         assert procs.wait(up, timeout=30) == 2, procs.log("up")
-    assert "Address already in use" in procs.log("up")
+    assert f"port {free_port} on 127.0.0.1 is taken" in procs.log("up")
     assert running_children(free_port) == 0
 
 
