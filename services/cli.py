@@ -104,12 +104,12 @@ def closed_pipe() -> int:
     # Further writes (the interpreter's own flush at exit included) go nowhere instead of
     # raising again.
     devnull = os.open(os.devnull, os.O_WRONLY)
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            os.dup2(devnull, stream.fileno())
-        except (OSError, ValueError):
-            continue  # a stream without a file descriptor (a test's capture)
-    os.close(devnull)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass  # a stdout without a file descriptor (a test's capture): nothing flushes there
+    finally:
+        os.close(devnull)
     return EXIT_PIPE
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -461,6 +462,16 @@ def _format_error(error: Any) -> tuple[str, str]:
     return path or "(top level)", msg
 
 
+def _first_error(errors: Sequence[Any]) -> Any:
+    """The error to report: a misspelt field makes two (the unknown name, the required one
+    missing beside it); the unknown name says what went wrong."""
+    missing = {tuple(e.get("loc", ()))[:-1] for e in errors if e.get("type") == "missing"}
+    for error in errors:
+        if error.get("type") == "extra_forbidden" and tuple(error.get("loc", ()))[:-1] in missing:
+            return error
+    return errors[0]
+
+
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a parsed YAML document; `source` names it in error messages."""
     if data is None:
@@ -470,7 +481,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        path, problem = _format_error(exc.errors()[0])
+        path, problem = _format_error(_first_error(exc.errors()))
         raise ScenarioError(source, path, problem) from None
 
 

@@ -10,6 +10,7 @@ import pytest
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
 from pursuit_msgs.models import (
     AgentStatus,
     BodyState,
@@ -166,3 +167,33 @@ def test_draw_trace_from_a_headless_run(tmp_path: Path) -> None:
     assert len(ax.patches) >= 3  # two obstacles and the capture circle
     plot.draw_trace(result.trace, result.world, "s", tmp_path / "t.png")
     assert (tmp_path / "t.png").stat().st_size > 1000
+
+
+def write_two_runs(path: Path, *, run_ids: bool) -> None:
+    """Two runs of one world appended in one log: r0 along y = 0, then along y = 5."""
+    with LogWriter(path) as writer:
+        for n, y in enumerate((0.0, 5.0)):
+            run_map = MAP.model_copy(update={"run_id": f"run-{n + 1}" if run_ids else None})
+            base = n * 10_000_000_000
+            writer.write_model(keys.map_key(), run_map, base + 1)
+            for k in range(50):
+                goal = BodyState(id="goal", pose=Pose2D(x=10.0, y=y))
+                robot = BodyState(id="r0", pose=Pose2D(x=k * 0.1, y=y))
+                state = WorldState(tick=k, stamp=k * 0.05, goal=goal, robots=[robot])
+                writer.write_model(keys.state_key(), state, base + 10 + k * 50_000_000)
+
+
+@pytest.mark.parametrize("run_ids", [True, False])
+def test_a_log_of_two_runs_is_refused_unless_one_is_chosen(tmp_path: Path, run_ids: bool) -> None:
+    path = tmp_path / "two.mcap"
+    write_two_runs(path, run_ids=run_ids)
+    with pytest.raises(ConfigError, match="holds 2 runs of world default") as refused:
+        plot.load_run(path)
+    first, second = ("run-1", "run-2") if run_ids else ("run 1", "run 2")
+    assert f"--run 1 ({first}), --run 2 ({second})" in str(refused.value)
+    for run, y in ((1, 0.0), (2, 5.0)):
+        trace = plot.load_run(path, run=run).trace
+        assert len(trace.goal.times) == 50
+        assert set(trace.robots["r0"].xy[:, 1]) == {y}
+    with pytest.raises(ConfigError, match="--run 3, but the log holds 2"):
+        plot.load_run(path, run=3)

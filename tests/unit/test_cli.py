@@ -1,0 +1,122 @@
+"""The command line's edges, in process: --version, suggestions for a mistyped command or
+scenario field, a closed pipe, one wording for a missing file, no Python reprs at the end of
+a run."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from services import cli
+from services.runtime.report import run_report
+from tests.support.processes import REPO
+
+SCENARIO = REPO / "tests" / "data" / "e2e-small.yaml"
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out.strip() == f"pursuit {cli.package_version()}"
+
+
+def test_a_mistyped_command_gets_a_suggestion(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["smi", str(SCENARIO)])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == (
+        "pursuit: no command smi; did you mean sim? (see pursuit --help)\n"
+    )
+    with pytest.raises(SystemExit):
+        cli.main(["zzzz"])
+    assert "the commands: sim, world, agent" in capsys.readouterr().err
+
+
+def test_a_mistyped_scenario_field_gets_a_suggestion(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = SCENARIO.read_text().replace("capture_radius:", "capture_radus:")
+    bad = tmp_path / "typo.yaml"
+    bad.write_text(text)
+    assert cli.main(["sim", str(bad), "--quiet"]) == 2
+    assert capsys.readouterr().err == (
+        f"pursuit sim: {bad}: capture_radus: unknown field; did you mean capture_radius?\n"
+    )
+    nested = SCENARIO.read_text().replace("speed: 0.5", "sped: 0.5")
+    bad.write_text(nested)
+    assert cli.main(["sim", str(bad), "--quiet"]) == 2
+    assert (
+        "goal.motion.straight.sped: unknown field; did you mean speed?" in capsys.readouterr().err
+    )
+
+
+class ClosedPipe(io.StringIO):
+    def write(self, text: str) -> int:
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_a_closed_pipe_ends_a_command_quietly(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr("sys.stdout", ClosedPipe())
+    assert cli.main(["sim", str(SCENARIO)]) == cli.EXIT_PIPE
+    assert capsys.readouterr().err == ""  # no traceback, no message
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sim", "{missing}"],
+        ["world", "{missing}"],
+        ["plot", "{missing}", "-o", "x.png"],
+        ["log", "info", "{missing}"],
+        ["replay", "{missing}"],
+        ["up", "{missing}", "--port", "0"],
+    ],
+)
+def test_a_missing_file_has_one_wording(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "nothing-here"
+    assert cli.main([a.format(missing=missing) for a in argv]) == 2
+    assert capsys.readouterr().err == f"pursuit {argv[0]}: {missing}: no such file\n"
+
+
+def summary() -> dict[str, Any]:
+    robot = {
+        "id": "r0", "law": "vpgl", "alpha": 0.0, "capture_time": None, "path_length": 73.2,
+        "start_range": 40.0, "min_clearance": None, "collisions": 0, "final_range": 3.5,
+    }  # fmt: skip
+    return {
+        "scenario": "s", "captured": False, "capture_time": None, "captured_by": [],
+        "sim_time": 12.0, "ticks": 1200, "wall_time": 1.5, "robots": [robot],
+        "end": "max_time: 12 s reached (t = 12.00 s)",
+        "network": {
+            "commands_accepted": 10, "commands_rejected": {"stale": 78},
+            "agents_lost": {}, "agents_refused": [],
+            "loop_latency_ms": {"p50": None, "p99": None},
+        },
+    }  # fmt: skip
+
+
+def test_the_end_of_a_run_has_no_python_reprs() -> None:
+    text = "\n".join(run_report(summary()))
+    for repr_mark in ("{", "}", "[", "]", "None", "'"):
+        assert repr_mark not in text, text
+    assert "rejected stale 78" in text and "p50 -" in text
+    assert "not captured; 1200 ticks, 12.00 s simulated in 1.50 s wall" in text
+
+
+def test_sim_and_world_end_a_run_in_the_same_words(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["sim", str(SCENARIO)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("e2e-small: first_capture: ") and out[0].endswith(" s)")
+    assert out[1].startswith("  captured by ") and " ticks, " in out[1]
+    # the table tells the robots apart: each one's range at the start
+    header, *rows = out[2:6]
+    assert "r_start" in header and "path" not in header
+    assert [row.split()[4] for row in rows] == ["18.03", "18.03", "20.00"]
