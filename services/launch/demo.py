@@ -1,18 +1,32 @@
 """`make demo`: the main job on a fresh machine.
 
 Starts a world, one agent process per robot and a recorder (`pursuit up`) on the 20-robot
-swarm scenario, then draws the recorded log (`pursuit plot`), and says where the files are.
+swarm scenario, then draws the recorded log (`pursuit plot`), and lists the files it wrote.
+Everything is written into a fresh folder inside the output folder first and moved into place
+only when the whole demo succeeded, so an interrupted or failed demo leaves the outputs of the
+last complete one (never a log, a summary and plots of two different runs).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 from services import cli
 
 SCENARIO = Path("scenarios/swarm-chase.yaml")
+
+
+def outputs(folder: Path, stem: str) -> dict[str, Path]:
+    """What the demo writes, by what it is."""
+    return {
+        "log": folder / f"{stem}.mcap",
+        "summary": folder / f"{stem}-summary.json",
+        "trajectories": folder / f"{stem}.png",
+        "ranges": folder / f"{stem}-ranges.png",
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,38 +36,43 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    stem = args.out / args.scenario.stem
-    log, summary, picture = (
-        stem.with_suffix(".mcap"),
-        stem.with_name(stem.name + "-summary.json"),
-        stem.with_suffix(".png"),
-    )
+    stem = args.scenario.stem
     print(f"demo: world + one agent process per robot + recorder on {args.scenario}", flush=True)
-    status = cli.main(
-        [
-            "up",
-            str(args.scenario),
-            "--mode",
-            args.mode,
-            "--record",
-            str(log),
-            "--summary",
-            str(summary),
-            "--port",
-            "0",
-            "--quiet",
-        ]
-    )
-    if status != 0:
-        print(f"demo: pursuit up exited with {status}", file=sys.stderr)
-        return status
-    status = cli.main(["plot", str(log), "-o", str(picture), "--ranges"])
-    if status != 0:
-        return status
-    cli.main(["log", "info", str(log)])
-    print(f"\ndemo: log {log}\n      summary {summary}\n      plot {picture}")
+    with tempfile.TemporaryDirectory(prefix=".demo-", dir=args.out) as work:
+        staged = outputs(Path(work), stem)
+        status = run_demo(args.scenario, args.mode, staged)
+        if status != 0:
+            return status
+        final = outputs(args.out, stem)
+        for what, path in staged.items():
+            path.replace(final[what])
+    width = max(len(str(p)) for p in final.values())
+    lines = [f"  {path!s:<{width}}  {what}" for what, path in final.items()]
+    print("\ndemo: wrote\n" + "\n".join(lines))
+    print(f"(more on the log: pursuit log info {final['log']})")
     return 0
 
 
+def run_demo(scenario: Path, mode: str, out: dict[str, Path]) -> int:
+    """The run and its pictures, into the files of `out`; the exit status."""
+    status = cli.main(
+        [
+            "up", str(scenario), "--mode", mode, "--record", str(out["log"]),
+            "--summary", str(out["summary"]), "--port", "0", "--quiet",
+        ]
+    )  # fmt: skip
+    if status != 0:
+        print(f"demo: pursuit up exited with {status}; nothing written", file=sys.stderr)
+        return status
+    status = cli.main(["plot", str(out["log"]), "-o", str(out["trajectories"]), "--ranges"])
+    if status != 0:
+        print(f"demo: pursuit plot exited with {status}; nothing written", file=sys.stderr)
+    return status
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("demo: interrupted; the outputs of the last complete demo are left", file=sys.stderr)
+        sys.exit(130)
