@@ -37,9 +37,9 @@ from pursuit_msgs.errors import ConfigError, DecodeError, no_such_file
 from pursuit_msgs.models import (
     AgentStatus,
     CircleObstacle,
-    Map,
     PolygonObstacle,
 )
+from services.convert import WorldMap
 
 Obstacle = CircleObstacle | PolygonObstacle
 BIN_RAD = math.radians(0.5)
@@ -65,6 +65,8 @@ class Trace:
     capture_radius: float = 1.0
     captures: list[tuple[str, float]] = field(default_factory=list)
     """(robot id, sim time s) of each capture"""
+    laws: dict[str, tuple[str, float]] = field(default_factory=dict)
+    """robot id -> (guidance law, deviation α₀ rad), when known"""
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,7 @@ def load_run(
     robots: dict[str, tuple[list[float], list[float], list[float]]] = {}
     captures: list[tuple[str, float]] = []
     agent: dict[str, list[AgentStatus]] = {}
-    world_map: Map | None = None
+    world_map: WorldMap | None = None
 
     def mine(topic: str) -> bool:
         parts = topic.split("/")
@@ -183,7 +185,7 @@ def load_run(
                     lists[2].append(float(body["pose"]["y"]))
             elif kind == "map":
                 try:
-                    decoded = codec.decode(Map, message.data)
+                    decoded = codec.decode(WorldMap, message.data)
                 except DecodeError:
                     continue
                 runs.on_map(decoded.run_id)
@@ -222,7 +224,10 @@ def load_run(
         bounds=world_map.bounds if world_map else None,
         capture_radius=world_map.capture_radius if world_map else 1.0,
         captures=captures,
+        laws={r.id: (r.law, r.alpha) for r in world_map.robots} if world_map else {},
     )
+    if not trace.laws:  # an older log: the agents' statuses say it
+        trace.laws = {rid: (s[0].law, s[0].alpha) for rid, s in agent.items() if s}
     return LogRun(trace, agent)
 
 
@@ -276,6 +281,74 @@ def polar_histograms(snapshot: PolarSnapshot) -> dict[str, np.ndarray]:
 # -------------------------------------------------------------------------------- drawing
 
 ROBOT_STYLES = ("tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink")
+"""colours of robots whose law is not known"""
+LAW_COLOURS = {"vpgl": "Blues", "dpgl": "Oranges", "pn": "Greens"}
+"""one colour map per guidance law; each deviation α₀ gets its own shade"""
+
+
+def _legend_beside(ax: Any, handles: list[Any]) -> None:
+    """The legend to the right of `ax`, outside it: it never covers the data or a panel
+    below."""
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        borderaxespad=0.0,
+        fontsize="small",
+    )
+
+
+def robot_colours(trace: Trace) -> dict[str, Any]:
+    """A colour per robot: by law, a shade per distinct α₀ within the law (darker for a
+    larger α₀); robots of unknown law cycle through `ROBOT_STYLES`."""
+    colours: dict[str, Any] = {}
+    by_law: dict[str, list[str]] = {}
+    for rid in sorted(trace.robots):
+        law = trace.laws.get(rid, ("", 0.0))[0]
+        by_law.setdefault(law if law in LAW_COLOURS else "", []).append(rid)
+    for i, rid in enumerate(by_law.pop("", [])):
+        colours[rid] = ROBOT_STYLES[i % len(ROBOT_STYLES)]
+    for law, ids in by_law.items():
+        cmap = plt.get_cmap(LAW_COLOURS[law])
+        alphas = sorted({trace.laws[rid][1] for rid in ids})
+        for rid in ids:
+            k = alphas.index(trace.laws[rid][1])
+            colours[rid] = cmap(0.55 + 0.4 * (k / (len(alphas) - 1) if len(alphas) > 1 else 0.5))
+    return colours
+
+
+def _law_handles(trace: Trace, colours: dict[str, Any]) -> list[Any]:
+    """Legend entries of a crowd: one per law with its robot count and α₀ range."""
+    from matplotlib.lines import Line2D
+
+    handles = []
+    for law in LAW_COLOURS:
+        ids = sorted(r for r in trace.robots if trace.laws.get(r, ("",))[0] == law)
+        if not ids:
+            continue
+        alphas = [trace.laws[r][1] for r in ids]
+        spread = (
+            f", α₀ {min(alphas):+.2f} to {max(alphas):+.2f} rad (darker: larger)"
+            if max(alphas) > min(alphas)
+            else ""
+        )
+        middle = colours[ids[len(ids) // 2]]
+        handles.append(
+            Line2D([], [], color=middle, lw=2, label=f"{law.upper()} ×{len(ids)}{spread}")
+        )
+    unknown = [r for r in sorted(trace.robots) if trace.laws.get(r, ("",))[0] not in LAW_COLOURS]
+    if unknown:
+        handles.append(Line2D([], [], color="0.4", lw=2, label=f"other robots ×{len(unknown)}"))
+    return handles
+
+
+def default_title(trace: Trace) -> str:
+    laws = [trace.laws.get(r, ("?", 0.0))[0] for r in trace.robots]
+    counts = ", ".join(f"{laws.count(law)} {law.upper()}" for law in sorted(set(laws)))
+    caught = "no capture"
+    if trace.captures:
+        caught = f"captured by {trace.captures[0][0]} at {trace.captures[0][1]:.2f} s"
+    return f"{len(trace.robots)} robots ({counts}); {caught}"
 
 
 def draw_trajectories(
@@ -286,8 +359,9 @@ def draw_trajectories(
     max_robots_labelled: int = 8,
 ) -> Figure:
     """Paths of the robots and the goal over the obstacles; `reference` paths (e.g. the
-    obstacle-free VPGL run of figure 13) are drawn dashed grey."""
-    fig, ax = plt.subplots(figsize=(7, 7))
+    obstacle-free VPGL run of figure 13) are drawn dashed grey. Robots are coloured by law
+    (a shade per α₀) and named at the end of their path; the legend sits beside the plot."""
+    fig, ax = plt.subplots(figsize=(9, 7))
     for obstacle in trace.obstacles:
         ax.add_patch(_obstacle_patch(obstacle))
     if trace.bounds is not None:
@@ -298,13 +372,22 @@ def draw_trajectories(
     ax.plot(trace.goal.xy[:, 0], trace.goal.xy[:, 1], "--", color="tab:red", lw=1.5, label="goal")
     ax.plot(*trace.goal.xy[0], "o", color="tab:red", ms=5)
     many = len(trace.robots) > max_robots_labelled
-    for i, (rid, path) in enumerate(sorted(trace.robots.items())):
-        color = ROBOT_STYLES[i % len(ROBOT_STYLES)]
+    colours = robot_colours(trace)
+    for rid, path in sorted(trace.robots.items()):
+        color = colours[rid]
         label = None if many else rid
         ax.plot(
-            path.xy[:, 0], path.xy[:, 1], "-", color=color, lw=0.6 if many else 1.5, label=label
+            path.xy[:, 0], path.xy[:, 1], "-", color=color, lw=0.9 if many else 1.5, label=label
         )
         ax.plot(*path.xy[0], "s", color=color, ms=3 if many else 5)
+        ax.annotate(
+            rid,
+            tuple(path.xy[-1]),
+            xytext=(3, 3),
+            textcoords="offset points",
+            fontsize=6 if many else 8,
+            color=color,
+        )
     for rid, t in trace.captures:
         point = _position_at(trace.robots.get(rid), t)
         if point is not None:
@@ -320,9 +403,11 @@ def draw_trajectories(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
-    if title:
-        ax.set_title(title)
-    ax.legend(loc="best", fontsize="small")
+    ax.set_title(title or default_title(trace), fontsize="medium")
+    handles, _labels = ax.get_legend_handles_labels()
+    if many:
+        handles += _law_handles(trace, colours)
+    _legend_beside(ax, handles)
     return fig
 
 
@@ -346,8 +431,10 @@ def draw_ranges(trace: Trace, *, title: str | None = None) -> Figure:
         2 if with_obstacles else 1, 1, figsize=(8, 6), sharex=True, squeeze=False
     )
     goal_ax = axes[0][0]
-    for i, (rid, path) in enumerate(sorted(trace.robots.items())):
-        color = ROBOT_STYLES[i % len(ROBOT_STYLES)]
+    colours = robot_colours(trace)
+    many = len(trace.robots) > 8
+    for rid, path in sorted(trace.robots.items()):
+        color = colours[rid]
         goal_xy = np.column_stack(
             [np.interp(path.times, trace.goal.times, trace.goal.xy[:, k]) for k in (0, 1)]
         )
@@ -357,14 +444,17 @@ def draw_ranges(trace: Trace, *, title: str | None = None) -> Figure:
             axes[1][0].plot(path.times, nearest, color=color, label=rid)
     goal_ax.axhline(trace.capture_radius, color="k", ls=":", lw=0.8, label="capture radius")
     goal_ax.set_ylabel("range to goal r (m)")
-    goal_ax.legend(fontsize="small")
+    handles, _labels = goal_ax.get_legend_handles_labels()
+    if many:  # one entry per law, not one per robot: a legend that fits beside the panel
+        handles = [h for h in handles if h.get_label() == "capture radius"]
+        handles += _law_handles(trace, colours)
+    _legend_beside(goal_ax, handles)
     goal_ax.grid(True, alpha=0.3)
     if with_obstacles:
         axes[1][0].set_ylabel("to nearest obstacle (m)")
         axes[1][0].grid(True, alpha=0.3)
     axes[-1][0].set_xlabel("t (s)")
-    if title:
-        goal_ax.set_title(title)
+    goal_ax.set_title(title or f"Ranges of {len(trace.robots)} robots", fontsize="medium")
     return fig
 
 
@@ -396,7 +486,21 @@ def draw_polar(snapshots: Sequence[PolarSnapshot], *, title: str | None = None) 
             ax.set_title(f"{name}  t = {snapshot.stamp:.2f} s  ({snapshot.mode})", fontsize="small")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig.legend(
+        handles=[
+            Patch(color="0.45", label="blocked directions (sectors of H1, H2, H)"),
+            Line2D([], [], ls="--", color="tab:red", label="λ: line of sight to the goal"),
+            Line2D([], [], color="tab:blue", lw=1.5, marker=">", label="θ*: desired heading"),
+        ],
+        loc="lower center",
+        ncol=3,
+        fontsize="small",
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return fig
 
 
@@ -505,6 +609,6 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"{args.file}: no AgentStatus messages for the polar diagrams")
         snapshots = [snapshot_at(log.statuses.get(robot, []), t) for t in args.polar_at]
         written.append(_sibling(args.out, "polar"))
-        save(draw_polar(snapshots, title=f"{robot}"), written[-1])
+        save(draw_polar(snapshots, title=f"Polar diagrams of {robot}"), written[-1])
     print(f"pursuit plot: wrote {', '.join(map(str, written))}", file=sys.stderr)
     return 0

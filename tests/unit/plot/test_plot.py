@@ -197,3 +197,58 @@ def test_a_log_of_two_runs_is_refused_unless_one_is_chosen(tmp_path: Path, run_i
         assert set(trace.robots["r0"].xy[:, 1]) == {y}
     with pytest.raises(ConfigError, match="--run 3, but the log holds 2"):
         plot.load_run(path, run=3)
+
+
+def crowd() -> plot.Trace:
+    """12 robots: 6 DPGL with distinct α₀, 6 VPGL, on parallel lines towards a fixed goal."""
+    times = np.linspace(0.0, 10.0, 50)
+    robots, laws = {}, {}
+    for k in range(12):
+        rid = f"{'d' if k < 6 else 'v'}{k % 6}"
+        xy = np.column_stack([times, np.full_like(times, k - 6.0)])
+        robots[rid] = plot.Path2D(times, xy)
+        laws[rid] = ("dpgl", -0.5 + 0.2 * k) if k < 6 else ("vpgl", 0.0)
+    goal = plot.Path2D(times, np.column_stack([np.full_like(times, 12.0), np.zeros_like(times)]))
+    obstacles = [CircleObstacle(id="c", x=5.0, y=20.0, radius=1.0)]
+    return plot.Trace(goal=goal, robots=robots, obstacles=obstacles, laws=laws)
+
+
+def test_a_crowd_is_coloured_by_law_with_a_shade_per_deviation() -> None:
+    trace = crowd()
+    colours = plot.robot_colours(trace)
+    dpgl = {colours[f"d{k}"] for k in range(6)}
+    vpgl = {colours[f"v{k}"] for k in range(6)}
+    assert len(dpgl) == 6  # a shade per α₀
+    assert len(vpgl) == 1  # one α₀, one shade
+    assert not dpgl & vpgl
+    fig = plot.draw_trajectories(trace)
+    (ax,) = fig.axes
+    assert {t.get_text() for t in ax.texts} == set(trace.robots)  # each robot named at its end
+    assert ax.get_title().startswith("12 robots (6 DPGL, 6 VPGL)")
+    legend = ax.get_legend()
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert labels[0] == "goal" and len(labels) == 3  # goal + one entry per law, not 12
+    assert any(label.startswith("DPGL ×6, α₀ -0.50 to +0.50 rad") for label in labels)
+    fig.canvas.draw()
+    box, axes_box = legend.get_window_extent(), ax.get_window_extent()
+    assert box.x0 >= axes_box.x1  # beside the plot, over no path
+
+
+def test_the_ranges_legend_stays_off_the_lower_panel() -> None:
+    fig = plot.draw_ranges(crowd())
+    goal_ax, obstacle_ax = fig.axes
+    fig.canvas.draw()
+    legend = goal_ax.get_legend()
+    assert len(legend.get_texts()) == 3  # capture radius + one entry per law
+    box, lower = legend.get_window_extent(), obstacle_ax.get_window_extent()
+    assert box.y0 >= lower.y1 or box.x0 >= lower.x1
+    assert goal_ax.get_title() == "Ranges of 12 robots"
+
+
+def test_the_polar_figure_explains_its_marks(tmp_path: Path) -> None:
+    write_run(tmp_path / "run.mcap")
+    statuses = plot.load_run(tmp_path / "run.mcap").statuses["r0"]
+    fig = plot.draw_polar([plot.snapshot_at(statuses, 4.0)])
+    (legend,) = fig.legends
+    text = " ".join(t.get_text() for t in legend.get_texts())
+    assert "θ*" in text and "λ" in text and "blocked directions" in text
