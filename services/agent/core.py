@@ -347,7 +347,7 @@ class AgentIO:
             return
         self._over = self.run_id
         if self.pinned:
-            self._news.append(f"{what}; this agent was started for run {self.run_id}: stopping")
+            self._news.append(f"{what}; stopping: this agent was started for that run")
             self.finished = True
         else:
             self._news.append(f"{what}; waiting for the next run")

@@ -31,6 +31,7 @@ from services.convert import event_from, observation_payload, world_state_payloa
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
 from services.runtime.liveliness import AGENT_ROLE, AliveTracker, Change, refusal_detail
+from services.runtime.progress import RunProgress
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
 from services.world.link import WorldLink
@@ -111,6 +112,8 @@ class WorldRunner:
         self._in_time: set[str] = set()
         """robots whose answer to the newest observation came within a period (realtime)"""
         self._ends_at = float("inf")
+        self._bar: RunProgress | None = None
+        """the progress bar while stepping on a terminal (else a line a second)"""
         self._next_progress = time.monotonic() + 1.0
         self._progress_tick = 0
         if options.mode == "realtime":
@@ -262,10 +265,15 @@ class WorldRunner:
         """Step until the scenario ends or `stop` is set; the reason it ended."""
         self.wait_for_agents(stop)
         settle()
-        if self.options.mode == "lockstep":
-            self._lockstep(stop)
-        else:
-            self._realtime(stop)
+        with RunProgress(self.world.max_time, desc="world", enabled=self.options.progress) as bar:
+            self._bar = bar if bar.drawing else None
+            try:
+                if self.options.mode == "lockstep":
+                    self._lockstep(stop)
+                else:
+                    self._realtime(stop)
+            finally:
+                self._bar = None
         self.notices(self.gate.reports(time.monotonic(), flush=True))
         if stop:
             return "interrupted"
@@ -346,6 +354,10 @@ class WorldRunner:
         if not self.options.progress or now < self._next_progress:
             return
         world = self.world
+        if self._bar is not None:  # on a terminal: the bar, redrawn a few times a second
+            self._bar.update(world.time, world.tick)
+            self._next_progress = now + 0.2
+            return
         rate = world.tick - self._progress_tick
         self._progress_tick = world.tick
         self._next_progress = now + 1.0
@@ -356,7 +368,11 @@ class WorldRunner:
         )
 
     def _log(self, text: str) -> None:
-        if self.options.progress:
+        if not self.options.progress:
+            return
+        if self._bar is not None:
+            self._bar.write(f"pursuit world: {text}")
+        else:
             print(f"pursuit world: {text}", file=sys.stderr, flush=True)
 
     def network_summary(self) -> dict[str, Any]:
