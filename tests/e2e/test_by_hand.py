@@ -15,7 +15,7 @@ import pytest
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import Map
 from services import cli
-from services.log.logfile import LogReader
+from services.log.logfile import LogReader, LogWriter
 from tests.support.processes import REPO, Procs, wait_until
 
 SCENARIO = str(REPO / "tests" / "data" / "e2e-small.yaml")
@@ -50,10 +50,13 @@ def test_world_waits_for_late_agents_and_refuses_a_second_agent_for_a_robot(
     assert "the world refused r0: robot r0 already has an agent" in refused, refused
     assert "refused a second agent for r0" in procs.log("world")
 
-    procs.start("host", "agents", "--robots", "r1,r2", "--connect", endpoint)
+    # The README's two lines together: a host for every robot, r0 has its agent already.
+    procs.start("host", "agents", "--all", "--connect", endpoint)
     assert procs.wait(world, 60) == 0, procs.log("world")
+    assert "the world refused r0: robot r0 already has an agent" in procs.log("host")
     network = json.loads(summary.read_text())["network"]
-    assert len(network["agents_refused"]) == 1 and network["agents_refused"][0].startswith("r0 ")
+    refusals = network["agents_refused"]
+    assert len(refusals) == 2 and all(r.startswith("r0 by ") for r in refusals), refusals
     # The refused claim went away; r0's own agent never did: no loss.
     assert network["agents_lost"] == {}, network
     assert network["commands_by_robot"]["r0"] > 100
@@ -74,6 +77,23 @@ def test_up_says_plainly_that_its_port_is_taken(procs: Procs, free_port: int) ->
         f"pursuit up: port {free_port} on 127.0.0.1 is taken (another world or router?): stop "
         "it, or pass --port N for another port (--port 0: a free one)"
     ), log
+
+
+@pytest.mark.e2e
+def test_a_client_without_a_router_says_what_it_waits_for(
+    procs: Procs, endpoint: str, tmp_path: Path
+) -> None:
+    log = tmp_path / "some.mcap"
+    with LogWriter(log) as writer:
+        writer.write_model(keys.map_key(), Map(run_id="r"), 1)
+    replay = procs.start(
+        "replay", "replay", str(log), "--connect", endpoint, stop_signal=signal.SIGINT
+    )
+    line = f"no zenoh router answers at {endpoint}: waiting for one (a `pursuit world` or"
+    assert wait_until(lambda: line in procs.log("replay"), 30), procs.log("replay")
+    replay.signal_group(signal.SIGINT)
+    assert procs.wait(replay, 10) == 130
+    assert "Traceback" not in procs.log("replay")
 
 
 @pytest.mark.e2e
