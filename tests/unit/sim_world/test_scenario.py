@@ -106,7 +106,7 @@ def test_robot_inside_obstacle_rejected() -> None:
 
 
 def test_file_errors(tmp_path: Path) -> None:
-    with pytest.raises(ScenarioError, match=r"missing\.yaml: file not found"):
+    with pytest.raises(ScenarioError, match=r"missing\.yaml: no such file"):
         load_scenario(tmp_path / "missing.yaml")
     empty = tmp_path / "empty.yaml"
     empty.write_text("# nothing\n")

@@ -250,7 +250,7 @@ def test_summary_shape() -> None:
     assert s["scenario"] == "w" and s["captured"] is True and s["captured_by"] == ["r0"]
     assert s["ticks"] == w.tick and s["sim_time"] == pytest.approx(w.time)
     assert s["wall_time"] == 0.25
-    keys = ["id", "law", "alpha", "capture_time", "path_length", "min_clearance"]
+    keys = ["id", "law", "alpha", "capture_time", "path_length", "start_range", "min_clearance"]
     keys += ["collisions", "final_range"]
     assert [list(r) for r in s["robots"]] == [keys, keys]
     r0, r1 = s["robots"]
