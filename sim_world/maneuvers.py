@@ -1,4 +1,5 @@
-"""Goal motion models: how the goal moves, unknown to the pursuers (SPEC 1.1, 5).
+"""Goal motion models: how the goal moves, unknown to the pursuers (docs/METHOD.md §1,
+docs/INTERFACES.md §3).
 
 Every model is a `Maneuver`: `step(t, dt, goal_pose, pursuer_xy)` takes the sim time at the
 start of the step (s), the step (s), the goal's pose (x, y, θ) and the pursuers' positions
@@ -20,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from services.guidance.geometry import wrap_angle
 from sim_world.scenario import (
     Bounds,
     Circle,
@@ -34,11 +36,6 @@ from sim_world.scenario import (
 
 Pose = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (−π, π]."""
-    return math.pi - (math.pi - a) % TWO_PI
 
 
 class Maneuver:

@@ -151,7 +151,7 @@ def load_run(
     """Trajectories, map, captures and agent statuses of one world in a log (the first world
     with states when `world` is None), of its run number `run` (from 1). A log that holds
     several runs is refused unless `run` says which."""
-    from services.log.logfile import LogReader
+    from services.log.reader import LogReader
 
     runs = RunBoundaries()
     wanted = run or 1
@@ -588,7 +588,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from services.log.logfile import LogError
+    from services.log.errors import LogError
 
     if not args.file.is_file():
         raise no_such_file(args.file)

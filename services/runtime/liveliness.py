@@ -1,4 +1,4 @@
-"""Who is alive: liveliness tokens under `pursuit/{w}/alive/` (docs/INTERFACES.md).
+"""Who is alive: liveliness tokens under `pursuit/{w}/alive/` (docs/INTERFACES.md §1).
 
 Every process holds one token for its role: `alive/{role}/{id}`. The world's id is its run id
 (`alive/world/{run}`), so a restarted world is a new token. A robot is driven when a claim

@@ -1,5 +1,5 @@
 """How `pursuit sim`, `pursuit world` and `pursuit up` tell the end of a run: the same words
-and the same table (docs/INTERFACES.md, the summary)."""
+and the same table (docs/INTERFACES.md §4, the summary)."""
 
 from __future__ import annotations
 
@@ -35,9 +35,10 @@ def end_lines(summary: Mapping[str, Any]) -> list[str]:
 
 
 def robot_table(summary: Mapping[str, Any]) -> list[str]:
-    """One header line and one line per robot: law, deviation α₀ (rad), capture time (s),
-    range to the goal at the start and at the end (m; at capture for a captured robot), the
-    smallest clearance to an obstacle (m) and the number of collisions.
+    """One header line and one line per robot of a docs/INTERFACES.md §4 summary: law,
+    deviation α₀ (rad), capture time (s), range to the goal at the start and at the end (m; at
+    capture for a captured robot), the smallest clearance to an obstacle (m) and the number of
+    collisions.
 
     The path length is in the summary, not here: robots that never slow down all travel
     speed x time, the same figure for every one of them."""

@@ -15,7 +15,8 @@ import pytest
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import Map
 from services import cli
-from services.log.logfile import LogReader, LogWriter
+from services.log.reader import LogReader
+from services.log.writer import LogWriter
 from tests.support.processes import REPO, Procs, wait_until
 
 SCENARIO = str(REPO / "tests" / "data" / "e2e-small.yaml")
