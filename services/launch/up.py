@@ -11,7 +11,9 @@ Ctrl-C or SIGTERM stops the world first (it still writes its summary), then the 
 that fails while the world runs (exits on its own with an error: a crash, a bad argument)
 stops everything: exit status 1. A child killed by a signal from outside is reported and the
 run goes on: the world's watchdog stops that agent's robots. `--port 0` picks a free port, so
-several runs can share a machine.
+several runs can share a machine; a port that is taken is refused at once, before any child
+starts. The run gets a fresh run id, passed to the world (`--run-id`) and to every agent
+(`--run`): the agents steer that run only, never another world that answers on the port.
 
 `--secure` gives every process its own zenoh login and the world's router an access control
 list (services/launch/secure.py), from files made in a temporary folder that is removed at the end;
