@@ -21,6 +21,7 @@ from pathlib import Path
 import zenoh
 
 from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
 from services.agent.core import (
     AgentIO,
     Rejections,
@@ -96,8 +97,22 @@ def run(args: argparse.Namespace) -> int:
                         io.repeat(spec.id)
                         continue
                     if io.restarted(obs):
-                        log.say(f"guidance reset for run {io.run_id}")
-                        pursuer.reset()
+                        # The new run may be another scenario: its map says what to steer.
+                        new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                        if new_map is None:
+                            break
+                        try:
+                            (spec,), params = resolve_specs(
+                                new_map, [robot], args.scenario, law=args.law, alpha=args.alpha
+                            )
+                        except ConfigError as exc:
+                            log.say(f"run {io.run_id}: {exc}; stopping")
+                            break
+                        pursuer = Pursuer(spec, params)
+                        log.say(
+                            f"guidance reset for run {io.run_id}: steering {spec.id} "
+                            f"({spec.law}, alpha {spec.alpha:+.4f} rad)"
+                        )
                     try:
                         io.answer(spec, obs, pursuer.step(io.perception(obs)))
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)

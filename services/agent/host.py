@@ -182,6 +182,18 @@ def run(args: argparse.Namespace) -> int:
                         io.repeat(obs.robot.id)
                     else:
                         fresh.append(obs)
+                if fresh and io.restarted(fresh[0]):
+                    # The new run may be another scenario: its map says what to steer.
+                    new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                    if new_map is None:
+                        break
+                    try:
+                        specs, params = resolve_specs(new_map, ids, args.scenario)
+                    except ConfigError as exc:
+                        log.say(f"run {io.run_id}: {exc}; stopping")
+                        break
+                    decider = HostDecider(specs, params, batch=batch)
+                    log.say(f"guidance reset for run {io.run_id}: specs from its map")
                 if fresh:
                     try:
                         decider.decide(fresh, io, log)

@@ -123,11 +123,14 @@ def test_a_world_that_ends_and_starts_again_gets_a_new_log_and_one_reset(
     procs: Procs, endpoint: str, tmp_path: Path
 ) -> None:
     mcap = tmp_path / "runs.mcap"
+    # The second run is another scenario: r2 steers by VPGL there, not PN.
+    other = tmp_path / "other.yaml"
+    other.write_text(Path(SCENARIO).read_text().replace("law: pn", "law: vpgl"))
 
     def world(n: int) -> int:
         child = procs.start(
-            f"world-{n}", "world", SCENARIO, "--listen", endpoint, "--expect", "recorder",
-            "--run-id", f"run-{n}", stop_signal=signal.SIGINT,
+            f"world-{n}", "world", SCENARIO if n == 1 else str(other), "--listen", endpoint,
+            "--expect", "recorder", "--run-id", f"run-{n}", stop_signal=signal.SIGINT,
         )  # fmt: skip
         if n == 1:
             procs.start(
@@ -148,6 +151,11 @@ def test_a_world_that_ends_and_starts_again_gets_a_new_log_and_one_reset(
     second = tmp_path / "runs-run2.mcap"
     assert second.is_file(), procs.log("recorder")
     assert runs_in(mcap) == ["run-1"] and runs_in(second) == ["run-2"]
+    for path, law in ((mcap, "pn"), (second, "vpgl")):
+        with LogReader(path) as reader:
+            topic = keys.status_key("default", "r2")
+            laws = {m.json()["law"] for m in reader.messages({topic})}
+        assert laws == {law}, (path, laws)
     for path in (mcap, second):
         picture = tmp_path / f"{path.stem}.png"
         assert cli.main(["plot", str(path), "-o", str(picture)]) == 0
