@@ -132,11 +132,14 @@ EventKind = Literal[
     "agent_joined",
     "agent_lost",
     "agent_refused",
+    "agent_unresponsive",
+    "agent_responsive",
     "robot_stopped",
     "robot_resumed",
     "command_rejected",
     "observation_rejected",
     "recorder_dropped",
+    "access_denied",
     "end",
 ]
 

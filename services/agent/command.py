@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
@@ -28,13 +29,15 @@ from services.agent.core import (
     add_agent_arguments,
     fetch_map,
     resolve_specs,
+    run_option,
     status_period,
 )
 from services.guidance import GuidanceError, Pursuer
 from services.runtime.interpreter import settle
 from services.runtime.mailbox import LatestSlot, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import config_from_args, open_session
+from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
+from services.runtime.zenoh_config import options_from_args as zenoh_options
 
 EXIT_REFUSED = 2
 """the world refused this agent: its robot has another one"""
@@ -49,24 +52,58 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_agent_arguments(parser)
 
 
+@dataclass(frozen=True)
+class AgentOptions:
+    """`pursuit agent`, its flags checked."""
+
+    robot: str
+    world: str
+    law: str | None
+    alpha: float | None
+    """rad"""
+    scenario: Path | None
+    status_period: float
+    """sim s"""
+    quiet: bool
+    zenoh: ZenohOptions
+    run: str | None = None
+    """steer only this world run (None: follow the runs of the world found)"""
+
+
+def options_from(args: argparse.Namespace) -> AgentOptions:
+    return AgentOptions(
+        robot=keys.check_chunk(args.robot, "robot id"),
+        world=keys.check_chunk(args.world, "world name"),
+        law=args.law,
+        alpha=args.alpha,
+        scenario=args.scenario,
+        status_period=status_period(args.status_period),
+        quiet=args.quiet,
+        zenoh=zenoh_options(args, mode="client"),
+        run=run_option(args.run),
+    )
+
+
 def run(args: argparse.Namespace) -> int:
-    robot = keys.check_chunk(args.robot, "robot id")
-    period = status_period(args.status_period)
-    world = keys.check_chunk(args.world, "world name")
-    log = Rejections(f"pursuit agent {robot}", quiet=args.quiet)
-    config = config_from_args(args, mode="client")
+    return serve(options_from(args))
+
+
+def serve(options: AgentOptions) -> int:
+    """Steer `options.robot` until stopped; the exit status."""
+    robot, world, period = options.robot, options.world, options.status_period
+    log = Rejections(f"pursuit agent {robot}", quiet=options.quiet)
     slot: LatestSlot[Received] = LatestSlot()
-    with stop_on_signals() as stop, open_session(config) as session:
+    with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
 
         def on_obs(sample: zenoh.Sample) -> None:
             slot.push(received(sample))
 
         with session.declare_subscriber(keys.obs_key(world, robot), on_obs):
-            world_map = fetch_map(session, world, stop, log, run_id=args.run)
+            world_map = fetch_map(session, world, stop, log, run_id=options.run)
             if world_map is None:
                 return exit_status(stop)
             (spec,), params = resolve_specs(
-                world_map, [robot], args.scenario, law=args.law, alpha=args.alpha
+                world_map, [robot], options.scenario, law=options.law, alpha=options.alpha
             )
             pursuer = Pursuer(spec, params)
             with AgentIO(
@@ -76,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
                 host=None,
                 status_period=period,
                 run_id=world_map.run_id,
-                pinned=args.run is not None,
+                pinned=options.run is not None,
             ) as io:
                 log.say(
                     f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad) in run "
@@ -103,7 +140,11 @@ def run(args: argparse.Namespace) -> int:
                             break
                         try:
                             (spec,), params = resolve_specs(
-                                new_map, [robot], args.scenario, law=args.law, alpha=args.alpha
+                                new_map,
+                                [robot],
+                                options.scenario,
+                                law=options.law,
+                                alpha=options.alpha,
                             )
                         except ConfigError as exc:
                             log.say(f"run {io.run_id}: {exc}; stopping")
@@ -119,6 +160,6 @@ def run(args: argparse.Namespace) -> int:
                         io.reject(log, spec.id, "unusable", str(exc))
             refused = spec.id in io.refused
     log.say("stopped")
-    if log.counts or not args.quiet:
+    if log.counts or not options.quiet:
         print(log.summary(slot.overwritten), file=sys.stderr)
     return EXIT_REFUSED if refused else exit_status(stop)

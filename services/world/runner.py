@@ -1,7 +1,10 @@
 """The world server's loop: publish a tick, gather commands, step (docs/INTERFACES.md §2).
 
 Lockstep: publish tick k, then wait until every robot with a live agent has a command for tick
-k, or `command_timeout` wall seconds pass; a robot without one steps with v = w = 0. The
+k, or `command_timeout` wall seconds pass; a robot without one steps with v = w = 0. An agent
+that let a wait time out is not waited for again until it is heard from and its probation is
+over (services/world/responsiveness.py): a live but silent agent costs one timeout, not one a
+tick. The
 observations of robots still unanswered are put again every `RESEND_INTERVAL` s, so an agent
 that subscribed a moment too late (or a dropped sample) does not cost the timeout. Noise is
 drawn once per tick, the agents run the same guidance as `pursuit sim`, floats cross JSON
@@ -27,14 +30,16 @@ from typing import Any
 from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
-from services.convert import event_from, observation_payload, world_state_payload
+from services.convert import TickPayloads, event_from, obstacle_json
+from services.runtime.acl_log import DenialWatch
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
 from services.runtime.liveliness import AGENT_ROLE, AliveTracker, Change, refusal_detail
 from services.runtime.progress import RunProgress
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
-from services.world.link import WorldLink
+from services.world.port import WorldPort
+from services.world.responsiveness import Responsiveness
 from sim_world.world import World
 
 RESEND_INTERVAL = 0.1
@@ -44,9 +49,10 @@ MAP_REPEAT = 2.0
 MAX_LATENCY_SAMPLES = 1_000_000
 WAIT_NOTE_INTERVAL = 3.0
 """wall s between two lines saying who the world still waits for"""
+COST_PARTS = ("encode", "send", "intake", "physics")
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunOptions:
     mode: str = "lockstep"
     rate: float = 50.0
@@ -83,6 +89,9 @@ class LinkStats:
     """realtime: wall s by which each wall tick started after its due time"""
     latencies: list[float] = field(default_factory=list)
     """wall s from putting a tick's observation to receiving the command that answers it"""
+    costs: dict[str, float] = field(default_factory=lambda: dict.fromkeys(COST_PARTS, 0.0))
+    """wall s the loop spent per part: encode (observations and state to JSON, sensing
+    included), send (the puts), intake (checking the commands), physics (the steps)"""
 
     def add_latency(self, seconds: float) -> None:
         if len(self.latencies) < MAX_LATENCY_SAMPLES:
@@ -93,10 +102,12 @@ class WorldRunner:
     def __init__(
         self,
         world: World,
-        link: WorldLink,
+        link: WorldPort,
         gate: CommandGate,
         options: RunOptions,
         map_payload: bytes,
+        *,
+        denials: DenialWatch | None = None,
     ) -> None:
         self.world = world
         self.link = link
@@ -105,7 +116,11 @@ class WorldRunner:
         self.alive = AliveTracker()
         self.stats = LinkStats()
         self.ids = list(world.robot_ids)
+        self.responsive = Responsiveness(options.command_timeout)
+        self.denials = denials
+        """the router's access-control refusals, when it has access control"""
         self._map_payload = map_payload
+        self._obstacle_json = obstacle_json(world)
         self._obs_tick = -1
         self._obs_payloads: list[bytes] = []
         self._obs_wall = 0.0
@@ -131,17 +146,22 @@ class WorldRunner:
         """Observations and state of the current tick, once per tick (`resend` repeats)."""
         world = self.world
         if self._obs_tick != world.tick:
+            costs = self.stats.costs
+            t0 = time.perf_counter()
             goals = world.observed_goals()  # draws the goal noise: once per tick
-            self._obs_payloads = [
-                observation_payload(world, i, goals[i], world.tick, world.time)
-                for i in range(len(self.ids))
-            ]
+            payloads = TickPayloads(world, goals, self._obstacle_json)
+            self._obs_payloads = payloads.observations()
+            state = payloads.state()
+            t1 = time.perf_counter()
             self._obs_tick = world.tick
             self._obs_wall = time.monotonic()
+            put = self.link.put_obs
             for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
-                self.link.put_obs(rid, payload)
+                put(rid, payload)
             # After the observations: the state is for the record, not for the loop.
-            self.link.put_state(world_state_payload(world))
+            self.link.put_state(state)
+            costs["encode"] += t1 - t0
+            costs["send"] += time.perf_counter() - t1
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:
@@ -172,10 +192,12 @@ class WorldRunner:
             for change in self.alive.update(sample):
                 self._on_alive(change)
         self.link.answer_queries()
-        now = time.monotonic()
         tick = self.world.tick
         oldest = tick if self.options.mode == "lockstep" else max(0, tick - self._oldest_ticks)
-        for sample in self.link.commands.drain(timeout, expected):
+        samples = self.link.commands.drain(timeout, expected)
+        t0 = time.perf_counter()
+        now = time.monotonic()
+        for sample in samples:
             taken = self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
             if taken and self._obs_tick == tick and self.gate.last_tick_of(sample.key) == tick:
                 latency = sample.wall - self._obs_wall
@@ -183,8 +205,13 @@ class WorldRunner:
                 rid = keys.robot_id_of(sample.key)
                 if rid is not None and latency <= self.period:
                     self._in_time.add(rid)
-        self.gate.note_inbox_drops(self.link.commands.dropped, now)
+        inbox = self.link.commands
+        self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
         self.notices(self.gate.reports(now))
+        if self.denials is not None:
+            for line in self.denials.reports(now):
+                self.event("access_denied", None, line)
+        self.stats.costs["intake"] += time.perf_counter() - t0
 
     def _on_alive(self, change: Change) -> None:
         robot = change.ident if change.role == AGENT_ROLE else None
@@ -203,12 +230,35 @@ class WorldRunner:
             self._log(f"refused a second agent for {change.ident}: {refusal_detail(change)}")
 
     def unanswered(self) -> list[int]:
-        """Robots with a live agent and no command for the current tick."""
+        """Robots with a live agent that is not absent and no command for the current tick."""
         driven = self.alive.driven_robots()
         tick = self.world.tick
+        waited_for = self.responsive.waited_for
         return [
-            i for i, rid in enumerate(self.ids) if rid in driven and not self.gate.answered(i, tick)
+            i
+            for i, rid in enumerate(self.ids)
+            if rid in driven and waited_for(rid) and not self.gate.answered(i, tick)
         ]
+
+    def timed_out(self, waiting: list[int]) -> None:
+        """The robots `waiting` let this tick's wait time out: absent from now on."""
+        now = time.monotonic()
+        for rid in self.responsive.missed([self.ids[i] for i in waiting], now):
+            self.event(
+                "agent_unresponsive",
+                rid,
+                f"no answer to tick {self.world.tick} within {self.options.command_timeout} s:"
+                f" not waited for until it answers again (absence {self.responsive.absences[rid]})",
+            )
+
+    def check_returning(self) -> None:
+        absent = self.responsive.absent()
+        if not absent:
+            return
+        index = {rid: i for i, rid in enumerate(self.ids)}
+        heard = {rid: self.gate.heard[index[rid]] for rid in absent}
+        for rid in self.responsive.returning(heard, time.monotonic()):
+            self.event("agent_responsive", rid, "answers again: waited for from the next tick")
 
     # -- phases ------------------------------------------------------------------------------
 
@@ -275,6 +325,9 @@ class WorldRunner:
             finally:
                 self._bar = None
         self.notices(self.gate.reports(time.monotonic(), flush=True))
+        if self.denials is not None:
+            for line in self.denials.reports(time.monotonic(), flush=True):
+                self.event("access_denied", None, line)
         if stop:
             return "interrupted"
         return self._end_reason()
@@ -293,6 +346,7 @@ class WorldRunner:
                     break
                 if now - start >= timeout:
                     self.stats.waits_timed_out += 1
+                    self.timed_out(waiting)
                     break
                 if now >= next_resend:
                     self.resend(waiting)
@@ -302,6 +356,7 @@ class WorldRunner:
             self.notices(notices)
             self._step(v, w)
             self.take_inputs(0.0)
+            self.check_returning()
 
     def _realtime(self, stop: StopFlag) -> None:
         world = self.world
@@ -335,7 +390,10 @@ class WorldRunner:
 
     def _step(self, v: Any, w: Any) -> None:
         world = self.world
-        for event in world.step(v, w):
+        t0 = time.perf_counter()
+        events = world.step(v, w)
+        self.stats.costs["physics"] += time.perf_counter() - t0
+        for event in events:
             message = event_from(event, world.tick, world.time)
             if message is not None and message.kind != "end":  # the runner sends the end
                 self.link.put_event(encode(message))
@@ -375,6 +433,17 @@ class WorldRunner:
         else:
             print(f"pursuit world: {text}", file=sys.stderr, flush=True)
 
+    def costs_per_robot_tick(self) -> dict[str, float]:
+        """The loop's wall time per part (`LinkStats.costs`), in us per robot per tick
+        published (physics: per robot per physics step)."""
+        s = self.stats
+        robots = max(1, len(self.ids))
+        out = {}
+        for part in COST_PARTS:
+            ticks = self.world.tick if part == "physics" else s.ticks_published
+            out[part] = round(1e6 * s.costs[part] / (robots * max(1, ticks)), 3)
+        return out
+
     def network_summary(self) -> dict[str, Any]:
         s = self.stats
         out: dict[str, Any] = {
@@ -384,13 +453,17 @@ class WorldRunner:
             "commands_accepted": self.gate.accepted,
             "commands_by_robot": dict(zip(self.ids, self.gate.accepted_by_robot, strict=True)),
             "commands_rejected": dict(self.gate.rejected),
+            "commands_rejected_by_robot": self.gate.rejected_by_robot(),
             "commands_duplicate": self.gate.duplicates,
             "observation_resends": s.resends,
             "lockstep_waits_timed_out": s.waits_timed_out,
+            "agents_unresponsive": dict(self.responsive.absences),
+            "access_denied": {} if self.denials is None else self.denials.by_kind(),
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),
             "agents_refused": list(s.agents_refused),
             "loop_latency_ms": latency_figures(s.latencies),
+            "cost_us_per_robot_tick": self.costs_per_robot_tick(),
         }
         if self.options.mode == "realtime":
             out.update(
