@@ -14,8 +14,10 @@ vpgl/dpgl, λ for pn).
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -32,7 +34,7 @@ from pydantic import (
     model_validator,
 )
 
-from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.errors import NO_SUCH_FILE, ConfigError
 from sim_world.geometry import ObstacleGeometry, Shape, circle_shape, polygon_shape
 from sim_world.swarm import Surroundings, expand_swarms
 
@@ -429,6 +431,23 @@ _UNION_MEMBERS = frozenset({"Swarm", "list[Swarm]"})
 """Names pydantic puts in an error's location for the members of a plain union."""
 
 
+def _field_names() -> set[str]:
+    """Every field name of the scenario's models (the words a scenario file may use)."""
+    names: set[str] = set()
+    todo: list[type[BaseModel]] = [_Model]
+    while todo:
+        model = todo.pop()
+        names.update(model.model_fields)
+        todo.extend(model.__subclasses__())
+    return names
+
+
+def _did_you_mean(word: str) -> str:
+    """`; did you mean X?` for the field name closest to a misspelt `word`, or ``."""
+    close = difflib.get_close_matches(word, sorted(_field_names()), n=1, cutoff=0.7)
+    return f"; did you mean {close[0]}?" if close else ""
+
+
 def _field_path(loc: tuple[int | str, ...]) -> str:
     return ".".join(str(part) for part in loc if part not in _UNION_MEMBERS)
 
@@ -443,6 +462,8 @@ def _format_error(error: Any) -> tuple[str, str]:
     elif msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     path = _field_path(loc)
+    if error.get("type") == "extra_forbidden":
+        return path or "(top level)", "unknown field" + _did_you_mean(str(loc[-1]) if loc else "")
     # Model-level checks name their own sub-field as "field.path: problem".
     head, sep, rest = msg.partition(": ")
     if sep and head and " " not in head and "|" not in head:
@@ -455,10 +476,20 @@ def _format_error(error: Any) -> tuple[str, str]:
     return path or "(top level)", msg
 
 
+def _first_error(errors: Sequence[Any]) -> Any:
+    """The error to report: a misspelt field makes two (the unknown name, the required one
+    missing beside it); the unknown name says what went wrong."""
+    missing = {tuple(e.get("loc", ()))[:-1] for e in errors if e.get("type") == "missing"}
+    for error in errors:
+        if error.get("type") == "extra_forbidden" and tuple(error.get("loc", ()))[:-1] in missing:
+            return error
+    return errors[0]
+
+
 def validation_problem(exc: ValidationError) -> tuple[str, str]:
     """(field path, problem) of a pydantic error's first problem, named as scenario errors are
     (other YAML files validated by pydantic use it too)."""
-    return _format_error(exc.errors()[0])
+    return _format_error(_first_error(exc.errors()))
 
 
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
@@ -470,7 +501,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        path, problem = _format_error(exc.errors()[0])
+        path, problem = validation_problem(exc)
         raise ScenarioError(source, path, problem) from None
 
 
@@ -480,7 +511,7 @@ def load_scenario(path: str | Path, seed: int | None = None) -> Scenario:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ScenarioError(source, "", "file not found") from None
+        raise ScenarioError(source, "", NO_SUCH_FILE) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(source, "", f"cannot read: {exc}") from None
     return scenario_from_yaml(text, source, seed)

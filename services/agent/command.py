@@ -22,12 +22,14 @@ from pathlib import Path
 import zenoh
 
 from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
 from services.agent.core import (
     AgentIO,
     Rejections,
     add_agent_arguments,
     fetch_map,
     resolve_specs,
+    run_option,
     status_period,
 )
 from services.guidance import GuidanceError, Pursuer
@@ -36,6 +38,9 @@ from services.runtime.mailbox import LatestSlot, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
 from services.runtime.zenoh_config import options_from_args as zenoh_options
+
+EXIT_REFUSED = 2
+"""the world refused this agent: its robot has another one"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -61,6 +66,8 @@ class AgentOptions:
     """sim s"""
     quiet: bool
     zenoh: ZenohOptions
+    run: str | None = None
+    """steer only this world run (None: follow the runs of the world found)"""
 
 
 def options_from(args: argparse.Namespace) -> AgentOptions:
@@ -73,6 +80,7 @@ def options_from(args: argparse.Namespace) -> AgentOptions:
         status_period=status_period(args.status_period),
         quiet=args.quiet,
         zenoh=zenoh_options(args, mode="client"),
+        run=run_option(args.run),
     )
 
 
@@ -91,17 +99,31 @@ def serve(options: AgentOptions) -> int:
             slot.push(received(sample))
 
         with session.declare_subscriber(keys.obs_key(world, robot), on_obs):
-            world_map = fetch_map(session, world, stop, log)
+            world_map = fetch_map(session, world, stop, log, run_id=options.run)
             if world_map is None:
                 return exit_status(stop)
             (spec,), params = resolve_specs(
                 world_map, [robot], options.scenario, law=options.law, alpha=options.alpha
             )
             pursuer = Pursuer(spec, params)
-            with AgentIO(session, world, [spec], host=None, status_period=period) as io:
-                log.say(f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad)")
+            with AgentIO(
+                session,
+                world,
+                [spec],
+                host=None,
+                status_period=period,
+                run_id=world_map.run_id,
+                pinned=options.run is not None,
+            ) as io:
+                log.say(
+                    f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad) in run "
+                    f"{world_map.run_id or 'unnamed'}"
+                )
                 settle()
                 while not stop:
+                    io.housekeeping(log)
+                    if io.finished:
+                        break
                     sample = slot.take(0.2)
                     if sample is None:
                         continue
@@ -112,13 +134,32 @@ def serve(options: AgentOptions) -> int:
                         io.repeat(spec.id)
                         continue
                     if io.restarted(obs):
-                        log.say(f"tick went back to {obs.tick}: a new run, guidance reset")
-                        pursuer.reset()
+                        # The new run may be another scenario: its map says what to steer.
+                        new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                        if new_map is None:
+                            break
+                        try:
+                            (spec,), params = resolve_specs(
+                                new_map,
+                                [robot],
+                                options.scenario,
+                                law=options.law,
+                                alpha=options.alpha,
+                            )
+                        except ConfigError as exc:
+                            log.say(f"run {io.run_id}: {exc}; stopping")
+                            break
+                        pursuer = Pursuer(spec, params)
+                        log.say(
+                            f"guidance reset for run {io.run_id}: steering {spec.id} "
+                            f"({spec.law}, alpha {spec.alpha:+.4f} rad)"
+                        )
                     try:
                         io.answer(spec, obs, pursuer.step(io.perception(obs)))
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
+            refused = spec.id in io.refused
     log.say("stopped")
     if log.counts or not options.quiet:
         print(log.summary(slot.overwritten), file=sys.stderr)
-    return exit_status(stop)
+    return EXIT_REFUSED if refused else exit_status(stop)

@@ -241,7 +241,9 @@ class Run:
             )
             session = stack.enter_context(open_session(build_config(options)))
             # The silent agent: r0's token, and never an answer.
-            token = session.liveliness().declare_token(keys.alive_key("default", "agent", "r0"))
+            token = session.liveliness().declare_token(
+                keys.agent_token_key("default", "r0", "intruder")
+            )
             stack.callback(token.undeclare)
         deadline = time.monotonic() + 60
         while " tick " not in self.log("world") and world.poll() is None:

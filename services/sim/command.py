@@ -23,7 +23,8 @@ import numpy as np
 from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
 from services.guidance import BatchPursuer, Decision, Pursuer
 from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
-from services.runtime.report import robot_table
+from services.runtime.progress import RunProgress
+from services.runtime.report import run_report
 from services.runtime.signals import stop_on_signals
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World, WorldEvent
@@ -170,15 +171,12 @@ def run(args: argparse.Namespace) -> int:
 
         sink = SimLogSink(args.out, scenario, command_line=sys.argv)
 
-    def show(world: World) -> None:
-        if not args.quiet:
-            print(
-                f"  t = {world.time:8.2f} s  tick {world.tick:7d}  "
-                f"captured {len(world.captured_by)}/{len(world.robot_ids)}",
-                file=sys.stderr,
-            )
+    bar = RunProgress(scenario.end.max_time, desc=scenario.name, enabled=not args.quiet)
 
-    with stop_on_signals() as stopped:
+    def show(world: World) -> None:
+        bar.update(world.time, world.tick)
+
+    with stop_on_signals() as stopped, bar:
         result = simulate(
             scenario,
             seed=args.seed,
@@ -187,7 +185,12 @@ def run(args: argparse.Namespace) -> int:
             progress=show,
             should_stop=stopped.is_set,
         )
+        show(result.world)
     summary = result.summary
+    world = result.world
+    summary["end"] = (
+        "interrupted" if stopped.is_set() else f"{world.end_reason} (t = {world.time:.2f} s)"
+    )
     if args.summary is not None:
         args.summary.parent.mkdir(parents=True, exist_ok=True)
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
@@ -204,9 +207,4 @@ def run(args: argparse.Namespace) -> int:
 
 
 def print_table(summary: dict[str, Any]) -> None:
-    print(
-        f"{summary['scenario']}: captured={summary['captured']} "
-        f"capture_time={summary['capture_time']} sim_time={summary['sim_time']:.2f} s "
-        f"ticks={summary['ticks']} wall={summary['wall_time']:.2f} s"
-    )
-    print("\n".join(robot_table(summary)))
+    print("\n".join(run_report(summary)), flush=True)

@@ -102,7 +102,9 @@ def test_big_messages_and_floods_cost_no_memory_and_no_other_robots_command(
     )  # fmt: skip
     start_agents(procs, profile, endpoint, ("r1", "r2"))
     with open_session(login(profile, endpoint, "agent-r0", 1000)) as session:
-        token = session.liveliness().declare_token(keys.alive_key("default", "agent", "r0"))
+        token = session.liveliness().declare_token(
+            keys.agent_token_key("default", "r0", "intruder")
+        )
         assert stepping(procs), procs.log("world")
         time.sleep(1.0)
         before = {"world": rss_kib(world.pid) or 0, "recorder": rss_kib(recorder.pid) or 0}
@@ -158,7 +160,9 @@ def test_a_live_but_silent_agent_costs_one_timeout(
                         "--command-timeout", "0.5", "--wait-agents", "8",
                         "--duration", "6")  # fmt: skip
     with open_session(login(profile, endpoint, "agent-r0", 1000)) as session:
-        token = session.liveliness().declare_token(keys.alive_key("default", "agent", "r0"))
+        token = session.liveliness().declare_token(
+            keys.agent_token_key("default", "r0", "intruder")
+        )
         start_agents(procs, profile, endpoint, ("r1", "r2"))
         assert procs.wait(world, 60) == 0, procs.log("world")
         token.undeclare()
