@@ -112,3 +112,12 @@ def topic_kind(key: str) -> str | None:
     if robot_key and parts[4] in ("obs", "cmd", "status"):
         return parts[4]
     return None
+
+
+def status_of_every_world() -> str:
+    """`pursuit/*/robot/*/status`: every robot's status in every world (a router's filters)."""
+    return f"{PREFIX}/*/robot/*/status"
+
+
+def events_of_every_world() -> str:
+    return f"{PREFIX}/*/events"

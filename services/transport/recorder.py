@@ -17,6 +17,7 @@ written again at the start of every part of a split log (`F-000.mcap`, `F-001.mc
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import threading
@@ -33,7 +34,7 @@ from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
-from services.transport.recording import QUEUE_CAPACITY, Recording, package_versions
+from services.transport.recording import QUEUE_BYTES, QUEUE_CAPACITY, Recording, package_versions
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -79,6 +80,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--queue", type=int, default=QUEUE_CAPACITY, metavar="N", help="FIFO capacity (messages)"
     )
+    parser.add_argument(
+        "--queue-mb",
+        type=float,
+        default=QUEUE_BYTES / 1e6,
+        metavar="MB",
+        help=f"FIFO capacity in payload megabytes (default {QUEUE_BYTES / 1e6:.0f})",
+    )
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
     parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
     add_zenoh_arguments(parser)
@@ -102,6 +110,7 @@ def _start_metadata(args: argparse.Namespace, exprs: list[str], ident: str) -> d
         "start_time_ns": str(time.time_ns()),
         "chunk_age_s": str(args.chunk_age),
         "queue_capacity": str(args.queue),
+        "queue_mb": str(args.queue_mb),
         **package_versions(),
     }
 
@@ -119,8 +128,8 @@ def _progress(rec: Recording, since: float, count_before: int, now: float) -> st
 def run(args: argparse.Namespace) -> int:
     if args.split_size is not None and args.split_size <= 0:
         raise ConfigError("--split-size must be positive (MB)")
-    if not args.chunk_age > 0 or args.queue < 1:
-        raise ConfigError("--chunk-age must be positive and --queue at least 1")
+    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
+        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
     world = args.world or keys.DEFAULT_WORLD
     ident = args.id or process_ident("rec-")
     token_key = keys.alive_key(world, "recorder", ident)
@@ -129,8 +138,9 @@ def run(args: argparse.Namespace) -> int:
     except zenoh.ZError as exc:
         reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
         raise ConfigError(f"--keys: not a key expression: {reason}") from None
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     config = config_from_args(args, mode="client")
+    _check_allowed(config, args)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     out = SplitLogWriter(
         args.out,
         split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
@@ -149,12 +159,17 @@ def run(args: argparse.Namespace) -> int:
             out,
             world=world,
             capacity=args.queue,
+            max_bytes=round(args.queue_mb * 1e6),
             scene_rate_hz=args.scene_rate if args.scene else None,
             publish=lambda _topic, payload: publisher.put(payload),
         )
 
         def on_sample(sample: zenoh.Sample) -> None:
-            rec.push(str(sample.key_expr), sample.payload.to_bytes())
+            key, payload = str(sample.key_expr), sample.payload
+            if len(payload) > codec.max_bytes_for_key(key):  # not copied out of zenoh at all
+                rec.drop_oversized()
+            else:
+                rec.push(key, payload.to_bytes())
 
         writer = threading.Thread(target=rec.run, args=(writer_stop,), name="mcap-writer")
         writer.start()
@@ -193,6 +208,19 @@ def run(args: argparse.Namespace) -> int:
     print(_progress(rec, started, 0, time.monotonic()), file=sys.stderr)
     print(f"pursuit record: wrote {', '.join(map(str, out.paths))}", file=sys.stderr)
     return exit_status(stop)
+
+
+def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:
+    """Under a login (the secure profile) the router lets a recorder hear `pursuit/WORLD/**`
+    only, and refuses a wider subscription without a word: the log would stay empty. So a
+    recorder that logs in must name its world (or its keys)."""
+    user = json.loads(config.get_json("transport/auth/usrpwd/user"))
+    if user is not None and args.world is None and not args.keys:
+        raise ConfigError(
+            f"logged in as {user!r}: the secure profile allows recording one world only "
+            f"({keys.everything('WORLD')}), and would silently refuse {keys.everything()}; "
+            "pass --world NAME"
+        )
 
 
 def _query_maps(session: zenoh.Session, exprs: list[str], world: str, rec: Recording) -> None:

@@ -1,7 +1,9 @@
 """The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
-Observation per robot, Events. Takes: every robot's commands (into a bounded FIFO) and the
+Observation per robot, Events. Takes: every robot's commands (into a FairInbox: a small FIFO
+per robot, bounded in items and bytes, so a flood on one robot's key cannot drop another
+robot's commands, and one shared FIFO for keys of no robot) and the
 liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
 were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
 answered by the main loop.
@@ -16,10 +18,20 @@ from types import TracebackType
 import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import ENCODING
-from services.runtime.mailbox import BoundedFifo, Received, received
+from pursuit_msgs.codec import ENCODING, max_bytes_for_key
+from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
 QUERY_BACKLOG = 256
+COMMANDS_PER_ROBOT = 256
+"""commands one robot's FIFO holds between two drains of the world's loop: a lockstep agent
+sends one a tick (and one per re-send), a real-time one one a period; 256 between two drains
+(a quarter of a second of a stalled loop at 1000 commands/s) is a flood: the oldest go."""
+BYTES_PER_ROBOT = 64 * 1024
+"""payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
+With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
+64 MB; with one agent's login, 64 KiB."""
+OTHER_KEYS_BACKLOG = 64
+"""commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
 
 class WorldLink:
@@ -31,12 +43,18 @@ class WorldLink:
         world: str,
         robot_ids: Iterable[str],
         *,
-        inbox_capacity: int,
         drop_stale_observations: bool = False,
     ) -> None:
         self.session = session
         self.world = world
-        self.commands: BoundedFifo[Received] = BoundedFifo(inbox_capacity)
+        robot_ids = list(robot_ids)
+        self.commands = FairInbox(
+            [keys.cmd_key(world, rid) for rid in robot_ids],
+            per_key=COMMANDS_PER_ROBOT,
+            per_key_bytes=BYTES_PER_ROBOT,
+            other_capacity=OTHER_KEYS_BACKLOG,
+            max_payload=max_bytes_for_key,
+        )
         self.liveliness: BoundedFifo[Received] = BoundedFifo(4096)
         self.queries: BoundedFifo[zenoh.Query] = BoundedFifo(QUERY_BACKLOG)
         self._map_payload: bytes | None = None
@@ -84,7 +102,7 @@ class WorldLink:
         enter(
             session.declare_subscriber(
                 keys.all_cmd_keys(world),
-                lambda s: commands.push(received(s)),
+                commands.push_sample,
             )
         )
         alive = self.liveliness

@@ -7,7 +7,7 @@ payload is already encoded: the port only moves bytes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Protocol, TypeVar
 
 from services.runtime.mailbox import Received
@@ -16,15 +16,25 @@ T_co = TypeVar("T_co", covariant=True)
 
 
 class Inbox(Protocol[T_co]):
-    """Items handed over by the network (a `BoundedFifo`)."""
-
-    @property
-    def dropped(self) -> int:
-        """Items dropped so far because the inbox was full."""
-        ...
+    """Items handed over by the network (a `BoundedFifo`, a `FairInbox`)."""
 
     def drain(self, timeout: float = 0.0, at_least: int = 1) -> Sequence[T_co]:
         """Everything queued; waits up to `timeout` s for `at_least` items when fewer are."""
+        ...
+
+
+class CommandInbox(Inbox[Received], Protocol):
+    """The commands, one FIFO per robot key (a `FairInbox`), with its running totals of
+    drops per cmd key (None: keys of no robot)."""
+
+    @property
+    def dropped(self) -> Mapping[str | None, int]:
+        """dropped because the key's FIFO was full"""
+        ...
+
+    @property
+    def oversized(self) -> Mapping[str | None, int]:
+        """dropped unread because the payload was over its key's limit"""
         ...
 
 
@@ -32,7 +42,7 @@ class WorldPort(Protocol):
     """The world's puts, and the inboxes of what it hears."""
 
     @property
-    def commands(self) -> Inbox[Received]:
+    def commands(self) -> CommandInbox:
         """Every robot's velocity commands, in arrival order."""
         ...
 

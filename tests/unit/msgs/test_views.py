@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 
 from pursuit_msgs import codec
-from pursuit_msgs.errors import DecodeError
+from pursuit_msgs.errors import DecodeError, OversizedError
 from pursuit_msgs.models import Observation, VelocityCommand
 from pursuit_msgs.views import ObservationView, decode_command, decode_observation
 from tests.support.hostile import (
@@ -28,7 +28,7 @@ def same_as_model(payload: bytes) -> None:
     except DecodeError as exc:
         with pytest.raises(DecodeError) as got:
             decode_observation(payload)
-        assert got.value.reason == exc.reason
+        assert (type(got.value), got.value.reason) == (type(exc), exc.reason)
         return
     view = decode_observation(payload)
     assert isinstance(view, ObservationView)
@@ -53,8 +53,10 @@ def test_sound_and_lax_observations_decode_as_the_model_decides() -> None:
         text = json.dumps(dict(sound, stamp="@")).replace('"@"', literal)
         with pytest.raises(DecodeError, match="finite"):
             decode_observation(text.encode())
-    with pytest.raises(DecodeError, match="over the limit"):
-        decode_observation(b" " * (codec.MAX_PAYLOAD_BYTES + 1))
+    with pytest.raises(OversizedError):
+        decode_observation(b" " * (codec.max_bytes(Observation) + 1))
+    with pytest.raises(OversizedError):
+        decode_command(json.dumps({**command_fields("r0", 1), "pad": "x" * 2000}).encode())
 
 
 def same_command_as_model(payload: bytes) -> None:
@@ -63,7 +65,7 @@ def same_command_as_model(payload: bytes) -> None:
     except DecodeError as exc:
         with pytest.raises(DecodeError) as got:
             decode_command(payload)
-        assert got.value.reason == exc.reason
+        assert (type(got.value), got.value.reason) == (type(exc), exc.reason)
         return
     assert msgspec.to_builtins(decode_command(payload)) == model.model_dump()
 

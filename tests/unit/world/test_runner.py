@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import decode, encode
+from pursuit_msgs.codec import decode, encode, max_bytes_for_key
 from pursuit_msgs.models import Event, Observation, WorldState
 from services.convert import (
     decision_to_command,
@@ -21,7 +21,7 @@ from services.convert import (
     robot_specs,
 )
 from services.guidance import Pursuer
-from services.runtime.mailbox import BoundedFifo, Received
+from services.runtime.mailbox import BoundedFifo, FairInbox, Received
 from services.runtime.signals import StopFlag
 from services.sim.command import simulate
 from services.world.command_gate import CommandGate
@@ -39,7 +39,13 @@ class FakePort:
     again); `hostile` payloads go into the inbox ahead of the answers of tick `hostile_at`."""
 
     def __init__(self, world: World, hostile: list[Received], hostile_at: int) -> None:
-        self.commands: BoundedFifo[Received] = BoundedFifo(100_000)
+        self.commands = FairInbox(
+            [keys.cmd_key(W, rid) for rid in world.robot_ids],
+            per_key=256,
+            per_key_bytes=64 * 1024,
+            other_capacity=1024,
+            max_payload=max_bytes_for_key,
+        )
         self.liveliness: BoundedFifo[Received] = BoundedFifo(1000)
         params = guidance_params(world.scenario)
         self.pursuers = {s.id: Pursuer(s, params) for s in robot_specs(world)}
@@ -81,13 +87,7 @@ class FakePort:
 
 
 def runner_for(world: World, port: WorldPort, timeout: float = 5.0) -> WorldRunner:
-    specs = world.specs
-    gate = CommandGate(
-        robot_ids=list(world.robot_ids),
-        speed=np.array([s.speed for s in specs]),
-        max_turn_rate=np.array([s.max_turn_rate for s in specs]),
-        command_timeout=timeout,
-    )
+    gate = CommandGate(robot_ids=list(world.robot_ids), command_timeout=timeout)
     options = RunOptions(mode="lockstep", command_timeout=timeout, wait_agents=5.0, progress=False)
     map_payload = encode(map_from(world, W, guidance_params(world.scenario)))
     return WorldRunner(world, port, gate, options, map_payload)
