@@ -1,7 +1,7 @@
 """`WorldPort`: what the world's loop needs of the network, and nothing more.
 
 The runner (services/world/runner.py) depends on this protocol; `WorldLink`
-(services/world/link.py) implements it over zenoh, and the unit tests over plain lists. Every
+(services/world/link.py) implements it over zenoh, the unit tests over in-memory fakes. Every
 payload is already encoded: the port only moves bytes.
 """
 
