@@ -1,7 +1,7 @@
 """`WorldPort`: what the world's loop needs of the network, and nothing more.
 
 The runner (services/world/runner.py) depends on this protocol; `WorldLink`
-(services/world/link.py) implements it over zenoh, the unit tests over in-memory fakes. Every
+(services/world/link.py) implements it over zenoh, and the unit tests over plain lists. Every
 payload is already encoded: the port only moves bytes.
 """
 
@@ -16,25 +16,34 @@ T_co = TypeVar("T_co", covariant=True)
 
 
 class Inbox(Protocol[T_co]):
-    """Items handed over by the network (a `BoundedFifo`, a `FairInbox`)."""
+    """Items handed over by the network (a `BoundedFifo`)."""
+
+    @property
+    def dropped(self) -> int:
+        """Items dropped so far because the inbox was full."""
+        ...
 
     def drain(self, timeout: float = 0.0, at_least: int = 1) -> Sequence[T_co]:
         """Everything queued; waits up to `timeout` s for `at_least` items when fewer are."""
         ...
 
 
-class CommandInbox(Inbox[Received], Protocol):
-    """The commands, one FIFO per robot key (a `FairInbox`), with its running totals of
-    drops per cmd key (None: keys of no robot)."""
+class CommandInbox(Protocol):
+    """Commands handed over by the network, one bounded FIFO per robot key (a `FairInbox`):
+    drops are counted per key (None: any other key)."""
 
     @property
     def dropped(self) -> Mapping[str | None, int]:
-        """dropped because the key's FIFO was full"""
+        """Commands dropped because their key's FIFO was full."""
         ...
 
     @property
     def oversized(self) -> Mapping[str | None, int]:
-        """dropped unread because the payload was over its key's limit"""
+        """Commands dropped unread because their payload was over the limit."""
+        ...
+
+    def drain(self, timeout: float = 0.0, at_least: int = 1) -> Sequence[Received]:
+        """Everything queued; waits up to `timeout` s for `at_least` items when fewer are."""
         ...
 
 
@@ -43,7 +52,7 @@ class WorldPort(Protocol):
 
     @property
     def commands(self) -> CommandInbox:
-        """Every robot's velocity commands, in arrival order."""
+        """Every robot's velocity commands, in arrival order within a robot."""
         ...
 
     @property

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import decode, encode, max_bytes_for_key
+from pursuit_msgs.codec import decode, encode
 from pursuit_msgs.models import Event, Observation, WorldState
 from services.convert import (
     decision_to_command,
@@ -41,10 +41,10 @@ class FakePort:
     def __init__(self, world: World, hostile: list[Received], hostile_at: int) -> None:
         self.commands = FairInbox(
             [keys.cmd_key(W, rid) for rid in world.robot_ids],
-            per_key=256,
-            per_key_bytes=64 * 1024,
-            other_capacity=1024,
-            max_payload=max_bytes_for_key,
+            per_key=10_000,
+            per_key_bytes=1 << 24,
+            other_capacity=10_000,
+            max_payload=lambda key: 1 << 20,
         )
         self.liveliness: BoundedFifo[Received] = BoundedFifo(1000)
         params = guidance_params(world.scenario)
