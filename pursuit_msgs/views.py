@@ -13,12 +13,12 @@ the same values (tested against the models on hostile and sound payloads).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
 import msgspec
+from pydantic import BaseModel
 
-from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, decode
-from pursuit_msgs.errors import DecodeError
+from pursuit_msgs.codec import decode, max_bytes
 from pursuit_msgs.models import ROBOT_ID_PATTERN, Observation, VelocityCommand
 
 NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
@@ -73,33 +73,33 @@ class CommandView(msgspec.Struct, frozen=True, kw_only=True):
     w: float
 
 
-_DECODER = msgspec.json.Decoder(ObservationView)
+V = TypeVar("V", bound=msgspec.Struct)
+
+_OBSERVATIONS = msgspec.json.Decoder(ObservationView)
 _COMMANDS = msgspec.json.Decoder(CommandView)
 
 
+def _decode(
+    decoder: msgspec.json.Decoder[V], view: type[V], model: type[BaseModel], payload: bytes
+) -> V:
+    if len(payload) <= max_bytes(model):  # a larger one is the model's to refuse, as oversized
+        try:
+            return decoder.decode(payload)
+        except (msgspec.ValidationError, msgspec.DecodeError):
+            pass
+    # The model decides (it coerces what msgspec's strict types refuse, e.g. 5.0 for a tick,
+    # and names the reason of a rejection: DecodeError and its categories).
+    return msgspec.convert(decode(model, payload).model_dump(), view)
+
+
 def decode_command(payload: bytes) -> CommandView:
-    """Parse and validate a VelocityCommand (as `decode_observation` does an Observation)."""
-    if len(payload) > MAX_PAYLOAD_BYTES:
-        raise DecodeError("VelocityCommand", f"payload of {len(payload)} bytes is over the limit")
-    try:
-        return _COMMANDS.decode(payload)
-    except (msgspec.ValidationError, msgspec.DecodeError):
-        pass
-    model = decode(VelocityCommand, payload)
-    return msgspec.convert(model.model_dump(), CommandView)
+    """Parse and validate a VelocityCommand; raise DecodeError (of the model's category)."""
+    return _decode(_COMMANDS, CommandView, VelocityCommand, payload)
 
 
 def decode_observation(payload: bytes) -> ObservationView:
-    """Parse and validate an Observation; raise DecodeError with the model's first problem.
+    """Parse and validate an Observation; raise DecodeError (of the model's category).
 
     msgspec rejects NaN and infinities (no JSON literal, and a number that overflows a
     double is out of range), so every float of the view is finite."""
-    if len(payload) > MAX_PAYLOAD_BYTES:
-        raise DecodeError("Observation", f"payload of {len(payload)} bytes is over the limit")
-    try:
-        return _DECODER.decode(payload)
-    except (msgspec.ValidationError, msgspec.DecodeError):
-        pass
-    # The model decides (it coerces what msgspec's strict types refuse, e.g. 5.0 for a tick).
-    model = decode(Observation, payload)
-    return msgspec.convert(model.model_dump(), ObservationView)
+    return _decode(_OBSERVATIONS, ObservationView, Observation, payload)
