@@ -80,6 +80,9 @@ def decode(model: type[M], payload: bytes | bytearray | memoryview | str) -> M:
 
 def max_bytes(model: type[BaseModel]) -> int:
     """The byte limit of `model`'s payloads (`MAX_PAYLOAD_BYTES` for any other model)."""
+    limit = MAX_BYTES.get(model)
+    if limit is not None:
+        return limit
     for kind, limit in MAX_BYTES.items():
         if issubclass(model, kind):
             return limit
