@@ -35,9 +35,8 @@ from typing import NamedTuple
 import numpy as np
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import decode
 from pursuit_msgs.errors import DecodeError
-from pursuit_msgs.models import VelocityCommand
+from pursuit_msgs.views import decode_command
 from services.runtime.mailbox import Received
 from services.runtime.rate_limit import RateLimitedCounter, Report
 
@@ -109,7 +108,7 @@ class CommandGate:
         if index is None:
             return self._reject(rid, "unknown_robot", sample.key, sample.wall)
         try:
-            cmd = decode(VelocityCommand, sample.payload)
+            cmd = decode_command(sample.payload)
         except DecodeError as exc:
             return self._reject(rid, exc.category, exc.reason, sample.wall)
         if cmd.robot_id != rid:
