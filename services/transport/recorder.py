@@ -22,6 +22,7 @@ import shlex
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -33,7 +34,13 @@ from services.log import scene
 from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.runtime.zenoh_config import (
+    ZenohOptions,
+    add_zenoh_arguments,
+    build_config,
+    open_session,
+    options_from_args,
+)
 from services.transport.recording import QUEUE_BYTES, QUEUE_CAPACITY, Recording, package_versions
 
 
@@ -93,25 +100,70 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_zenoh_arguments(parser)
 
 
-def _exprs(args: argparse.Namespace) -> list[str]:
-    if args.keys:
-        return list(args.keys)
-    return [keys.everything(args.world)] if args.world else [keys.everything()]
+@dataclass(frozen=True)
+class RecordOptions:
+    """What `pursuit record` was asked to do, checked."""
+
+    out: Path
+    exprs: tuple[str, ...]
+    """canonical key expressions to record"""
+    world: str | None
+    """the world named by --world (None: every world)"""
+    ident: str
+    split_bytes: int | None
+    split_duration_s: float | None
+    scene_rate_hz: float | None
+    """None: no scene channel"""
+    chunk_age_s: float
+    queue: int
+    queue_bytes: int
+    duration_s: float | None
+    progress_s: float
+    zenoh: ZenohOptions
 
 
-def _start_metadata(args: argparse.Namespace, exprs: list[str], ident: str) -> dict[str, str]:
+def options_from(args: argparse.Namespace) -> RecordOptions:
+    if args.split_size is not None and args.split_size <= 0:
+        raise ConfigError("--split-size must be positive (MB)")
+    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
+        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
+    wanted = list(args.keys) if args.keys else [keys.everything(args.world) if args.world
+                                                 else keys.everything()]  # fmt: skip
+    try:
+        exprs = tuple(str(zenoh.KeyExpr.autocanonize(e)) for e in wanted)
+    except zenoh.ZError as exc:
+        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
+        raise ConfigError(f"--keys: not a key expression: {reason}") from None
+    return RecordOptions(
+        out=args.out,
+        exprs=exprs,
+        world=args.world,
+        ident=args.id or process_ident("rec-"),
+        split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
+        split_duration_s=args.split_duration,
+        scene_rate_hz=args.scene_rate if args.scene else None,
+        chunk_age_s=args.chunk_age,
+        queue=args.queue,
+        queue_bytes=round(args.queue_mb * 1e6),
+        duration_s=args.duration,
+        progress_s=args.progress,
+        zenoh=options_from_args(args, mode="client"),
+    )
+
+
+def _start_metadata(opts: RecordOptions) -> dict[str, str]:
     now = datetime.now(UTC)
     return {
         "role": "recorder",
-        "recorder_id": ident,
+        "recorder_id": opts.ident,
         "command": shlex.join(sys.argv),
-        "keys": " ".join(exprs),
-        "world": args.world or "",
+        "keys": " ".join(opts.exprs),
+        "world": opts.world or "",
         "start_time": now.isoformat(),
         "start_time_ns": str(time.time_ns()),
-        "chunk_age_s": str(args.chunk_age),
-        "queue_capacity": str(args.queue),
-        "queue_mb": str(args.queue_mb),
+        "chunk_age_s": str(opts.chunk_age_s),
+        "queue_capacity": str(opts.queue),
+        "queue_mb": str(opts.queue_bytes / 1e6),
         **package_versions(),
     }
 
@@ -127,27 +179,23 @@ def _progress(rec: Recording, since: float, count_before: int, now: float) -> st
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.split_size is not None and args.split_size <= 0:
-        raise ConfigError("--split-size must be positive (MB)")
-    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
-        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
-    world = args.world or keys.DEFAULT_WORLD
-    ident = args.id or process_ident("rec-")
-    token_key = keys.alive_key(world, "recorder", ident)
-    try:
-        exprs = [str(zenoh.KeyExpr.autocanonize(e)) for e in _exprs(args)]
-    except zenoh.ZError as exc:
-        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
-        raise ConfigError(f"--keys: not a key expression: {reason}") from None
-    config = config_from_args(args, mode="client")
-    _check_allowed(config, args)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    return record(options_from(args))
+
+
+def record(opts: RecordOptions) -> int:
+    """Record until the duration is over or a signal comes; the exit status."""
+    world = opts.world or keys.DEFAULT_WORLD
+    token_key = keys.alive_key(world, "recorder", opts.ident)
+    exprs = list(opts.exprs)
+    config = build_config(opts.zenoh)
+    _check_allowed(config, opts)
+    opts.out.parent.mkdir(parents=True, exist_ok=True)
     out = SplitLogWriter(
-        args.out,
-        split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
-        split_duration_s=args.split_duration,
-        metadata=_start_metadata(args, exprs, ident),
-        max_chunk_age_s=args.chunk_age,
+        opts.out,
+        split_bytes=opts.split_bytes,
+        split_duration_s=opts.split_duration_s,
+        metadata=_start_metadata(opts),
+        max_chunk_age_s=opts.chunk_age_s,
     )
     writer_stop = threading.Event()
     with stop_on_signals() as stop, out, open_session(config) as session:
@@ -159,9 +207,9 @@ def run(args: argparse.Namespace) -> int:
         rec = Recording(
             out,
             world=world,
-            capacity=args.queue,
-            max_bytes=round(args.queue_mb * 1e6),
-            scene_rate_hz=args.scene_rate if args.scene else None,
+            capacity=opts.queue,
+            max_bytes=opts.queue_bytes,
+            scene_rate_hz=opts.scene_rate_hz,
             publish=lambda _topic, payload: publisher.put(payload),
         )
 
@@ -177,15 +225,15 @@ def run(args: argparse.Namespace) -> int:
         try:
             subscribers = [session.declare_subscriber(e, on_sample) for e in exprs]
             token = session.liveliness().declare_token(token_key)
-            _query_maps(session, exprs, world if args.world else "*", rec)
-            print(f"pursuit record: recording {' '.join(exprs)} -> {args.out}", file=sys.stderr)
+            _query_maps(session, exprs, world if opts.world else "*", rec)
+            print(f"pursuit record: recording {' '.join(exprs)} -> {opts.out}", file=sys.stderr)
             started = last = time.monotonic()
             count_before = 0
             while not stop.wait(0.1) and not writer_stop.is_set():
                 now = time.monotonic()
-                if args.duration is not None and now - started >= args.duration:
+                if opts.duration_s is not None and now - started >= opts.duration_s:
                     break
-                if args.progress > 0 and now - last >= args.progress:
+                if opts.progress_s > 0 and now - last >= opts.progress_s:
                     print(_progress(rec, last, count_before, now), file=sys.stderr)
                     last, count_before = now, out.message_count
             for subscriber in subscribers:
@@ -211,12 +259,13 @@ def run(args: argparse.Namespace) -> int:
     return exit_status(stop)
 
 
-def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:
+def _check_allowed(config: zenoh.Config, opts: RecordOptions) -> None:
     """Under a login (the secure profile) the router lets a recorder hear `pursuit/WORLD/**`
     only, and refuses a wider subscription without a word: the log would stay empty. So a
     recorder that logs in must name its world (or its keys)."""
     user = json.loads(config.get_json("transport/auth/usrpwd/user"))
-    if user is not None and args.world is None and not args.keys:
+    everything = (str(zenoh.KeyExpr.autocanonize(keys.everything())),)
+    if user is not None and opts.world is None and opts.exprs == everything:
         raise ConfigError(
             f"logged in as {user!r}: the secure profile allows recording one world only "
             f"({keys.everything('WORLD')}), and would silently refuse {keys.everything()}; "
