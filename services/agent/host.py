@@ -39,6 +39,7 @@ from services.agent.core import (
     add_agent_arguments,
     fetch_map,
     resolve_specs,
+    run_option,
     status_period,
 )
 from services.guidance import (
@@ -100,6 +101,8 @@ class HostOptions:
     quiet: bool
     summary: Path | None
     zenoh: ZenohOptions
+    run: str | None = None
+    """steer only this world run (None: follow the runs of the world found)"""
 
 
 def options_from(args: argparse.Namespace) -> HostOptions:
@@ -113,6 +116,7 @@ def options_from(args: argparse.Namespace) -> HostOptions:
         quiet=args.quiet,
         summary=args.summary,
         zenoh=zenoh_options(args, mode="client"),
+        run=run_option(args.run),
     )
 
 
@@ -160,7 +164,7 @@ class HostDecider:
 
     def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
         if any(io.restarted(obs) for obs in observations):
-            log.say("tick went back: a new run, guidance reset")
+            log.say("a new run: guidance reset")
             for pursuer in self.scalar:
                 pursuer.reset()
             if self.batch is not None:
@@ -249,7 +253,7 @@ def serve(options: HostOptions) -> int:
     slots: LatestByKey[Received] = LatestByKey()
     world = options.world
     with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
-        world_map = fetch_map(session, world, stop, log)
+        world_map = fetch_map(session, world, stop, log, run_id=options.run)
         if world_map is None:
             return exit_status(stop)
         ids = list(options.robots or [r.id for r in world_map.robots])
@@ -257,12 +261,24 @@ def serve(options: HostOptions) -> int:
         batch = uses_batch(options.guidance, len(specs))
         decider = HostDecider(specs, params, batch=batch)
         costs = HostCosts(len(specs))
-        with AgentHostIO(session, world, specs, options.host, slots, options.status_period) as io:
-            log.say(f"steering {len(specs)} robots")
+        with AgentHostIO(
+            session,
+            world,
+            specs,
+            options.host,
+            slots,
+            options.status_period,
+            world_map.run_id,
+            options.run is not None,
+        ) as io:
+            log.say(f"steering {len(specs)} robots in run {world_map.run_id or 'unnamed'}")
             settle()
             costs.start()
             n = len(specs)
             while not stop:
+                io.housekeeping(log)
+                if io.finished:
+                    break
                 if not slots.wait_any(0.2):
                     continue
                 slots.wait_for(lambda items: len(items) >= n, GATHER_S)
@@ -276,6 +292,18 @@ def serve(options: HostOptions) -> int:
                         io.repeat(obs.robot.id)
                     else:
                         fresh.append(obs)
+                if fresh and io.restarted(fresh[0]):
+                    # The new run may be another scenario: its map says what to steer.
+                    new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                    if new_map is None:
+                        break
+                    try:
+                        specs, params = resolve_specs(new_map, ids, options.scenario)
+                    except ConfigError as exc:
+                        log.say(f"run {io.run_id}: {exc}; stopping")
+                        break
+                    decider = HostDecider(specs, params, batch=batch)
+                    log.say(f"guidance reset for run {io.run_id}: specs from its map")
                 t1 = time.perf_counter()
                 encoded = io.encode_s
                 if fresh:
@@ -284,12 +312,13 @@ def serve(options: HostOptions) -> int:
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
                 costs.add(len(fresh), t1 - t0, time.perf_counter() - t1, io.encode_s - encoded)
+            refused = bool(io.refused) and io.refused >= set(ids)
     log.say("stopped")
     if log.counts or not options.quiet:
         print(log.summary(slots.overwritten), file=sys.stderr)
     if options.summary is not None:
         options.summary.write_text(json.dumps(costs.summary(), indent=2) + "\n")
-    return exit_status(stop)
+    return 2 if refused else exit_status(stop)
 
 
 class HostCosts:
@@ -347,11 +376,21 @@ class AgentHostIO(AgentIO):
         host: str,
         slots: LatestByKey[Received],
         status_period: float,
+        run_id: str | None = None,
+        pinned: bool = False,
     ) -> None:
         self._subs = [
             session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
         ]
-        super().__init__(session, world, specs, host=host, status_period=status_period)
+        super().__init__(
+            session,
+            world,
+            specs,
+            host=host,
+            status_period=status_period,
+            run_id=run_id,
+            pinned=pinned,
+        )
 
     def close(self) -> None:
         super().close()

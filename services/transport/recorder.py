@@ -17,12 +17,12 @@ written again at the start of every part of a split log (`F-000.mcap`, `F-001.mc
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import shlex
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -34,14 +34,17 @@ from services.log import scene
 from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import (
-    ZenohOptions,
-    add_zenoh_arguments,
-    build_config,
-    open_session,
-    options_from_args,
+from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.transport.recording import (
+    QUEUE_BYTES,
+    QUEUE_CAPACITY,
+    Recording,
+    package_versions,
+    run_path,
 )
-from services.transport.recording import QUEUE_BYTES, QUEUE_CAPACITY, Recording, package_versions
+
+END_GRACE_S = 0.5
+"""wall s recorded after the `end` event with --stop-at-end (the last statuses and events)"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -96,74 +99,35 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help=f"FIFO capacity in payload megabytes (default {QUEUE_BYTES / 1e6:.0f})",
     )
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
+    parser.add_argument(
+        "--stop-at-end",
+        action="store_true",
+        help="stop when the world's run ends (its `end` event, or another run starts); "
+        "default: a new file for each run, F-run2.mcap, F-run3.mcap, ...",
+    )
     parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
     add_zenoh_arguments(parser)
 
 
-@dataclass(frozen=True)
-class RecordOptions:
-    """What `pursuit record` was asked to do, checked."""
-
-    out: Path
-    exprs: tuple[str, ...]
-    """canonical key expressions to record"""
-    world: str | None
-    """the world named by --world (None: every world)"""
-    ident: str
-    split_bytes: int | None
-    split_duration_s: float | None
-    scene_rate_hz: float | None
-    """None: no scene channel"""
-    chunk_age_s: float
-    queue: int
-    queue_bytes: int
-    duration_s: float | None
-    progress_s: float
-    zenoh: ZenohOptions
+def _exprs(args: argparse.Namespace) -> list[str]:
+    if args.keys:
+        return list(args.keys)
+    return [keys.everything(args.world)] if args.world else [keys.everything()]
 
 
-def options_from(args: argparse.Namespace) -> RecordOptions:
-    if args.split_size is not None and args.split_size <= 0:
-        raise ConfigError("--split-size must be positive (MB)")
-    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
-        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
-    wanted = list(args.keys) if args.keys else [keys.everything(args.world) if args.world
-                                                 else keys.everything()]  # fmt: skip
-    try:
-        exprs = tuple(str(zenoh.KeyExpr.autocanonize(e)) for e in wanted)
-    except zenoh.ZError as exc:
-        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
-        raise ConfigError(f"--keys: not a key expression: {reason}") from None
-    return RecordOptions(
-        out=args.out,
-        exprs=exprs,
-        world=args.world,
-        ident=args.id or process_ident("rec-"),
-        split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
-        split_duration_s=args.split_duration,
-        scene_rate_hz=args.scene_rate if args.scene else None,
-        chunk_age_s=args.chunk_age,
-        queue=args.queue,
-        queue_bytes=round(args.queue_mb * 1e6),
-        duration_s=args.duration,
-        progress_s=args.progress,
-        zenoh=options_from_args(args, mode="client"),
-    )
-
-
-def _start_metadata(opts: RecordOptions) -> dict[str, str]:
+def _start_metadata(args: argparse.Namespace, exprs: list[str], ident: str) -> dict[str, str]:
     now = datetime.now(UTC)
     return {
         "role": "recorder",
-        "recorder_id": opts.ident,
+        "recorder_id": ident,
         "command": shlex.join(sys.argv),
-        "keys": " ".join(opts.exprs),
-        "world": opts.world or "",
+        "keys": " ".join(exprs),
+        "world": args.world or "",
         "start_time": now.isoformat(),
         "start_time_ns": str(time.time_ns()),
-        "chunk_age_s": str(opts.chunk_age_s),
-        "queue_capacity": str(opts.queue),
-        "queue_mb": str(opts.queue_bytes / 1e6),
+        "chunk_age_s": str(args.chunk_age),
+        "queue_capacity": str(args.queue),
+        "queue_mb": str(args.queue_mb),
         **package_versions(),
     }
 
@@ -179,26 +143,43 @@ def _progress(rec: Recording, since: float, count_before: int, now: float) -> st
 
 
 def run(args: argparse.Namespace) -> int:
-    return record(options_from(args))
+    if args.split_size is not None and args.split_size <= 0:
+        raise ConfigError("--split-size must be positive (MB)")
+    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
+        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
+    world = args.world or keys.DEFAULT_WORLD
+    ident = args.id or process_ident("rec-")
+    token_key = keys.alive_key(world, "recorder", ident)
+    try:
+        exprs = [str(zenoh.KeyExpr.autocanonize(e)) for e in _exprs(args)]
+    except zenoh.ZError as exc:
+        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
+        raise ConfigError(f"--keys: not a key expression: {reason}") from None
+    config = config_from_args(args, mode="client")
+    _check_allowed(config, args)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    metadata = _start_metadata(args, exprs, ident)
 
+    def open_log(number: int) -> SplitLogWriter:
+        path = run_path(args.out, number)
+        if number > 1:
+            print(f"pursuit record: a new run of the world: now recording to {path}",
+                  file=sys.stderr, flush=True)  # fmt: skip
+        return SplitLogWriter(
+            path,
+            split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
+            split_duration_s=args.split_duration,
+            metadata=metadata,
+            max_chunk_age_s=args.chunk_age,
+        )
 
-def record(opts: RecordOptions) -> int:
-    """Record until the duration is over or a signal comes; the exit status."""
-    world = opts.world or keys.DEFAULT_WORLD
-    token_key = keys.alive_key(world, "recorder", opts.ident)
-    exprs = list(opts.exprs)
-    config = build_config(opts.zenoh)
-    _check_allowed(config, opts)
-    opts.out.parent.mkdir(parents=True, exist_ok=True)
-    out = SplitLogWriter(
-        opts.out,
-        split_bytes=opts.split_bytes,
-        split_duration_s=opts.split_duration_s,
-        metadata=_start_metadata(opts),
-        max_chunk_age_s=opts.chunk_age_s,
-    )
+    out = open_log(1)
     writer_stop = threading.Event()
-    with stop_on_signals() as stop, out, open_session(config) as session:
+    with (
+        stop_on_signals() as stop,
+        contextlib.ExitStack() as finish,
+        open_session(config) as session,
+    ):
         publisher = session.declare_publisher(
             keys.events_key(world),
             encoding=codec.ENCODING,
@@ -207,11 +188,13 @@ def record(opts: RecordOptions) -> int:
         rec = Recording(
             out,
             world=world,
-            capacity=opts.queue,
-            max_bytes=opts.queue_bytes,
-            scene_rate_hz=opts.scene_rate_hz,
+            capacity=args.queue,
+            max_bytes=round(args.queue_mb * 1e6),
+            scene_rate_hz=args.scene_rate if args.scene else None,
             publish=lambda _topic, payload: publisher.put(payload),
+            new_file=None if args.stop_at_end else open_log,
         )
+        finish.callback(lambda: rec.out.finish())
 
         def on_sample(sample: zenoh.Sample) -> None:
             key, payload = str(sample.key_expr), sample.payload
@@ -225,17 +208,23 @@ def record(opts: RecordOptions) -> int:
         try:
             subscribers = [session.declare_subscriber(e, on_sample) for e in exprs]
             token = session.liveliness().declare_token(token_key)
-            _query_maps(session, exprs, world if opts.world else "*", rec)
-            print(f"pursuit record: recording {' '.join(exprs)} -> {opts.out}", file=sys.stderr)
+            _query_maps(session, exprs, world if args.world else "*", rec)
+            print(f"pursuit record: recording {' '.join(exprs)} -> {args.out}", file=sys.stderr)
             started = last = time.monotonic()
             count_before = 0
+            ended_at: float | None = None
             while not stop.wait(0.1) and not writer_stop.is_set():
                 now = time.monotonic()
-                if opts.duration_s is not None and now - started >= opts.duration_s:
+                if args.duration is not None and now - started >= args.duration:
                     break
-                if opts.progress_s > 0 and now - last >= opts.progress_s:
+                if args.stop_at_end and (rec.run_ended or rec.halted):
+                    ended_at = ended_at or now
+                    if rec.halted or now - ended_at >= END_GRACE_S:
+                        print("pursuit record: the run ended; stopping", file=sys.stderr)
+                        break
+                if args.progress > 0 and now - last >= args.progress:
                     print(_progress(rec, last, count_before, now), file=sys.stderr)
-                    last, count_before = now, out.message_count
+                    last, count_before = now, rec.out.message_count
             for subscriber in subscribers:
                 subscriber.undeclare()
             token.undeclare()
@@ -243,29 +232,29 @@ def record(opts: RecordOptions) -> int:
             writer_stop.set()
             writer.join()
         publisher.undeclare()
-        out.add_metadata(
+        rec.out.add_metadata(
             "pursuit.recorder.end",
             {
                 "end_time": datetime.now(UTC).isoformat(),
-                "messages": str(out.message_count),
+                "messages": str(rec.out.message_count),
                 "dropped": str(rec.inbox.dropped),
                 "stopped_by": "signal" if stop.signal else "end",
             },
         )
     if rec.error is not None:
-        raise ConfigError(f"writing {out.paths[-1]} failed: {rec.error}")
+        raise ConfigError(f"writing {rec.out.paths[-1]} failed: {rec.error}")
     print(_progress(rec, started, 0, time.monotonic()), file=sys.stderr)
-    print(f"pursuit record: wrote {', '.join(map(str, out.paths))}", file=sys.stderr)
+    paths = [*rec.paths, *rec.out.paths]
+    print(f"pursuit record: wrote {', '.join(map(str, paths))}", file=sys.stderr)
     return exit_status(stop)
 
 
-def _check_allowed(config: zenoh.Config, opts: RecordOptions) -> None:
+def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:
     """Under a login (the secure profile) the router lets a recorder hear `pursuit/WORLD/**`
     only, and refuses a wider subscription without a word: the log would stay empty. So a
     recorder that logs in must name its world (or its keys)."""
     user = json.loads(config.get_json("transport/auth/usrpwd/user"))
-    everything = (str(zenoh.KeyExpr.autocanonize(keys.everything())),)
-    if user is not None and opts.world is None and opts.exprs == everything:
+    if user is not None and args.world is None and not args.keys:
         raise ConfigError(
             f"logged in as {user!r}: the secure profile allows recording one world only "
             f"({keys.everything('WORLD')}), and would silently refuse {keys.everything()}; "
