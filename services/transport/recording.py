@@ -22,6 +22,9 @@ from services.runtime.mailbox import BoundedFifo
 
 QUEUE_CAPACITY = 200_000
 """Messages the FIFO holds between the zenoh callback and the writer thread."""
+QUEUE_BYTES = 64 * 1024 * 1024
+"""Payload bytes the FIFO holds: a flood of large messages fills this long before the count
+(200 000 messages of the 512 KiB codec limit would be 100 GB)."""
 
 POLL_S = 0.05
 """The writer thread's longest sleep: how often it checks chunk age and drops."""
@@ -32,6 +35,10 @@ _HEAD = 512  # `tick` and `stamp` come first in every stamped message (after a r
 
 Item = tuple[str, bytes, int]
 """(key, payload, receive time in Unix ns)"""
+
+
+def _size(item: Item) -> int:
+    return len(item[1])
 
 
 def _stamp_of(payload: bytes) -> tuple[int | None, float | None]:
@@ -65,12 +72,15 @@ class Recording:
         *,
         world: str,
         capacity: int = QUEUE_CAPACITY,
+        max_bytes: int = QUEUE_BYTES,
         scene_rate_hz: float | None = None,
         publish: Callable[[str, bytes], None] | None = None,
     ) -> None:
         self.out = out
         self.world = world
-        self.inbox: BoundedFifo[Item] = BoundedFifo(capacity)
+        self.inbox: BoundedFifo[Item] = BoundedFifo(capacity, max_bytes=max_bytes, size=_size)
+        self.oversized = 0
+        """payloads over their type's byte limit, dropped unread (also in `dropped`)"""
         self._publish = publish
         self._cadence = None if not scene_rate_hz else scene.Cadence(1.0 / scene_rate_hz)
         self._maps: dict[str, tuple[bytes, int]] = {}
@@ -89,6 +99,12 @@ class Recording:
     def push(self, key: str, payload: bytes) -> None:
         """Called on zenoh's thread: copy and return."""
         self.inbox.push((key, payload, time.time_ns()))
+
+    def drop_oversized(self) -> None:
+        """Called on zenoh's thread for a payload over its type's byte limit, instead of copying
+        it: counted, and reported with the queue's drops."""
+        self.oversized += 1
+        self.inbox.count_drop()
 
     def rewrite_maps(self, writer: LogWriter) -> None:
         """`on_open` of every part after the first: the latest Map of each world first."""
@@ -141,8 +157,9 @@ class Recording:
             tick=self.last_tick,
             stamp=self.last_stamp,
             kind="recorder_dropped",
-            detail=f"{new} messages dropped (total {dropped}): the recorder's queue of "
-            f"{self.inbox.capacity} was full",
+            detail=f"{new} messages dropped (total {dropped}, {self.oversized} of them over "
+            f"their type's byte limit, the others because the queue of {self.inbox.capacity} "
+            f"messages or {self.inbox.max_bytes} bytes was full)",
         )
         payload = codec.encode(event)
         topic = keys.events_key(self.world)

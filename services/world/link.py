@@ -1,7 +1,9 @@
 """The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
-Observation per robot, Events. Takes: every robot's commands (into a bounded FIFO) and the
+Observation per robot, Events. Takes: every robot's commands (into a FairInbox: a small FIFO
+per robot, bounded in items and bytes, so a flood on one robot's key cannot drop another
+robot's commands, and one shared FIFO for keys of no robot) and the
 liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
 were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
 answered by the main loop.
@@ -16,46 +18,66 @@ from types import TracebackType
 import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import ENCODING
-from services.runtime.mailbox import BoundedFifo, Received, received
+from pursuit_msgs.codec import ENCODING, max_bytes_for_key
+from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
 QUERY_BACKLOG = 256
+COMMANDS_PER_ROBOT = 256
+"""commands one robot's FIFO holds between two drains of the world's loop: a lockstep agent
+sends one a tick (and one per re-send), a real-time one one a period; 256 between two drains
+(a quarter of a second of a stalled loop at 1000 commands/s) is a flood: the oldest go."""
+BYTES_PER_ROBOT = 64 * 1024
+"""payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
+With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
+64 MB; with one agent's login, 64 KiB."""
+OTHER_KEYS_BACKLOG = 64
+"""commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
 
 class WorldLink:
+    """`WorldPort` over a zenoh session."""
+
     def __init__(
         self,
         session: zenoh.Session,
         world: str,
         robot_ids: Iterable[str],
         *,
-        inbox_capacity: int,
         drop_stale_observations: bool = False,
     ) -> None:
         self.session = session
         self.world = world
-        self.commands: BoundedFifo[Received] = BoundedFifo(inbox_capacity)
+        robot_ids = list(robot_ids)
+        self.commands = FairInbox(
+            [keys.cmd_key(world, rid) for rid in robot_ids],
+            per_key=COMMANDS_PER_ROBOT,
+            per_key_bytes=BYTES_PER_ROBOT,
+            other_capacity=OTHER_KEYS_BACKLOG,
+            max_payload=max_bytes_for_key,
+        )
         self.liveliness: BoundedFifo[Received] = BoundedFifo(4096)
         self.queries: BoundedFifo[zenoh.Query] = BoundedFifo(QUERY_BACKLOG)
         self._map_payload: bytes | None = None
         self._stack = ExitStack()
         enter = self._stack.enter_context
         block = zenoh.CongestionControl.BLOCK
-        # Observations are express (sent at once, not batched): they are the control loop.
-        # In lockstep they block rather than drop when a link's queue is full (a burst of one
-        # per robot overflows it, and a lost one costs a re-send interval); in real time a
-        # newer one follows within a period, and a frozen agent must not stall the world:
-        # they drop. Events and the map must reach the recorder: they block. The state follows
-        # the observations: in lockstep nothing waits on the clock, so it blocks and the log
-        # has every tick; in real time it drops under congestion, so that the loop keeps its
-        # pace (a slow remote recorder must not slow the robots) and the log loses a sample.
+        # Observations are not `express`: zenoh then packs the puts of one tick into a few
+        # batches instead of one send each (with 100 robots a put cost the world's loop 140 us
+        # as express, 12 us batched); zenoh sends a batch as soon as its link is free, so this
+        # adds no wait on an idle link. In lockstep they block rather than drop when a link's
+        # queue is full (a burst of one per robot overflows it, and a lost one costs a re-send
+        # interval); in real time a newer one follows within a period, and a frozen agent
+        # must not stall the world: they drop. Events and the map must reach the recorder:
+        # they block. The state follows the observations: in lockstep nothing waits on the
+        # clock, so it blocks and the log has every tick; in real time it drops under
+        # congestion, so that the loop keeps its pace (a slow remote recorder must not slow
+        # the robots) and the log loses a sample.
         obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
         self._obs = {
             rid: enter(
                 session.declare_publisher(
                     keys.obs_key(world, rid),
                     encoding=ENCODING,
-                    express=True,
                     congestion_control=obs_congestion,
                 )
             )
@@ -80,7 +102,7 @@ class WorldLink:
         enter(
             session.declare_subscriber(
                 keys.all_cmd_keys(world),
-                lambda s: commands.push(received(s)),
+                commands.push_sample,
             )
         )
         alive = self.liveliness
