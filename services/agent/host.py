@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections import defaultdict
@@ -38,6 +39,7 @@ from services.agent.core import (
     add_agent_arguments,
     fetch_map,
     resolve_specs,
+    run_option,
     status_period,
 )
 from services.guidance import (
@@ -49,6 +51,7 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
+from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import LatestByKey, Received, received
@@ -58,8 +61,6 @@ from services.runtime.zenoh_config import options_from_args as zenoh_options
 
 GATHER_S = 0.002
 """wall s to wait after the first observation of a round for the other robots' ones"""
-BATCH_FROM = 64
-"""with --guidance auto, this many robots or more go through BatchPursuer"""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +72,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
     parser.add_argument(
         "--guidance",
-        choices=("auto", "scalar", "batch"),
+        choices=CHOICES,
         default="auto",
         help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
     )
@@ -100,6 +101,8 @@ class HostOptions:
     quiet: bool
     summary: Path | None
     zenoh: ZenohOptions
+    run: str | None = None
+    """steer only this world run (None: follow the runs of the world found)"""
 
 
 def options_from(args: argparse.Namespace) -> HostOptions:
@@ -113,6 +116,7 @@ def options_from(args: argparse.Namespace) -> HostOptions:
         quiet=args.quiet,
         summary=args.summary,
         zenoh=zenoh_options(args, mode="client"),
+        run=run_option(args.run),
     )
 
 
@@ -155,11 +159,12 @@ class HostDecider:
         self.goals = np.zeros((n, 2))
         self.goal_velocity = np.zeros((n, 2))
         self.seen = np.zeros(n, dtype=bool)
+        self.velocity = np.zeros((n, 2))  # [vx, vy] m/s, as each robot was last observed
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
     def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
         if any(io.restarted(obs) for obs in observations):
-            log.say("tick went back: a new run, guidance reset")
+            log.say("a new run: guidance reset")
             for pursuer in self.scalar:
                 pursuer.reset()
             if self.batch is not None:
@@ -180,6 +185,7 @@ class HostDecider:
         active = np.zeros(n, dtype=bool)
         obstacles: dict[str, tuple[float, float, float]] = {}
         neighbours: dict[str, tuple[float, float, float]] = {}
+        neighbour_velocity: dict[str, tuple[float, float]] = {}
         for obs in group:
             i = self.index[obs.robot.id]
             active[i] = self.seen[i] = True
@@ -187,6 +193,12 @@ class HostDecider:
             self.poses[i] = p.pose
             self.goals[i] = p.goal
             self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
+            twist = obs.robot.twist
+            self.velocity[i] = (twist.v * math.cos(p.pose[2]), twist.v * math.sin(p.pose[2]))
+            if p.neighbor_velocities is not None:
+                for b, vel in zip(obs.neighbors, p.neighbor_velocities.tolist(), strict=True):
+                    if b.id not in self.index:
+                        neighbour_velocity.setdefault(b.id, (vel[0], vel[1]))
             for o in obs.obstacles:
                 obstacles.setdefault(o.id, (o.x, o.y, o.radius))
             for b in obs.neighbors:
@@ -198,6 +210,14 @@ class HostDecider:
         self_index[rows] = np.arange(len(rows))
         own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
         others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        velocity = np.vstack(
+            [
+                self.velocity[rows],
+                np.array(
+                    [neighbour_velocity.get(k, (0.0, 0.0)) for k in neighbours], dtype=float
+                ).reshape(-1, 2),
+            ]
+        )
         circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
         out = batch.step(
             group[0].stamp,
@@ -208,6 +228,7 @@ class HostDecider:
             self_index,
             goal_velocity=self.goal_velocity,
             active=active,
+            other_velocity=velocity,
         )
         # The command needs the row's numbers only; its full Decision (blocked sectors and
         # point A, one polar diagram per row: most of the step's cost) only when a status is
@@ -232,21 +253,32 @@ def serve(options: HostOptions) -> int:
     slots: LatestByKey[Received] = LatestByKey()
     world = options.world
     with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
-        world_map = fetch_map(session, world, stop, log)
+        world_map = fetch_map(session, world, stop, log, run_id=options.run)
         if world_map is None:
             return exit_status(stop)
         ids = list(options.robots or [r.id for r in world_map.robots])
         specs, params = resolve_specs(world_map, ids, options.scenario)
-        guidance = options.guidance
-        batch = guidance == "batch" or (guidance == "auto" and len(specs) >= BATCH_FROM)
+        batch = uses_batch(options.guidance, len(specs))
         decider = HostDecider(specs, params, batch=batch)
         costs = HostCosts(len(specs))
-        with AgentHostIO(session, world, specs, options.host, slots, options.status_period) as io:
-            log.say(f"steering {len(specs)} robots")
+        with AgentHostIO(
+            session,
+            world,
+            specs,
+            options.host,
+            slots,
+            options.status_period,
+            world_map.run_id,
+            options.run is not None,
+        ) as io:
+            log.say(f"steering {len(specs)} robots in run {world_map.run_id or 'unnamed'}")
             settle()
             costs.start()
             n = len(specs)
             while not stop:
+                io.housekeeping(log)
+                if io.finished:
+                    break
                 if not slots.wait_any(0.2):
                     continue
                 slots.wait_for(lambda items: len(items) >= n, GATHER_S)
@@ -260,6 +292,18 @@ def serve(options: HostOptions) -> int:
                         io.repeat(obs.robot.id)
                     else:
                         fresh.append(obs)
+                if fresh and io.restarted(fresh[0]):
+                    # The new run may be another scenario: its map says what to steer.
+                    new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                    if new_map is None:
+                        break
+                    try:
+                        specs, params = resolve_specs(new_map, ids, options.scenario)
+                    except ConfigError as exc:
+                        log.say(f"run {io.run_id}: {exc}; stopping")
+                        break
+                    decider = HostDecider(specs, params, batch=batch)
+                    log.say(f"guidance reset for run {io.run_id}: specs from its map")
                 t1 = time.perf_counter()
                 encoded = io.encode_s
                 if fresh:
@@ -268,12 +312,13 @@ def serve(options: HostOptions) -> int:
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
                 costs.add(len(fresh), t1 - t0, time.perf_counter() - t1, io.encode_s - encoded)
+            refused = bool(io.refused) and io.refused >= set(ids)
     log.say("stopped")
     if log.counts or not options.quiet:
         print(log.summary(slots.overwritten), file=sys.stderr)
     if options.summary is not None:
         options.summary.write_text(json.dumps(costs.summary(), indent=2) + "\n")
-    return exit_status(stop)
+    return 2 if refused else exit_status(stop)
 
 
 class HostCosts:
@@ -331,11 +376,21 @@ class AgentHostIO(AgentIO):
         host: str,
         slots: LatestByKey[Received],
         status_period: float,
+        run_id: str | None = None,
+        pinned: bool = False,
     ) -> None:
         self._subs = [
             session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
         ]
-        super().__init__(session, world, specs, host=host, status_period=status_period)
+        super().__init__(
+            session,
+            world,
+            specs,
+            host=host,
+            status_period=status_period,
+            run_id=run_id,
+            pinned=pinned,
+        )
 
     def close(self) -> None:
         super().close()

@@ -20,15 +20,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from services.convert import guidance_params, perception_for, robot_specs
+from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
 from services.guidance import BatchPursuer, Decision, Pursuer
-from services.runtime.report import robot_table
+from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
+from services.runtime.progress import RunProgress
+from services.runtime.report import run_report
 from services.runtime.signals import stop_on_signals
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World, WorldEvent
-
-BATCH_THRESHOLD = 64
-"""With `--guidance auto`, this many robots or more go through BatchPursuer."""
 
 
 class TickSink(Protocol):
@@ -90,7 +89,7 @@ def simulate(
     world = World(scenario, seed=seed)
     specs = robot_specs(world)
     params = guidance_params(scenario)
-    batch = guidance == "batch" or (guidance == "auto" and len(specs) >= BATCH_THRESHOLD)
+    batch = uses_batch(guidance, len(specs))
     scalar = [Pursuer(spec, params) for spec in specs] if not batch else []
     group = BatchPursuer(specs, params) if batch else None
     trace = Trace(every=max(1, trace_every))
@@ -114,11 +113,15 @@ def simulate(
             modes = [d.mode for d in decisions]
         else:
             poses = world.robot_poses()
+            velocity = None
             if world.independent_robots:
                 others, self_index = np.empty((0, 3)), np.full(len(specs), -1)
             else:
                 others = np.column_stack([poses[:, :2], world.robot_radii()])
-            out = group.step(world.time, poses, goals, obstacles, others, self_index)
+                velocity = robot_velocity_vectors(world)
+            out = group.step(
+                world.time, poses, goals, obstacles, others, self_index, other_velocity=velocity
+            )
             v, w = out.v, out.w
             if sink is not None:
                 decisions = [out.decision(i) for i in range(len(specs))]
@@ -153,9 +156,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument(
         "--guidance",
-        choices=("auto", "scalar", "batch"),
+        choices=CHOICES,
         default="auto",
-        help=f"scalar Pursuer per robot, or BatchPursuer (auto: batch from {BATCH_THRESHOLD})",
+        help=f"scalar Pursuer per robot, or BatchPursuer (auto: batch from {BATCH_FROM})",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress or table")
 
@@ -168,15 +171,12 @@ def run(args: argparse.Namespace) -> int:
 
         sink = SimLogSink(args.out, scenario, command_line=sys.argv)
 
-    def show(world: World) -> None:
-        if not args.quiet:
-            print(
-                f"  t = {world.time:8.2f} s  tick {world.tick:7d}  "
-                f"captured {len(world.captured_by)}/{len(world.robot_ids)}",
-                file=sys.stderr,
-            )
+    bar = RunProgress(scenario.end.max_time, desc=scenario.name, enabled=not args.quiet)
 
-    with stop_on_signals() as stopped:
+    def show(world: World) -> None:
+        bar.update(world.time, world.tick)
+
+    with stop_on_signals() as stopped, bar:
         result = simulate(
             scenario,
             seed=args.seed,
@@ -185,7 +185,12 @@ def run(args: argparse.Namespace) -> int:
             progress=show,
             should_stop=stopped.is_set,
         )
+        show(result.world)
     summary = result.summary
+    world = result.world
+    summary["end"] = (
+        "interrupted" if stopped.is_set() else f"{world.end_reason} (t = {world.time:.2f} s)"
+    )
     if args.summary is not None:
         args.summary.parent.mkdir(parents=True, exist_ok=True)
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
@@ -202,9 +207,4 @@ def run(args: argparse.Namespace) -> int:
 
 
 def print_table(summary: dict[str, Any]) -> None:
-    print(
-        f"{summary['scenario']}: captured={summary['captured']} "
-        f"capture_time={summary['capture_time']} sim_time={summary['sim_time']:.2f} s "
-        f"ticks={summary['ticks']} wall={summary['wall_time']:.2f} s"
-    )
-    print("\n".join(robot_table(summary)))
+    print("\n".join(run_report(summary)), flush=True)
