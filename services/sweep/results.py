@@ -50,6 +50,7 @@ SCHEMA = pa.schema(
         ("captured_by", pa.string()),
         ("sim_time", pa.float64()),
         ("ticks", pa.int64()),
+        ("end_reason", pa.string()),  # the world's end condition that stopped the run
         ("path_length", pa.float64()),  # m, mean over robots
         ("path_length_capturer", pa.float64()),
         ("min_clearance", pa.float64()),  # m, least over robots (null: no obstacles)

@@ -71,6 +71,7 @@ def outcome(result: SimResult) -> Row:
         "captured_by": first,
         "sim_time": float(summary["sim_time"]),
         "ticks": int(summary["ticks"]),
+        "end_reason": result.world.end_reason,
         "path_length": sum(paths) / len(paths),
         "path_length_capturer": next(
             (float(r["path_length"]) for r in robots if r["id"] == first), None

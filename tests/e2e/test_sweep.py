@@ -71,6 +71,7 @@ def test_local_pool_and_dask_cluster_give_the_rows_of_pursuit_sim(
             summary["ticks"],
         )
         assert row["collisions"] == sum(r["collisions"] for r in summary["robots"])
+        assert summary["end"].startswith(f"{row['end_reason']} ("), summary["end"]
 
 
 def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_run(

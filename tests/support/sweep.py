@@ -81,7 +81,9 @@ def comparable(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def without_wall_time(summary: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in summary.items() if k != "wall_time"}
+    """A summary without its wall time, nor the sentence `pursuit sim` adds on how the run
+    ended (`end`; a row has the reason itself in `end_reason`)."""
+    return {k: v for k, v in summary.items() if k not in ("wall_time", "end")}
 
 
 def listening_addresses(pgid: int) -> set[str]:
