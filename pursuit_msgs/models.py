@@ -80,6 +80,27 @@ class Map(_Message):
     dt: Length = Field(0.01, description="physics step, s")
 
 
+class RobotInfo(BaseModel):
+    """A robot's resolved spec, as the world runs it (units as in the fields)."""
+
+    model_config = ConfigDict(frozen=True, extra="ignore")
+    id: str
+    law: str
+    alpha: float = Field(0.0, allow_inf_nan=False, description="DPGL deviation, rad")
+    speed: float = Field(allow_inf_nan=False, ge=0.0, description="m/s")
+    max_turn_rate: float = Field(allow_inf_nan=False, gt=0.0, description="rad/s")
+    radius: float = Field(allow_inf_nan=False, ge=0.0, description="m")
+
+
+class WorldMap(Map):
+    """The Map the world publishes: the fields of docs/INTERFACES.md §1 plus robot specs and
+    guidance parameters.
+    A reader that knows only `Map` ignores the extra fields."""
+
+    robots: list[RobotInfo] = Field([], description="resolved robot specs")
+    guidance: dict[str, float | str] = Field({}, description="GuidanceParams fields")
+
+
 class WorldState(_Message):
     tick: Tick
     stamp: Stamp

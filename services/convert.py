@@ -27,7 +27,6 @@ from typing import TYPE_CHECKING, Any, get_args
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import to_json
 
 from pursuit_msgs.codec import encode
@@ -38,10 +37,11 @@ from pursuit_msgs.models import (
     CircleObstacle,
     Event,
     EventKind,
-    Map,
     Observation,
     PolygonObstacle,
+    RobotInfo,
     VelocityCommand,
+    WorldMap,
     WorldState,
 )
 from pursuit_msgs.views import BodyView, CircleView, ObservationView
@@ -56,27 +56,6 @@ if TYPE_CHECKING:
 
 GOAL_ID = "goal"
 EVENT_KINDS: frozenset[str] = frozenset(get_args(EventKind))
-
-
-class RobotInfo(BaseModel):
-    """A robot's resolved spec, as the world runs it (units as in RobotSpec)."""
-
-    model_config = ConfigDict(frozen=True, extra="ignore")
-    id: str
-    law: str
-    alpha: float = Field(0.0, allow_inf_nan=False, description="DPGL deviation, rad")
-    speed: float = Field(allow_inf_nan=False, ge=0.0, description="m/s")
-    max_turn_rate: float = Field(allow_inf_nan=False, gt=0.0, description="rad/s")
-    radius: float = Field(allow_inf_nan=False, ge=0.0, description="m")
-
-
-class WorldMap(Map):
-    """The Map the world publishes: the fields of docs/INTERFACES.md §1 plus robot specs and
-    guidance parameters.
-    A reader that knows only `Map` ignores the extra fields."""
-
-    robots: list[RobotInfo] = Field([], description="resolved robot specs")
-    guidance: dict[str, float | str] = Field({}, description="GuidanceParams fields")
 
 
 # -- world -> wire -------------------------------------------------------------------------

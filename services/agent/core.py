@@ -39,10 +39,9 @@ import zenoh
 from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, decode, encode
 from pursuit_msgs.errors import ConfigError, DecodeError
-from pursuit_msgs.models import Event
+from pursuit_msgs.models import Event, WorldMap
 from pursuit_msgs.views import ObservationView, decode_observation
 from services.convert import (
-    WorldMap,
     command_payload,
     decision_to_status,
     guidance_params,

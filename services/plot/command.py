@@ -38,8 +38,8 @@ from pursuit_msgs.models import (
     AgentStatus,
     CircleObstacle,
     PolygonObstacle,
+    WorldMap,
 )
-from services.convert import WorldMap
 
 Obstacle = CircleObstacle | PolygonObstacle
 BIN_RAD = math.radians(0.5)

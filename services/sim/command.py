@@ -47,7 +47,7 @@ class TickSink(Protocol):
 
 
 @dataclass
-class Trace:
+class PoseHistory:
     """Poses every `every` ticks: times (T,), robots (T, N, 3), goal (T, 3)."""
 
     every: int
@@ -66,7 +66,7 @@ class Trace:
 @dataclass
 class SimResult:
     summary: dict[str, Any]
-    trace: Trace
+    trace: PoseHistory
     decisions_at: dict[float, list[Decision]]
     """Full decisions (polar diagrams) at the requested snapshot times."""
     world: World
@@ -92,7 +92,7 @@ def simulate(
     batch = uses_batch(guidance, len(specs))
     scalar = [Pursuer(spec, params) for spec in specs] if not batch else []
     group = BatchPursuer(specs, params) if batch else None
-    trace = Trace(every=max(1, trace_every))
+    trace = PoseHistory(every=max(1, trace_every))
     pending = sorted(snapshots)
     decisions_at: dict[float, list[Decision]] = {}
     if sink is not None:

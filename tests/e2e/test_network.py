@@ -14,8 +14,16 @@ import zenoh
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import decode, encode
-from pursuit_msgs.models import BodyState, Event, Observation, Pose2D, Twist2D, VelocityCommand
-from services.convert import RobotInfo, WorldMap
+from pursuit_msgs.models import (
+    BodyState,
+    Event,
+    Observation,
+    Pose2D,
+    RobotInfo,
+    Twist2D,
+    VelocityCommand,
+    WorldMap,
+)
 from services.runtime.mailbox import BoundedFifo, Received, received
 from services.runtime.zenoh_config import ZenohOptions, build_config
 from services.sim.command import simulate

@@ -11,9 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pursuit_msgs.codec import decode, encode
-from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldState
+from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldMap, WorldState
 from services.convert import (
-    WorldMap,
     command_payload,
     decision_to_command,
     decision_to_status,
