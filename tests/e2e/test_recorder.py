@@ -20,8 +20,8 @@ from services.log.reader import LogReader
 from services.log.recovery import recover
 from services.log.writer import SplitLogWriter, part_path
 from services.runtime.children import Child
-from services.runtime.zenoh_config import ZenohOptions, build_config
 from services.transport.recording import Recording, _stamp_of
+from tests.support.bus import client_config
 from tests.support.processes import Procs, wait_until
 
 
@@ -153,7 +153,7 @@ def router(procs: Procs, endpoint: str) -> Iterator[str]:
 
 @pytest.fixture
 def session(router: str) -> Iterator[zenoh.Session]:
-    with zenoh.open(build_config(ZenohOptions(mode="client", connect=[router]))) as s:
+    with zenoh.open(client_config(router)) as s:  # waits for the router
         yield s
 
 

@@ -17,8 +17,8 @@ from services.log.profile import stamp_ns
 from services.log.reader import LogReader
 from services.log.writer import LogWriter
 from services.runtime.signals import StopFlag
-from services.runtime.zenoh_config import ZenohOptions, build_config
 from services.transport.replay import Selection, replay_once
+from tests.support.bus import client_config
 from tests.support.processes import Procs, wait_until
 
 CMD = keys.cmd_key("default", "r0")
@@ -134,7 +134,7 @@ def test_unfinalized_log(tmp_path: Path) -> None:
 def session(procs: Procs, endpoint: str) -> Iterator[zenoh.Session]:
     router = procs.start("router", "router", "--listen", endpoint)
     try:
-        with zenoh.open(build_config(ZenohOptions(mode="client", connect=[endpoint]))) as s:
+        with zenoh.open(client_config(endpoint)) as s:  # waits for the router
             yield s
     finally:
         procs.stop(router)
