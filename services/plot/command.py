@@ -542,6 +542,7 @@ def trace_from_sim(sim_trace: _SimTrace, world: Any) -> Trace:
         bounds=world.bounds,
         capture_radius=float(world.capture_radius),
         captures=[(rid, float(world.capture_times[rid])) for rid in world.captured_by],
+        laws={spec.id: (spec.law, float(spec.alpha)) for spec in world.specs},
     )
 
 
