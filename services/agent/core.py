@@ -32,7 +32,6 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
-from types import TracebackType
 
 import zenoh
 
@@ -51,6 +50,7 @@ from services.convert import (
     spec_from_info,
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
+from services.runtime.closing import ClosedOnExit
 from services.runtime.liveliness import process_ident, refused_holder
 from services.runtime.mailbox import Received
 from services.runtime.rate_limit import RateLimitedCounter
@@ -216,7 +216,7 @@ def resolve_specs(
     return [spec_from_info(infos[rid], law=law, alpha=alpha) for rid in robot_ids], params
 
 
-class AgentIO:
+class AgentIO(ClosedOnExit):
     """Publishers and tokens of the agents of `specs` (one, or a host's many)."""
 
     def __init__(
@@ -458,14 +458,3 @@ class AgentIO:
                 claim.undeclare()
         self._claims.clear()
         self._stack.close()
-
-    def __enter__(self) -> AgentIO:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

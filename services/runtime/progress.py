@@ -6,15 +6,16 @@ from __future__ import annotations
 
 import sys
 import time
-from types import TracebackType
 from typing import Never, TextIO
 
 from tqdm import tqdm
 
+from services.runtime.closing import ClosedOnExit
+
 BAR_FORMAT = "{desc} {percentage:3.0f}%|{bar}| {n:.1f}/{total:.0f} sim s [{elapsed}, {postfix}]"
 
 
-class RunProgress:
+class RunProgress(ClosedOnExit):
     """`update(sim_time, tick)` as often as convenient (the bar redraws at most ~10 times a
     second); `write(line)` prints a line above the bar; `close()` leaves the last state."""
 
@@ -75,14 +76,3 @@ class RunProgress:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-
-    def __enter__(self) -> RunProgress:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

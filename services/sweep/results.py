@@ -17,12 +17,12 @@ import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from services.runtime.closing import ClosedOnExit
 from services.sweep.sweep_file import SweepError
 
 Row = dict[str, Any]
@@ -113,7 +113,7 @@ def prepare(out: Path, name: str, sweep_text: str, resume: bool) -> None:
     (out / f"{name}.yaml").write_text(sweep_text)
 
 
-class ResultWriter:
+class ResultWriter(ClosedOnExit):
     """Appends rows; `add` flushes a part when `FLUSH_SECONDS` have passed since the last one or
     `FLUSH_ROWS` wait; `close` (and leaving the `with` block, on any path) writes the rest."""
 
@@ -148,17 +148,6 @@ class ResultWriter:
 
     def close(self) -> None:
         self.flush()
-
-    def __enter__(self) -> ResultWriter:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def write_part(path: Path, rows: Sequence[Row]) -> None:

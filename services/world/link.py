@@ -13,12 +13,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from contextlib import ExitStack
-from types import TracebackType
 
 import zenoh
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, max_bytes_for_key
+from services.runtime.closing import ClosedOnExit
 from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
 QUERY_BACKLOG = 256
@@ -34,7 +34,7 @@ OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
 
-class WorldLink:
+class WorldLink(ClosedOnExit):
     """`WorldPort` over a zenoh session."""
 
     def __init__(
@@ -146,14 +146,3 @@ class WorldLink:
         self._stack.close()
         for query in self.queries.drain():
             query.drop()
-
-    def __enter__(self) -> WorldLink:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
