@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import signal
 import socket
 import sys
@@ -48,6 +47,7 @@ import zenoh  # noqa: E402
 
 from pursuit_msgs import keys  # noqa: E402
 from pursuit_msgs.codec import MAX_PAYLOAD_BYTES  # noqa: E402
+from services.bench.process_stats import cpu_seconds, rss_kib  # noqa: E402
 from services.launch.secure import Profile, principals_for, temporary_profile  # noqa: E402
 from services.runtime.children import Child, Children, pursuit_argv  # noqa: E402
 from services.runtime.zenoh_config import (  # noqa: E402
@@ -68,22 +68,10 @@ IDLE_CONNECTIONS = 150
 ATTACKS = ("flood_own_cmd", "big_puts", "status_flood", "denied_flood", "idle")
 
 
-def rss_kib(pid: int) -> int | None:
-    try:
-        text = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return None
-    match = re.search(r"^VmRSS:\s+(\d+) kB", text, re.M)
-    return int(match.group(1)) if match else None
-
-
-def cpu_s(pid: int) -> float | None:
-    """User and system CPU seconds of a process so far."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-    return round((int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"), 2)
+def _cpu_s(pid: int) -> float | None:
+    """User and system CPU seconds of a process so far, to 0.01 s."""
+    seconds = cpu_seconds(pid)
+    return None if seconds is None else round(seconds, 2)
 
 
 def idle_connections(port: int, n: int) -> list[socket.socket]:
@@ -268,7 +256,7 @@ class Run:
                 login_ms = self._time_a_login(profile, endpoint)
             time.sleep(0.2)
         stop.set()
-        self.cpu = {"world": cpu_s(world.pid), "recorder": cpu_s(recorder.pid)}
+        self.cpu = {"world": _cpu_s(world.pid), "recorder": _cpu_s(recorder.pid)}
         for t in threads:
             t.join(timeout=5)
         for sock in sockets:

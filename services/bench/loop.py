@@ -51,6 +51,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import decode
 from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import Event
+from services.bench.process_stats import cpu_seconds, peak_rss_mb
 from services.runtime.children import Child, Children, pursuit_argv
 from services.runtime.latency import latency_figures
 from services.runtime.mailbox import LatestSlot
@@ -193,27 +194,7 @@ def timer_lateness(seconds: float, rate: float = 50.0) -> dict[str, Any]:
     return figures
 
 
-# -- processes: CPU and memory from /proc -----------------------------------------------------
-
-
-def cpu_seconds(pid: int) -> float | None:
-    """User + system CPU time of process `pid` (all its threads), s; None once it is gone."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except (OSError, IndexError):
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def peak_rss_mb(pid: int) -> float | None:
-    """Peak resident memory (VmHWM) of process `pid`, MiB."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
+# -- the machine: CPU from /proc -----------------------------------------------------
 
 
 def machine_cpu() -> tuple[float, float]:

@@ -27,6 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from services.bench.process_stats import rss_kib  # noqa: E402
 from services.runtime.children import Child, Children, pursuit_argv  # noqa: E402
 from services.runtime.zenoh_config import free_tcp_port, loopback_endpoint  # noqa: E402
 from sim_world.scenario import load_scenario  # noqa: E402
@@ -50,15 +51,6 @@ swarm:
      law: vpgl, id_prefix: s}}
 sensing: {{range: 10, noise_std: 0.0}}
 """
-
-
-def rss_kib(pid: int) -> int | None:
-    try:
-        text = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return None
-    match = re.search(r"^VmRSS:\s+(\d+) kB", text, re.M)
-    return int(match.group(1)) if match else None
 
 
 class Soak:

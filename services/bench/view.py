@@ -18,13 +18,11 @@ import argparse
 import asyncio
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
 import time
 import urllib.request
-from pathlib import Path
 from typing import Any
 
 import aiohttp
@@ -32,6 +30,7 @@ import zenoh
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.models import AgentStatus, BodyState, Map, Pose2D, WorldState
+from services.bench.process_stats import cpu_seconds
 from services.runtime.children import Children, pursuit_argv
 from services.runtime.signals import StopFlag, stop_on_signals
 from services.runtime.zenoh_config import (
@@ -50,9 +49,11 @@ is itself a bottleneck, so the pages are spread over processes."""
 
 
 def _cpu_s(pid: int) -> float:
-    """User + system CPU seconds of a process so far."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """User + system CPU seconds of the viewer so far; it must still be running."""
+    seconds = cpu_seconds(pid)
+    if seconds is None:
+        raise RuntimeError(f"the viewer (pid {pid}) is gone")
+    return seconds
 
 
 def _publish(session: zenoh.Session, robots: int, stop: StopFlag) -> None:
