@@ -1,8 +1,9 @@
 """`pursuit bench sweep`: runs/s of `pursuit sweep` on 1 and 2 local workers and on a local Dask
 cluster, and the cost of a run in a sweep against a bare `simulate` call of the same scenario.
 
-The cases are `sweeps/bench.yaml`: runs of equal cost (a fixed number of ticks), so the
-baseline measured first in this process, one run after another, is the cost of each of them.
+The cases are `sweeps/bench.yaml`: runs of equal cost (a fixed number of ticks, checked), so the
+baseline measured first in this process, one run after another, is the cost of each of them;
+two processes of such bare calls side by side show what the machine itself gives two workers.
 The 1-worker figure is given whole (the pool's start-up included) and in steady state (the
 interval between two finished runs, which is what one run costs the sweep). Scaling is the
 2-worker rate over the 1-worker rate; on a machine shared with other work it can only be lower
@@ -12,6 +13,7 @@ than the number of idle cores allows.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import statistics
 import subprocess
 import tempfile
@@ -34,7 +36,7 @@ BENCH_SWEEP = Path(__file__).resolve().parents[2] / "sweeps" / "bench.yaml"
 @dataclass(frozen=True)
 class SweepBenchOptions:
     sweep: Path = BENCH_SWEEP
-    runs: int = 8
+    runs: int = 16
     dask: bool = True
 
 
@@ -100,14 +102,48 @@ def time_executor(executor: Executor, cases: Sequence[Case]) -> Timing:
 
 
 def bare_runs(cases: Sequence[Case]) -> list[float]:
-    """s per case: `simulate` of its scenario in this process, as `pursuit sim` calls it."""
+    """s per case: `simulate` of its scenario in this process, as `pursuit sim` calls it. Raises
+    when the cases are not of equal cost (a run that ends early would make the baseline lie)."""
     times = []
+    ticks = set()
     for case in cases:
         scenario = scenario_from_yaml(case.scenario_yaml)
         t0 = time.perf_counter()
-        simulate(scenario)
+        result = simulate(scenario)
         times.append(time.perf_counter() - t0)
+        ticks.add(result.world.tick)
+    if len(ticks) > 1:
+        raise RuntimeError(f"benchmark cases of unequal length: {sorted(ticks)} ticks")
     return times
+
+
+def _bare_in_process(cases: Sequence[Case]) -> None:
+    bare_runs(cases)
+
+
+def bare_side_by_side(cases: Sequence[Case]) -> float:
+    """runs/s of two spawned processes running half the cases each with bare `simulate`
+    calls: what the machine itself allows two workers (start-up excluded)."""
+    context = multiprocessing.get_context("spawn")
+    half = len(cases) // 2
+    warm = [context.Process(target=_bare_in_process, args=([],)) for _ in range(2)]
+    for process in warm:
+        process.start()
+    for process in warm:
+        process.join()
+    processes = [
+        context.Process(target=_bare_in_process, args=(part,))
+        for part in (cases[:half], cases[half : 2 * half])
+    ]
+    t0 = time.perf_counter()
+    for process in processes:
+        process.start()
+    for process in processes:
+        process.join()
+    wall = time.perf_counter() - t0
+    if any(process.exitcode != 0 for process in processes):
+        raise RuntimeError("a side-by-side baseline process failed")
+    return 2 * half / wall
 
 
 def pursuit_sim_process(case: Case) -> float:
@@ -124,10 +160,18 @@ def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> N
     cases = expand(load_sweep(options.sweep))[: options.runs]
     n = len(cases)
     bare = bare_runs(cases)
-    per_bare = statistics.mean(bare)
-    say(f"bare simulate(), {n} runs one after another: {per_bare:.3f} s per run (baseline)")
+    per_bare = statistics.median(bare)
+    say(
+        f"bare simulate(), {n} runs one after another: {per_bare:.3f} s per run, median "
+        f"(baseline; {min(bare):.3f} to {max(bare):.3f} s)"
+    )
     process = pursuit_sim_process(cases[0])
     say(f"one `pursuit sim` process per run: {process:.3f} s ({process / per_bare:.2f}x baseline)")
+    side = bare_side_by_side(cases)
+    say(
+        f"two processes of bare simulate() calls side by side: {side:.3f} runs/s = "
+        f"x{side * per_bare:.2f} one process (what this machine allows two workers now)"
+    )
 
     one = time_executor(LocalPool(1), cases)
     steady = one.steady_per_run()
@@ -147,8 +191,13 @@ def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> N
     two = time_executor(LocalPool(2), cases)
     say(
         f"sweep, 2 local workers: {two.rate:.3f} runs/s = x{two.rate / one.rate:.2f} the "
-        f"1-worker rate (target x1.8 on 2 idle cores); {two.busy_workers():.2f} of 2 workers "
-        f"busy on average (1 worker: {one.busy_workers():.2f})"
+        f"1-worker rate (target x1.8 on 2 idle cores; the machine's own side-by-side figure "
+        f"above: x{side * per_bare:.2f}); {two.busy_workers():.2f} of 2 workers busy on "
+        f"average (1 worker: {one.busy_workers():.2f})"
+    )
+    say(
+        f"  2 workers against the two bare processes side by side: x{two.rate / side:.2f} "
+        f"(1.00: the sweep adds nothing to what the machine gives two processes)"
     )
     if options.dask:
         dask = time_executor(DaskCluster(None, 2), cases)
@@ -159,5 +208,5 @@ def measure(options: SweepBenchOptions, say: Callable[[str], None] = print) -> N
 
 
 def bench(args: argparse.Namespace) -> int:
-    measure(SweepBenchOptions(runs=4 if args.quick else 8))
+    measure(SweepBenchOptions(runs=4 if args.quick else 16))
     return 0
