@@ -8,14 +8,15 @@ of tests/data/fuzz-world.yaml (a run that never ends by itself). The baseline ha
 agent for r0 too. The attacked run gives r0's login to the attacker instead, which, at once:
 
 - holds r0's liveliness token and never answers (lockstep: every tick would wait for it),
-- floods r0's own cmd key with small valid-looking commands,
-- puts messages of `BIG_BYTES` on r0's cmd key and on r1's (denied), over zenoh's limit,
-- floods r0's status key with payloads just under zenoh's limit (the recorder hears them),
-- floods r1's cmd key (denied: counted by the world's access-control watch),
+- floods r0's own cmd key, puts messages over zenoh's limit, floods r0's status key with
+  payloads just under it and r1's cmd key (denied): services/bench/attacker.py,
 - keeps `IDLE_CONNECTIONS` TCP connections to the world's port open without logging in.
 
-The attacker runs in this process, its threads at nice 19: it stands for a process on another
-machine, and takes only the CPU the honest processes leave on this one.
+The attacker is a process of its own (services/bench/attacker.py) at nice 19, its zenoh
+threads included: it stands for a process on another machine, and on this one takes only the
+CPU the honest processes leave. Its CPU seconds are printed, and what of its flood reached the
+world (r0's commands the world's inbox and gate counted, per second, and the refusals counted),
+so that a figure bought by starving the attacker shows as such.
 
 Printed per mode: world and recorder memory growth (peak RSS over the run minus RSS when
 stepping started), the world's ticks per wall second, r1's and r2's commands taken and dropped,
@@ -27,16 +28,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import socket
 import sys
 import tempfile
-import threading
 import time
-from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,8 +42,7 @@ sys.path.insert(0, str(REPO))
 
 import zenoh  # noqa: E402
 
-from pursuit_msgs import keys  # noqa: E402
-from pursuit_msgs.codec import MAX_PAYLOAD_BYTES  # noqa: E402
+from services.bench import attacker  # noqa: E402
 from services.bench.process_stats import cpu_seconds, rss_kib  # noqa: E402
 from services.launch.secure import Profile, principals_for, temporary_profile  # noqa: E402
 from services.runtime.children import Child, Children, pursuit_argv  # noqa: E402
@@ -55,17 +51,13 @@ from services.runtime.zenoh_config import (  # noqa: E402
     ZenohOptions,
     build_config,
     free_tcp_port,
-    open_session,
 )
 
 SCENARIO = REPO / "tests" / "data" / "fuzz-world.yaml"
 ROBOTS = ("r0", "r1", "r2")
 HONEST = ("r1", "r2")
-BIG_BYTES = 8 * 1024 * 1024
-"""a put over zenoh's limit (`MAX_MESSAGE_BYTES`): it must be dropped before it is held whole"""
-NEAR_LIMIT_BYTES = MAX_PAYLOAD_BYTES - 4096
 IDLE_CONNECTIONS = 150
-ATTACKS = ("flood_own_cmd", "big_puts", "status_flood", "denied_flood", "idle")
+ATTACKS = (*attacker.ATTACKS, "idle")
 
 
 def _cpu_s(pid: int) -> float | None:
@@ -89,80 +81,6 @@ def idle_connections(port: int, n: int) -> list[socket.socket]:
     return out
 
 
-def command(robot: str, tick: int) -> bytes:
-    return json.dumps(
-        {"robot_id": robot, "tick": tick, "stamp": tick * 0.01, "v": 1.0, "w": 0.0}
-    ).encode()
-
-
-@dataclass
-class Attack:
-    """What the attacker holding `user`'s login does until `stop` is set (one thread each)."""
-
-    config: zenoh.Config
-    port: int
-    stop: threading.Event
-    sent: dict[str, int]
-
-    def run_all(self, session: zenoh.Session, only: tuple[str, ...]) -> list[threading.Thread]:
-        jobs: list[tuple[str, Callable[[zenoh.Session], None]]] = [
-            ("flood_own_cmd", self.flood_own_cmd),
-            ("big_puts", self.big_puts),
-            ("status_flood", self.status_flood),
-            ("denied_flood", self.denied_flood),
-        ]
-        jobs = [(name, job) for name, job in jobs if name in only]
-        threads = [
-            threading.Thread(target=self._count(name, job), args=(session,), daemon=True)
-            for name, job in jobs
-        ]
-        for t in threads:
-            t.start()
-        return threads
-
-    def _count(
-        self, name: str, job: Callable[[zenoh.Session], None]
-    ) -> Callable[[zenoh.Session], None]:
-        def run(session: zenoh.Session) -> None:
-            # The attacker stands for a process on another machine: on this one it takes
-            # only the CPU the honest processes leave (Linux: nice per thread).
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
-            self.sent[name] = 0
-            job(session)
-
-        return run
-
-    def flood_own_cmd(self, session: zenoh.Session) -> None:
-        key = keys.cmd_key("default", "r0")
-        tick = 0
-        while not self.stop.is_set():
-            for _ in range(100):
-                session.put(key, command("r0", tick))
-                tick += 1
-            self.sent["flood_own_cmd"] += 100
-
-    def big_puts(self, session: zenoh.Session) -> None:
-        big = b"x" * BIG_BYTES
-        while not self.stop.wait(0.5):
-            for robot in ("r0", "r1"):
-                session.put(keys.cmd_key("default", robot), big)
-                self.sent["big_puts"] += 1
-
-    def status_flood(self, session: zenoh.Session) -> None:
-        payload = b'{"pad": "' + b"x" * NEAR_LIMIT_BYTES + b'"}'
-        key = keys.status_key("default", "r0")
-        while not self.stop.wait(0.002):
-            session.put(key, payload)
-            self.sent["status_flood"] += 1
-
-    def denied_flood(self, session: zenoh.Session) -> None:
-        key = keys.cmd_key("default", "r1")
-        while not self.stop.wait(0.001):
-            for _ in range(10):
-                session.put(key, command("r1", 0))
-            self.sent["denied_flood"] += 10
-
-
 class Run:
     """One world, recorder and agents (and maybe the attacker) under a secure profile."""
 
@@ -177,7 +95,9 @@ class Run:
         self.attacked = attacked
         self.port = free_tcp_port()
         self.summary = work / "world.json"
-        self.cpu: dict[str, float | None] = {}
+        self.sent_file = work / "attacker-sent.json"
+        self.flood_rate: float | None = None
+        self.cpu: dict[str, float] = {}
 
     def start(self, children: Children, name: str, *argv: str) -> Child:
         log = (self.work / f"{name}.log").open("ab")
@@ -215,24 +135,36 @@ class Run:
                     children, f"agent-{rid}", "agent", "--robot", rid, "--connect", endpoint,
                     "--zenoh-config", str(profile.configs[f"agent-{rid}"]), "--quiet",
                 )  # fmt: skip
-            return self._measure(world, recorder, profile, endpoint, stack)
+            intruder = None
+            if self.attacked:
+                intruder = self.start_attacker(children, endpoint, profile)
+            return self._measure(world, recorder, intruder, profile, endpoint)
+
+    def start_attacker(self, children: Children, endpoint: str, profile: Profile) -> Child:
+        """The attacker with r0's login: it holds r0's token at once, attacks on SIGUSR1."""
+        argv = [
+            sys.executable, "-m", "services.bench.attacker", "--connect", endpoint,
+            "--zenoh-config", str(profile.configs["agent-r0"]), "--sent", str(self.sent_file),
+            "--only", ",".join(a for a in self.only if a in attacker.ATTACKS),
+        ]  # fmt: skip
+        if self.flood_rate is not None:
+            argv += ["--flood-rate", str(self.flood_rate)]
+        log = (self.work / "attacker.log").open("ab")
+        try:
+            return children.start("attacker", argv, stdout=log, stderr=log, cwd=REPO,
+                                  stop_signal=signal.SIGINT)  # fmt: skip
+        finally:
+            log.close()
 
     def _measure(
-        self, world: Child, recorder: Child, profile: Profile, endpoint: str, stack: ExitStack
+        self,
+        world: Child,
+        recorder: Child,
+        intruder: Child | None,
+        profile: Profile,
+        endpoint: str,
     ) -> dict[str, Any]:
-        stop = threading.Event()
-        sent: dict[str, int] = {}
         sockets: list[socket.socket] = []
-        if self.attacked:
-            options = ZenohOptions(
-                mode="client", connect=(endpoint,), config_file=profile.configs["agent-r0"]
-            )
-            session = stack.enter_context(open_session(build_config(options)))
-            # The silent agent: r0's token, and never an answer.
-            token = session.liveliness().declare_token(
-                keys.agent_token_key("default", "r0", "intruder")
-            )
-            stack.callback(token.undeclare)
         deadline = time.monotonic() + 60
         while " tick " not in self.log("world") and world.poll() is None:
             if time.monotonic() > deadline:
@@ -241,29 +173,42 @@ class Run:
         time.sleep(1.0)
         start_rss = {"world": rss_kib(world.pid) or 0, "recorder": rss_kib(recorder.pid) or 0}
         peak = dict(start_rss)
-        threads: list[threading.Thread] = []
-        if self.attacked:
+        watched = {"world": world, "recorder": recorder}
+        if intruder is not None:
+            watched["attacker"] = intruder
+        cpu_at_start = {name: _cpu_s(child.pid) or 0.0 for name, child in watched.items()}
+        cpu = dict(cpu_at_start)
+        attack_started = time.monotonic()
+        if intruder is not None:
             if "idle" in self.only:
                 sockets = idle_connections(self.port, IDLE_CONNECTIONS)
-            threads = Attack(build_config(options), self.port, stop, sent).run_all(
-                session, self.only
-            )
+            intruder.signal_group(signal.SIGUSR1)
         login_ms = None
         while world.poll() is None:
             for name, child in (("world", world), ("recorder", recorder)):
                 peak[name] = max(peak[name], rss_kib(child.pid) or 0)
-            if login_ms is None and self.attacked and sockets:
+            for name, child in watched.items():
+                cpu[name] = _cpu_s(child.pid) or cpu[name]
+            if login_ms is None and intruder is not None and sockets:
                 login_ms = self._time_a_login(profile, endpoint)
             time.sleep(0.2)
-        stop.set()
-        self.cpu = {"world": _cpu_s(world.pid), "recorder": _cpu_s(recorder.pid)}
-        for t in threads:
-            t.join(timeout=5)
+        attacked_s = time.monotonic() - attack_started
+        self.cpu = {name: round(cpu[name] - cpu_at_start[name], 2) for name in watched}
+        sent: dict[str, int] = {}
+        if intruder is not None:
+            intruder.signal_group(signal.SIGINT)
+            intruder.popen.wait(timeout=30)
+            if self.sent_file.exists():
+                sent = json.loads(self.sent_file.read_text())
         for sock in sockets:
             sock.close()
         recorder.signal_group(signal.SIGINT)
         recorder.popen.wait(timeout=30)
         net = json.loads(self.summary.read_text())["network"]
+        r0_seen = net["commands_by_robot"].get("r0", 0) + sum(
+            net["commands_rejected_by_robot"].get("r0", {}).values()
+        )
+        denied = sum(net["access_denied"].values())
         return {
             "rss_growth_mb": {k: round((peak[k] - start_rss[k]) / 1024, 1) for k in peak},
             "ticks_per_s": round(net["ticks_published"] / self.seconds, 1),
@@ -276,7 +221,11 @@ class Run:
             "idle_connections_open": len(sockets),
             "login_with_idle_connections_ms": login_ms,
             "attacker_sent": sent,
+            "attacker_sent_per_s": {k: round(v / attacked_s) for k, v in sent.items()},
+            "r0_commands_reaching_world_per_s": round(r0_seen / attacked_s),
+            "refusals_counted_per_s": round(denied / attacked_s),
             "cpu_s": self.cpu,
+            "cpu_s_over": round(attacked_s, 1),
         }
 
     def _time_a_login(self, profile: Profile, endpoint: str) -> float | None:
@@ -312,6 +261,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-access-log", action="store_true", help="the world does not count refusals"
     )
+    parser.add_argument(
+        "--flood-rate",
+        type=float,
+        default=None,
+        metavar="N",
+        help="the own-cmd flood's commands/s (default: as fast as the attacker can)",
+    )
     args = parser.parse_args(argv)
     modes = ("lockstep", "realtime") if args.mode == "both" else (args.mode,)
     only = tuple(a for a in args.only.split(",") if a)
@@ -326,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
                       file=sys.stderr, flush=True)  # fmt: skip
                 run = Run(work, mode, args.seconds, attacked, only)
                 run.world_flags = ("--no-access-log",) if args.no_access_log else ()
+                run.flood_rate = args.flood_rate
                 runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]
             runs["ratios"] = {

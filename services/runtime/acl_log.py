@@ -14,12 +14,21 @@ summary).
 zenoh-python writes its log to file descriptor 1. The watch points descriptor 1 at its pipe
 and Python's `sys.stdout` at a copy of the original, so the process's own output is unchanged;
 the log lines that are not access decisions (zenoh's warnings and errors) are passed on to
-stderr. Costs: one formatted log line per message routed (a few microseconds each), counted by
-`bytes.count` on large reads (parsed line by line only around a caching line).
+stderr.
+
+Costs (docs/ROBUSTNESS.md, "Refusals"): zenoh formats one log line per message it routes, the
+allowed ones included (its access-control decisions are all at trace level, under one target:
+no filter keeps only the refusals). The reader keeps its own share small: the pipe is made as
+large as the system allows (`PIPE_BYTES`), the reader takes what has gathered at most every
+`READ_PAUSE_S` (one read and one hold of the interpreter lock per pause, not one per line),
+and counts with `bytes.count` per kind of message (`KINDS`) rather than a regular expression;
+lines are split one by one only around a caching line and for a refusal of a kind not listed.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import io
 import json
 import os
@@ -39,6 +48,14 @@ ACL_TARGET = "zenoh::net::routing::interceptor::access_control"
 DENIED = b"is unauthorized to "
 ALLOWED = b"is authorized to "
 READ_BYTES = 1 << 20
+PIPE_BYTES = 1 << 20
+"""the pipe's capacity asked for (Linux: up to /proc/sys/fs/pipe-max-size, 1 MiB by default);
+a full pipe makes zenoh's threads wait on their log writes, so it holds far more than the
+lines of one `READ_PAUSE_S` under a flood (about 20 MB/s of lines: 200 KB)"""
+READ_PAUSE_S = 0.01
+"""wall s the reader lets lines gather between two reads"""
+DECIDED = b"authorized to "
+"""in every decision line, allowed or not (one count for both)"""
 _ANSI = re.compile(rb"\x1b\[[0-9;]*m")
 _DECISION = re.compile(rb"is unauthorized to (.+?) \((ingress|egress)\) on (\S+)")
 CACHING = b"caching permissions for `"
@@ -56,6 +73,28 @@ def log_filter(existing: str | None) -> str:
     user's own, if any; zenoh's errors otherwise) plus this target."""
     base = existing or "error"
     return f"{base},{ACL_TARGET}=trace"
+
+
+def _refusals(lines: bytes) -> tuple[Counter[str], dict[str, str]]:
+    """The refusals in `lines` per kind of message ("Put (ingress)"), and the key of the last
+    of each: one search from refusal to refusal, the lines in between are not looked at."""
+    kinds: Counter[str] = Counter()
+    last: dict[str, str] = {}
+    at = lines.find(DENIED)
+    while at >= 0:
+        start = at + len(DENIED)
+        end = lines.find(b"\n", start)
+        end = len(lines) if end < 0 else end
+        match = _DECISION.match(_ANSI.sub(b"", lines[at:end]))
+        if match is None:
+            kind, key = "unparsed", ""
+        else:
+            what, flow, key = (g.decode(errors="replace") for g in match.groups())
+            kind = f"{what} ({flow})"
+        kinds[kind] += 1
+        last[kind] = key
+        at = lines.find(DENIED, end)
+    return kinds, last
 
 
 class DenialWatch:
@@ -78,6 +117,8 @@ class DenialWatch:
 
     def __enter__(self) -> DenialWatch:
         read_fd, write_fd = os.pipe()
+        with contextlib.suppress(OSError):  # not Linux, or over pipe-max-size: the default
+            fcntl.fcntl(write_fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         sys.stdout.flush()
         self._saved_stdout = os.dup(1)
         os.dup2(write_fd, 1)
@@ -123,18 +164,14 @@ class DenialWatch:
             cut = data.rfind(b"\n") + 1
             lines, rest = data[:cut], data[cut:]
             self._take(lines)
+            time.sleep(READ_PAUSE_S)
 
     def _take(self, lines: bytes) -> None:
         if CACHING in lines or self._caching_left:
             lines = self._without_cache_decisions(_ANSI.sub(b"", lines))
-        denied = lines.count(DENIED)
+        kinds, last = _refusals(lines)
+        denied = kinds.total()
         if denied:
-            kinds: Counter[str] = Counter()
-            last: dict[str, str] = {}
-            for match in _DECISION.finditer(_ANSI.sub(b"", lines)):
-                what, flow, key = (g.decode(errors="replace") for g in match.groups())
-                kinds[f"{what} ({flow})"] += 1
-                last[f"{what} ({flow})"] = key
             now = time.monotonic()
             with self._lock:
                 self.denied += denied
@@ -142,7 +179,7 @@ class DenialWatch:
                     report = self._counter.count(None, kind, last[kind], now, n)
                     if report is not None:
                         self._due.append(report)
-        if denied + lines.count(ALLOWED) < lines.count(b"\n"):
+        if lines.count(DECIDED) < lines.count(b"\n"):
             # Something else: zenoh's warnings and errors belong on stderr.
             other = [
                 line

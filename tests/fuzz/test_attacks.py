@@ -19,7 +19,8 @@ import zenoh
 from pursuit_msgs import keys
 from pursuit_msgs.codec import MAX_BYTES
 from pursuit_msgs.models import AgentStatus
-from services.bench.attack import BIG_BYTES, command, idle_connections
+from services.bench.attack import idle_connections
+from services.bench.attacker import BIG_BYTES, command
 from services.bench.process_stats import rss_kib
 from services.launch.secure import Profile, principals_for, write_profile
 from services.runtime.children import Child, pursuit_argv
