@@ -28,8 +28,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import signal
 import socket
+import statistics
 import sys
 import tempfile
 import time
@@ -97,6 +99,7 @@ class Run:
         self.summary = work / "world.json"
         self.sent_file = work / "attacker-sent.json"
         self.flood_rate: float | None = None
+        self.phase_s: float | None = None
         self.cpu: dict[str, float] = {}
 
     def start(self, children: Children, name: str, *argv: str) -> Child:
@@ -121,7 +124,7 @@ class Run:
             world = self.start(
                 children, "world", "world", str(SCENARIO), "--mode", self.mode,
                 "--listen", endpoint, "--zenoh-config", str(profile.router_config),
-                "--wait-agents", "30", "--expect", "recorder", "--duration", str(self.seconds),
+                "--wait-agents", "10", "--expect", "recorder", "--duration", str(self.seconds),
                 "--summary", str(self.summary), *timeout, *self.world_flags,
             )  # fmt: skip
             recorder = self.start(
@@ -184,6 +187,7 @@ class Run:
                 sockets = idle_connections(self.port, IDLE_CONNECTIONS)
             intruder.signal_group(signal.SIGUSR1)
         login_ms = None
+        phases = Phases(self.phase_s, attack_started, len(self.log("world")))
         while world.poll() is None:
             for name, child in (("world", world), ("recorder", recorder)):
                 peak[name] = max(peak[name], rss_kib(child.pid) or 0)
@@ -192,6 +196,9 @@ class Run:
             if login_ms is None and intruder is not None and sockets:
                 login_ms = self._time_a_login(profile, endpoint)
             time.sleep(0.2)
+            toggle = intruder is not None and self.phase_s is not None
+            if toggle and phases.note(self.log("world"), time.monotonic()) and intruder:
+                intruder.signal_group(signal.SIGUSR1)
         attacked_s = time.monotonic() - attack_started
         self.cpu = {name: round(cpu[name] - cpu_at_start[name], 2) for name in watched}
         sent: dict[str, int] = {}
@@ -199,7 +206,8 @@ class Run:
             intruder.signal_group(signal.SIGINT)
             intruder.popen.wait(timeout=30)
             if self.sent_file.exists():
-                sent = json.loads(self.sent_file.read_text())
+                report = json.loads(self.sent_file.read_text())
+                sent, attacked_s = report["sent"], report["attacking_s"] or attacked_s
         for sock in sockets:
             sock.close()
         recorder.signal_group(signal.SIGINT)
@@ -224,8 +232,10 @@ class Run:
             "attacker_sent_per_s": {k: round(v / attacked_s) for k, v in sent.items()},
             "r0_commands_reaching_world_per_s": round(r0_seen / attacked_s),
             "refusals_counted_per_s": round(denied / attacked_s),
+            "world_cost_us_per_robot_tick": net["cost_us_per_robot_tick"],
             "cpu_s": self.cpu,
-            "cpu_s_over": round(attacked_s, 1),
+            "attacking_s": round(attacked_s, 1),
+            **({"phases": phases.figures()} if self.phase_s is not None and intruder else {}),
         }
 
     def _time_a_login(self, profile: Profile, endpoint: str) -> float | None:
@@ -244,6 +254,48 @@ class Run:
             return None
 
 
+PROGRESS = re.compile(r"\((\d+) ticks/s\)")
+"""the world's progress line, once a wall second: the ticks of the second before it"""
+
+
+class Phases:
+    """The attacked run in phases of `phase_s` s, attacking and not in turn (the first one
+    attacks): the world's ticks per second of each, from its progress lines. Both kinds of
+    phase share the machine's load of the same minute, which two runs one after the other do
+    not; a line counts for a phase when the whole second it reports lies within the phase
+    (it was read more than `SETTLE_S` after the phase began)."""
+
+    SETTLE_S = 1.3
+
+    def __init__(self, phase_s: float | None, started: float, log_offset: int) -> None:
+        self.phase_s = phase_s or 0.0
+        self.began = started
+        self.attacking = True
+        self._offset = log_offset
+        self.rates: dict[bool, list[int]] = {True: [], False: []}
+
+    def note(self, log: str, now: float) -> bool:
+        """Take the new progress lines of `log`; True when a new phase begins (toggle now)."""
+        new, self._offset = log[self._offset :], len(log)
+        if now - self.began >= self.SETTLE_S:
+            self.rates[self.attacking] += [int(m) for m in PROGRESS.findall(new)]
+        if now - self.began < self.phase_s:
+            return False
+        self.attacking = not self.attacking
+        self.began = now
+        return True
+
+    def figures(self) -> dict[str, Any]:
+        on, off = self.rates[True], self.rates[False]
+        return {
+            "seconds_attacked": len(on),
+            "seconds_not": len(off),
+            "ticks_per_s_attacked": statistics.median(on) if on else None,
+            "ticks_per_s_not": statistics.median(off) if off else None,
+            "ratio": ratio(statistics.median(on), statistics.median(off)) if on and off else None,
+        }
+
+
 def ratio(a: float, b: float) -> float | None:
     return round(a / b, 3) if b else None
 
@@ -260,6 +312,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--no-access-log", action="store_true", help="the world does not count refusals"
+    )
+    parser.add_argument(
+        "--phases",
+        type=float,
+        default=None,
+        metavar="S",
+        help="in the attacked run, attack and pause in turn every S s, and print the ticks/s "
+        "of both kinds of phase (the same minutes' load on the machine)",
     )
     parser.add_argument(
         "--flood-rate",
@@ -283,6 +343,7 @@ def main(argv: list[str] | None = None) -> int:
                 run = Run(work, mode, args.seconds, attacked, only)
                 run.world_flags = ("--no-access-log",) if args.no_access_log else ()
                 run.flood_rate = args.flood_rate
+                run.phase_s = args.phases
                 runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]
             runs["ratios"] = {

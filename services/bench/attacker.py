@@ -8,8 +8,10 @@ threads it starts inherit it), so that it takes only the CPU the honest processe
 bench prints its CPU seconds and the rates that reached the world beside the figures.
 
 At once it holds r0's liveliness token and never answers (lockstep: every tick would wait for
-it). On SIGUSR1 it starts the attacks named by `--only` (one thread each), on SIGINT or
-SIGTERM it stops and writes how many messages each attack sent (JSON) to `--sent`:
+it). The first SIGUSR1 starts the attacks named by `--only` (one thread each), each further
+one pauses or resumes them all (the bench's phases with and without the attack, in one run);
+on SIGINT or SIGTERM it stops and writes how many messages each attack sent, and the seconds
+it was attacking, (JSON) to `--sent`:
 
 - `flood_own_cmd`: r0's own cmd key, small valid-looking commands, as fast as it can (or at
   `--flood-rate` commands per second),
@@ -21,6 +23,7 @@ SIGTERM it stops and writes how many messages each attack sent (JSON) to `--sent
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -45,6 +48,8 @@ NEAR_LIMIT_BYTES = MAX_PAYLOAD_BYTES - 4096
 ATTACKS = ("flood_own_cmd", "big_puts", "status_flood", "denied_flood")
 NICE = 19
 BURST = 100
+PAYLOADS = 1000
+"""distinct commands of the own-cmd flood (ticks 0 to 999, over and over)"""
 """commands per burst of the own-cmd flood (its rate is checked once a burst)"""
 
 
@@ -60,9 +65,32 @@ class Attack:
     def __init__(self, session: zenoh.Session, stop: threading.Event, flood_rate: float | None):
         self.session = session
         self.stop = stop
+        self.on = threading.Event()
+        """set while attacking (cleared: paused)"""
+        self.on_s = 0.0
+        """wall s attacked so far, pauses left out"""
+        self._on_since: float | None = None
         self.flood_rate = flood_rate
         """commands/s of the own-cmd flood; None: as fast as it can"""
         self.sent: dict[str, int] = {}
+
+    def toggle(self) -> None:
+        """Pause the attacks, or resume them."""
+        now = time.monotonic()
+        if self._on_since is not None:
+            self.on_s += now - self._on_since
+            self._on_since = None
+            self.on.clear()
+        else:
+            self._on_since = now
+            self.on.set()
+
+    def paused(self) -> bool:
+        """Wait while paused (True while so, to look again), False while attacking."""
+        if self.on.is_set():
+            return False
+        self.on.wait(0.1)
+        return True
 
     def start(self, only: tuple[str, ...]) -> list[threading.Thread]:
         jobs: dict[str, Callable[[], None]] = {
@@ -80,23 +108,31 @@ class Attack:
         return threads
 
     def flood_own_cmd(self) -> None:
-        key = keys.cmd_key("default", "r0")
-        put = self.session.put
-        tick = 0
+        # A publisher and payloads made beforehand: the most puts per CPU second it can get.
+        publisher = self.session.declare_publisher(keys.cmd_key("default", "r0"))
+        put = publisher.put
+        payloads = [command("r0", t) for t in range(PAYLOADS)]
+        tick = tick0 = 0
         started = time.monotonic()
         while not self.stop.is_set():
+            if self.paused():
+                started, tick0 = time.monotonic(), tick
+                continue
             for _ in range(BURST):
-                put(key, command("r0", tick))
+                put(payloads[tick % PAYLOADS])
                 tick += 1
             self.sent["flood_own_cmd"] += BURST
             if self.flood_rate is not None:
-                ahead = tick / self.flood_rate - (time.monotonic() - started)
+                ahead = (tick - tick0) / self.flood_rate - (time.monotonic() - started)
                 if ahead > 0 and self.stop.wait(ahead):
-                    return
+                    break
+        publisher.undeclare()
 
     def big_puts(self) -> None:
         big = b"x" * BIG_BYTES
         while not self.stop.wait(0.5):
+            if self.paused():
+                continue
             for robot in ("r0", "r1"):
                 self.session.put(keys.cmd_key("default", robot), big)
                 self.sent["big_puts"] += 1
@@ -105,15 +141,30 @@ class Attack:
         payload = b'{"pad": "' + b"x" * NEAR_LIMIT_BYTES + b'"}'
         key = keys.status_key("default", "r0")
         while not self.stop.wait(0.002):
+            if self.paused():
+                continue
             self.session.put(key, payload)
             self.sent["status_flood"] += 1
 
     def denied_flood(self) -> None:
         key = keys.cmd_key("default", "r1")
         while not self.stop.wait(0.001):
+            if self.paused():
+                continue
             for _ in range(10):
                 self.session.put(key, command("r1", 0))
             self.sent["denied_flood"] += 10
+
+
+def lowest_priority() -> None:
+    """Nice 19 for this process and every thread it starts from now on (zenoh's inherit it),
+    and for its session's scheduling group: with Linux's autogroups (each session one group,
+    sharing the CPU with the other groups whatever the nice of its processes) a process's own
+    nice only ranks it against the rest of its group, and the attacker, a session of its own,
+    would still get a full share."""
+    os.nice(NICE)
+    with contextlib.suppress(OSError):  # not Linux, or no autogroups: the nice above is all
+        Path("/proc/self/autogroup").write_text(f"{NICE}\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -128,33 +179,33 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(only) - set(ATTACKS)
     if unknown:
         parser.error(f"unknown attacks: {', '.join(sorted(unknown))}")
-    os.nice(NICE)  # before any thread starts: zenoh's threads inherit it
+    lowest_priority()
     stop = threading.Event()
-    go = threading.Event()
-
-    def on_stop(signum: int, frame: object) -> None:
-        stop.set()
-        go.set()
-
-    signal.signal(signal.SIGUSR1, lambda *_: go.set())
+    toggles: list[int] = []
+    signal.signal(signal.SIGUSR1, lambda *_: toggles.append(1))
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, on_stop)
+        signal.signal(sig, lambda *_: stop.set())
     options = ZenohOptions(mode="client", connect=(args.connect,), config_file=args.zenoh_config)
     with open_session(build_config(options)) as session:
         # The silent agent: r0's token, and never an answer.
         token = session.liveliness().declare_token(
             keys.agent_token_key("default", "r0", "intruder")
         )
-        while not go.wait(0.1):
-            pass
         attack = Attack(session, stop, args.flood_rate)
-        threads = attack.start(only) if not stop.is_set() else []
-        while not stop.wait(0.1):
-            pass
+        threads: list[threading.Thread] = []
+        while not stop.wait(0.01):
+            while toggles:
+                toggles.pop()
+                attack.toggle()
+                if not threads:
+                    threads = attack.start(only)
+        if attack.on.is_set():
+            attack.toggle()
+        attack.on.set()  # let paused threads see the stop
         for thread in threads:
             thread.join(timeout=5)
         token.undeclare()
-    args.sent.write_text(json.dumps(attack.sent if threads else {}))
+    args.sent.write_text(json.dumps({"sent": attack.sent, "attacking_s": round(attack.on_s, 2)}))
     return 0
 
 
