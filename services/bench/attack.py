@@ -12,11 +12,15 @@ agent for r0 too. The attacked run gives r0's login to the attacker instead, whi
   payloads just under it and r1's cmd key (denied): services/bench/attacker.py,
 - keeps `IDLE_CONNECTIONS` TCP connections to the world's port open without logging in.
 
-The attacker is a process of its own (services/bench/attacker.py) at nice 19, its zenoh
-threads included: it stands for a process on another machine, and on this one takes only the
-CPU the honest processes leave. Its CPU seconds are printed, and what of its flood reached the
-world (r0's commands the world's inbox and gate counted, per second, and the refusals counted),
-so that a figure bought by starving the attacker shows as such.
+The attacker is a process of its own (services/bench/attacker.py): it stands for a process on
+another machine. It floods r0's cmd key at a fixed rate (`--flood-rate`, default
+`FLOOD_RATE`) from a publisher with payloads made beforehand, so that its own CPU on this
+machine stays small; `--nice` runs it at nice 19 (its autogroup too) flooding as fast as the
+CPU left over allows instead. Its CPU seconds are printed, and what of its flood reached the
+world (r0's commands the world's inbox and gate counted, per second, and the refusals
+counted), so that a figure bought by a weak attacker shows as such. `--phases S` pauses and
+resumes the attack every S s within the attacked run and prints the ticks/s of both kinds of
+phase: the same minutes of the machine's load on both sides of the ratio.
 
 Printed per mode: world and recorder memory growth (peak RSS over the run minus RSS when
 stepping started), the world's ticks per wall second, r1's and r2's commands taken and dropped,
@@ -59,6 +63,8 @@ SCENARIO = REPO / "tests" / "data" / "fuzz-world.yaml"
 ROBOTS = ("r0", "r1", "r2")
 HONEST = ("r1", "r2")
 IDLE_CONNECTIONS = 150
+FLOOD_RATE = 20_000.0
+"""commands/s of the own-cmd flood by default: the attacker's own CPU for it stays small"""
 ATTACKS = (*attacker.ATTACKS, "idle")
 
 
@@ -98,7 +104,8 @@ class Run:
         self.port = free_tcp_port()
         self.summary = work / "world.json"
         self.sent_file = work / "attacker-sent.json"
-        self.flood_rate: float | None = None
+        self.flood_rate = FLOOD_RATE
+        self.nice = False
         self.phase_s: float | None = None
         self.cpu: dict[str, float] = {}
 
@@ -150,8 +157,10 @@ class Run:
             "--zenoh-config", str(profile.configs["agent-r0"]), "--sent", str(self.sent_file),
             "--only", ",".join(a for a in self.only if a in attacker.ATTACKS),
         ]  # fmt: skip
-        if self.flood_rate is not None:
+        if self.flood_rate:
             argv += ["--flood-rate", str(self.flood_rate)]
+        if self.nice:
+            argv.append("--nice")
         log = (self.work / "attacker.log").open("ab")
         try:
             return children.start("attacker", argv, stdout=log, stderr=log, cwd=REPO,
@@ -324,9 +333,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--flood-rate",
         type=float,
-        default=None,
+        default=FLOOD_RATE,
         metavar="N",
-        help="the own-cmd flood's commands/s (default: as fast as the attacker can)",
+        help=f"the own-cmd flood's commands/s (default {FLOOD_RATE:.0f}; 0: as fast as the "
+        "attacker can)",
+    )
+    parser.add_argument(
+        "--nice",
+        action="store_true",
+        help="the attacker at nice 19, its autogroup too (it floods with the CPU left over)",
     )
     args = parser.parse_args(argv)
     modes = ("lockstep", "realtime") if args.mode == "both" else (args.mode,)
@@ -343,6 +358,7 @@ def main(argv: list[str] | None = None) -> int:
                 run = Run(work, mode, args.seconds, attacked, only)
                 run.world_flags = ("--no-access-log",) if args.no_access_log else ()
                 run.flood_rate = args.flood_rate
+                run.nice = args.nice
                 run.phase_s = args.phases
                 runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]

@@ -2,10 +2,12 @@
 
     python -m services.bench.attacker --connect E --zenoh-config agent-r0.json5 --sent F
 
-It stands for a compromised agent on another machine. On the bench's one machine it runs at
-nice 19, all its threads (zenoh's too: the niceness is set before its session opens, and the
-threads it starts inherit it), so that it takes only the CPU the honest processes leave; the
-bench prints its CPU seconds and the rates that reached the world beside the figures.
+It stands for a compromised agent on another machine. By default it runs at the machine's
+normal priority and floods at a fixed rate (`--flood-rate`, set by the bench), so that its
+share of this machine's CPU stays small and is printed beside the figures; with `--nice` it
+runs at nice 19 instead, all its threads (zenoh's too: set before its session opens, and the
+threads it starts inherit it) and its scheduling group, and floods as fast as the CPU left
+over lets it.
 
 At once it holds r0's liveliness token and never answers (lockstep: every tick would wait for
 it). The first SIGUSR1 starts the attacks named by `--only` (one thread each), each further
@@ -173,13 +175,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--zenoh-config", required=True, type=Path, help="agent-r0's login")
     parser.add_argument("--only", default=",".join(ATTACKS), help="comma-separated attacks")
     parser.add_argument("--flood-rate", type=float, default=None, help="own-cmd commands/s")
+    parser.add_argument("--nice", action="store_true", help="at nice 19 (and its autogroup)")
     parser.add_argument("--sent", required=True, type=Path, help="JSON of messages sent")
     args = parser.parse_args(argv)
     only = tuple(a for a in args.only.split(",") if a)
     unknown = set(only) - set(ATTACKS)
     if unknown:
         parser.error(f"unknown attacks: {', '.join(sorted(unknown))}")
-    lowest_priority()
+    if args.nice:
+        lowest_priority()
     stop = threading.Event()
     toggles: list[int] = []
     signal.signal(signal.SIGUSR1, lambda *_: toggles.append(1))
