@@ -100,18 +100,10 @@ class WorldLink(ClosedOnExit):
             )
         )
         commands = self.commands
-        direct = zenoh.handlers.Callback(commands.push_sample, indirect=False)
-        known = {keys.cmd_key(world, rid) for rid in robot_ids}
-        for key in known:
-            enter(session.declare_subscriber(key, direct))
-
-        def other_keys(sample: zenoh.Sample) -> None:
-            if str(sample.key_expr) not in known:
-                commands.push_sample(sample)
-
         enter(
             session.declare_subscriber(
-                keys.all_cmd_keys(world), zenoh.handlers.Callback(other_keys, indirect=False)
+                keys.all_cmd_keys(world),
+                commands.push_sample,
             )
         )
         alive = self.liveliness
