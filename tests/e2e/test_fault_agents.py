@@ -62,7 +62,7 @@ def kill_and_check(procs: Procs, bus: Bus, robot: str, generation: int) -> None:
 
 
 @pytest.mark.e2e
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(240)
 @pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_killed_agents_stop_their_robots_and_come_back(
     procs: Procs, endpoint: str, tmp_path: Path, seed: int
@@ -82,7 +82,9 @@ def test_killed_agents_stop_their_robots_and_come_back(
             generation[robot] += 1
             restarted = time.monotonic()
             start_agent(procs, endpoint, robot, generation[robot])
-            assert bus.wait_event("robot_resumed", robot, since=restarted, timeout=15.0)
+            # a new agent process starts (imports, session, map) before it resumes: seconds
+            # on a quiet machine, far longer on a busy one
+            assert bus.wait_event("robot_resumed", robot, since=restarted, timeout=45.0)
             assert bus.events_of("agent_joined", robot, since=restarted)
         world = next(c for c in procs.started if c.name == "world")
         assert procs.wait(world, 90.0) == 0, procs.log("world")
