@@ -68,3 +68,21 @@ def test_the_watch_counts_refusals_and_not_permission_caching() -> None:
     assert watch.by_kind() == {"Put (ingress)": 5}
     (report,) = watch.reports(0.0, flush=True)
     assert "Put (ingress)" in report and key in report and "(total 5)" in report
+
+
+def test_the_watch_counts_each_kind_of_refusal_and_keeps_the_last_key() -> None:
+    watch = DenialWatch(report_interval_s=1.0)
+    lines = b"".join(
+        [
+            decision(True, "Put (ingress)", "pursuit/default/robot/r0/cmd", cached=True) * 50,
+            decision(False, "Put (ingress)", "pursuit/default/robot/r1/cmd", cached=True),
+            decision(False, "Query (egress)", "pursuit/default/map"),
+            decision(False, "Put (ingress)", "pursuit/default/robot/r2/cmd"),
+            decision(True, "Put (egress)", "pursuit/default/state") * 50,
+        ]
+    )
+    watch._take(lines)
+    assert watch.denied == 3
+    assert watch.by_kind() == {"Put (ingress)": 2, "Query (egress)": 1}
+    reports = watch.reports(0.0, flush=True)
+    assert any("Put (ingress)" in r and r.endswith("pursuit/default/robot/r2/cmd") for r in reports)
