@@ -363,6 +363,8 @@ def main(argv: list[str] | None = None) -> int:
                 runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]
             runs["ratios"] = {
+                # With --phases the attacked run pauses half of the time: its own phases' ratio
+                # ("phases" of the attacked run) is the figure, not this one.
                 "ticks_per_s": ratio(hit["ticks_per_s"], base["ticks_per_s"]),
                 **{
                     f"{r}_commands": ratio(hit["honest_commands"][r], base["honest_commands"][r])
