@@ -319,9 +319,6 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     the message: the headless simulator's fast path. Same floats, same order (tested)."""
     poses = world.robot_poses()
     obstacle_idx, neighbor_idx = world.sense(i)
-    vx, vy = (float(c) for c in world.goal_velocity())
-    speed = math.hypot(vx, vy)
-    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
@@ -334,11 +331,61 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         stamp=world.time,
         pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
         goal=(float(goal_xy[0]), float(goal_xy[1])),
-        goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
+        goal_velocity=_goal_velocity(world),
         obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
         neighbors=neighbors,
         neighbor_velocities=velocities,
     )
+
+
+def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Perception]:
+    """`[perception_for(world, i, goals[i]) for i in range(world.n)]` from one
+    `World.sensed_pairs()` pass and whole-array rows: the same floats (tested), at a cost of a
+    few array operations per robot rather than a dozen."""
+    n = world.n
+    if n == 1:  # one robot: sensing it alone is cheaper than the pairs
+        return [perception_for(world, 0, goals[0])]
+    poses = world.robot_poses()
+    pairs = world.sensed_pairs()
+    circles = world.obstacle_circles()
+    bodies = np.column_stack([poses[:, :2], world.robot_radii()])
+    velocities = _velocities(world.robot_velocities()[:, 0], poses[:, 2])
+    rows = np.arange(n + 1)
+    o_cut = np.searchsorted(pairs.obstacle_rows, rows).tolist()
+    r_cut = np.searchsorted(pairs.robot_rows, rows).tolist()
+    o_cols, r_cols = pairs.obstacle_cols, pairs.robot_cols
+    stamp = world.time
+    goal_velocity = _goal_velocity(world)
+    out = []
+    for i, (pose, goal) in enumerate(zip(poses.tolist(), goals.tolist(), strict=True)):
+        a, b = o_cut[i], o_cut[i + 1]
+        c, d = r_cut[i], r_cut[i + 1]
+        if d > c:
+            near = r_cols[c:d]
+            neighbors, moving = bodies[near], velocities[near]
+        else:
+            neighbors, moving = np.zeros((0, 3)), np.zeros((0, 2))
+        out.append(
+            Perception(
+                stamp=stamp,
+                pose=(pose[0], pose[1], pose[2]),
+                goal=(goal[0], goal[1]),
+                goal_velocity=goal_velocity,
+                obstacles=circles[o_cols[a:b]] if b > a else np.zeros((0, 3)),
+                neighbors=neighbors,
+                neighbor_velocities=moving,
+            )
+        )
+    return out
+
+
+def _goal_velocity(world: World) -> tuple[float, float]:
+    """(vx, vy) m/s of the goal as an observation carries it (speed and heading, `_goal_body`)
+    and `perception_from_observation` turns it back."""
+    vx, vy = (float(c) for c in world.goal_velocity())
+    speed = math.hypot(vx, vy)
+    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    return (speed * math.cos(heading), speed * math.sin(heading))
 
 
 def robot_velocity_vectors(world: World) -> np.ndarray:

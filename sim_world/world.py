@@ -52,9 +52,10 @@ from sim_world.scenario import Bounds, Scenario
 ROBOT_TYPE = 1
 OBSTACLE_TYPE = 2
 CLEAR_MARGIN = 1e-3
-SENSE_ALL_FROM = 16
-"""`sense_all` bins robots in a grid from this many robots on (measured crossover: 10-20)."""
 """Extra distance (m) beyond a robot's radius within which pymunk is always stepped."""
+DENSE_PAIRS_UP_TO = 128
+"""`sensed_pairs` measures every robot pair up to this many robots, beyond it bins them in a
+grid (measured crossover: about 190 robots)."""
 
 
 class WorldError(PursuitError):
@@ -71,6 +72,17 @@ class WorldEvent(NamedTuple):
     kind: str
     robot_id: str | None
     detail: str
+
+
+class SensedPairs(NamedTuple):
+    """What every robot senses (`World.sensed_pairs`): robot `obstacle_rows[k]` senses
+    obstacle `obstacle_cols[k]`, robot `robot_rows[k]` senses robot `robot_cols[k]`; sorted
+    by row, then by column."""
+
+    obstacle_rows: IntArray
+    obstacle_cols: IntArray
+    robot_rows: IntArray
+    robot_cols: IntArray
 
 
 class ObstacleRecord(NamedTuple):
@@ -378,44 +390,62 @@ class World:
 
     def sense_all(self) -> tuple[list[list[int]], list[list[int]]]:
         """`sense(i)` of every robot at once: (obstacle indices, robot indices) per robot, as
-        ascending lists. The same sets as `sense(i)`, from the same floating-point operations
-        (tested), at a cost that grows with the number of robots rather than its square.
+        ascending lists (`sensed_pairs` as lists)."""
+        pairs = self.sensed_pairs()
+        obstacles: list[list[int]] = [[] for _ in range(self.n)]
+        robots: list[list[int]] = [[] for _ in range(self.n)]
+        _fill(obstacles, pairs.obstacle_rows, pairs.obstacle_cols)
+        _fill(robots, pairs.robot_rows, pairs.robot_cols)
+        return obstacles, robots
 
-        Robots: a robot j can be within robot i's reach only if their centres are at most
+    def sensed_pairs(self) -> SensedPairs:
+        """`sense(i)` of every robot at once, as (robot, obstacle) and (robot, robot) index
+        pairs sorted by robot then by index: the same sets as `sense(i)`, from the same
+        floating-point operations (tested), in a few array operations for all robots.
+
+        Robots: up to `DENSE_PAIRS_UP_TO` robots every pair is measured in one (N, N) array;
+        beyond, a robot j can be within robot i's reach only if their centres are at most
         `sensing_range + sense_slack + 2 max radius` apart, so the robots are binned in square
-        cells that wide and only the pairs of neighbouring cells are measured. Obstacles: one
-        array operation over every (robot, obstacle) pair, in blocks of robots. Below
-        `SENSE_ALL_FROM` robots the fixed cost of those array operations is more than asking
-        `sense(i)` of each robot, which it then does.
+        cells that wide and only the pairs of neighbouring cells are measured (a cost that
+        grows with the number of robots rather than its square). Obstacles: one array
+        operation over every (robot, obstacle) pair, in blocks of robots.
         """
         n = self.n
-        if n < SENSE_ALL_FROM:
-            each = [self.sense(i) for i in range(n)]
-            return [o.tolist() for o, _ in each], [r.tolist() for _, r in each]
         xs = self._pm[:, 1]
         ys = self._pm[:, 2]
         reach = self.sensing_range + self._radius + self.sense_slack
-        obstacles: list[list[int]] = [[] for _ in range(n)]
         c = self._geometry.circles
+        o_rows, o_cols = _NO_PAIRS, _NO_PAIRS
         if len(c):
             block = max(1, 65536 // len(c))
+            row_parts: list[IntArray] = []
+            col_parts: list[IntArray] = []
             for lo in range(0, n, block):
                 hi = min(n, lo + block)
                 dx = c[None, :, 0] - xs[lo:hi, None]
                 dy = c[None, :, 1] - ys[lo:hi, None]
                 near = np.sqrt(dx * dx + dy * dy) - c[None, :, 2] <= reach[lo:hi, None]
                 rows, cols = np.nonzero(near)
-                _fill(obstacles, rows + lo, cols)
-        robots: list[list[int]] = [[] for _ in range(n)]
+                row_parts.append(rows + lo)
+                col_parts.append(cols)
+            o_rows, o_cols = _joined(row_parts), _joined(col_parts)
+        r_rows, r_cols = _NO_PAIRS, _NO_PAIRS
         if n > 1 and not self.independent_robots:
-            i, j = self._candidate_pairs()
-            dx = xs[j] - xs[i]
-            dy = ys[j] - ys[i]
-            near = np.sqrt(dx * dx + dy * dy) - self._radius[j] <= reach[i]
-            i, j = i[near], j[near]
-            order = np.lexsort((j, i))
-            _fill(robots, i[order], j[order])
-        return obstacles, robots
+            if n <= DENSE_PAIRS_UP_TO:
+                dx = xs[None, :] - xs[:, None]
+                dy = ys[None, :] - ys[:, None]
+                near = np.sqrt(dx * dx + dy * dy) - self._radius[None, :] <= reach[:, None]
+                np.fill_diagonal(near, False)
+                r_rows, r_cols = np.nonzero(near)
+            else:
+                i, j = self._candidate_pairs()
+                dx = xs[j] - xs[i]
+                dy = ys[j] - ys[i]
+                near = np.sqrt(dx * dx + dy * dy) - self._radius[j] <= reach[i]
+                i, j = i[near], j[near]
+                order = np.lexsort((j, i))
+                r_rows, r_cols = i[order], j[order]
+        return SensedPairs(o_rows, o_cols, r_rows, r_cols)
 
     def _candidate_pairs(self) -> tuple[IntArray, IntArray]:
         """(i, j), i != j: every pair of robots in the same or neighbouring grid cells (see
@@ -686,6 +716,13 @@ class World:
             "wall_time": float(wall_time),
             "robots": robots,
         }
+
+
+_NO_PAIRS: IntArray = np.zeros(0, dtype=np.intp)
+
+
+def _joined(parts: list[IntArray]) -> IntArray:
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def _fill(lists: list[list[int]], rows: IntArray, cols: IntArray) -> None:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -167,26 +167,37 @@ class LogWriter:
         problem = check_times(topic, log_time_ns, publish_time_ns)
         if problem is not None:
             raise LogError(problem)
+        self.write_many(((topic, payload),), log_time_ns, publish_time_ns)
+
+    def write_many(
+        self, messages: Iterable[tuple[str, bytes]], log_time_ns: int, publish_time_ns: int
+    ) -> None:
+        """`write(topic, payload, log_time_ns, publish_time_ns)` for each (topic, payload) in
+        order: the same records and the same chunks, with the times checked, the lock taken
+        and the clock read once for all of them (a headless run's tick is one call)."""
+        problem = check_times("messages", log_time_ns, publish_time_ns)
+        if problem is not None:
+            raise LogError(problem)
         with self._lock:
             self._check_open()
-            channel_id = self._channels.get(topic)
-            if channel_id is None:
-                channel_id = self.register_topic(topic, schema_for_topic(topic))
-            self._writer.add_message(
-                channel_id=channel_id,
-                log_time=log_time_ns,
-                data=payload,
-                publish_time=publish_time_ns,
-                sequence=self.message_count & 0xFFFFFFFF,
-            )
-            self.message_count += 1
-            self.channel_counts[topic] += 1
-            self._open_bytes += _MESSAGE_OVERHEAD + len(payload)
+            channels = self._channels
+            counts = self.channel_counts
+            add = self._writer.add_message
+            limit = self._chunk_size
+            mask = 0xFFFFFFFF
             now = self._clock()
-            if self._open_since is None:
-                self._open_since = now
-            if self._open_bytes >= self._chunk_size or now - self._open_since >= self._max_age:
-                self._close_chunk()
+            for topic, payload in messages:
+                channel_id = channels.get(topic)
+                if channel_id is None:
+                    channel_id = self.register_topic(topic, schema_for_topic(topic))
+                add(channel_id, log_time_ns, payload, publish_time_ns, self.message_count & mask)
+                self.message_count += 1
+                counts[topic] += 1
+                self._open_bytes += _MESSAGE_OVERHEAD + len(payload)
+                if self._open_since is None:
+                    self._open_since = now
+                if self._open_bytes >= limit or now - self._open_since >= self._max_age:
+                    self._close_chunk()
 
     def write_model(
         self,

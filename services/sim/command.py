@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
+from services.convert import guidance_params, perceptions_for, robot_specs, robot_velocity_vectors
 from services.guidance import BatchPursuer, Decision, Pursuer
 from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
 from services.runtime.progress import RunProgress
@@ -106,7 +106,8 @@ def simulate(
         decisions: list[Decision] | None = None
         if group is None:
             decisions = [
-                pursuer.step(perception_for(world, i, goals[i])) for i, pursuer in enumerate(scalar)
+                pursuer.step(perception)
+                for pursuer, perception in zip(scalar, perceptions_for(world, goals), strict=True)
             ]
             v = np.fromiter((d.v for d in decisions), float, len(decisions))
             w = np.fromiter((d.w for d in decisions), float, len(decisions))

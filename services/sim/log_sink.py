@@ -17,15 +17,15 @@ import numpy as np
 
 from pursuit_msgs import keys
 from services.convert import (
+    TickPayloads,
     command_payload,
     event_from,
     guidance_params,
     map_from,
-    observation_payload,
+    obstacle_json,
     robot_specs,
     status_payload,
     world_state_from,
-    world_state_payload,
 )
 from services.guidance import Decision, RobotSpec
 from services.log import scene
@@ -64,13 +64,16 @@ class SimLogSink:
             # Chunks age in sim time, not wall time: the file is the same for the same run.
             clock=lambda: self._sim_time,
         )
+        self._scene_topic = keys.scene_key(world_name)
         self.writer.register_topic(
-            keys.scene_key(world_name),
+            self._scene_topic,
             TopicSchema(scene.SCHEMA_NAME, "jsonschema", scene.schema_bytes()),
         )
         self._specs: list[RobotSpec] = []
         self._state_topic = ""
         self._topics: list[tuple[str, str, str]] = []
+        self._obs_topics: list[str] = []
+        self._obstacle_json: list[bytes] = []
         self._map: Any = None
         self._cadence = scene.Cadence()
 
@@ -82,33 +85,38 @@ class SimLogSink:
             (keys.obs_key(w, s.id), keys.cmd_key(w, s.id), keys.status_key(w, s.id))
             for s in self._specs
         ]
+        self._obs_topics = [obs for obs, _, _ in self._topics]
+        self._obstacle_json = obstacle_json(world)
         self._map = map_from(world, self.world_name, guidance_params(self.scenario))
         self.writer.write_model(keys.map_key(self.world_name), self._map, 0, 0)
 
     def on_observe(
         self, world: World, goals: np.ndarray, decisions: Sequence[Decision] | None
     ) -> None:
-        """Tick k before the step: the state, what each robot sensed, its command and status.
-        Payloads are built straight from the numbers, the bytes the models would encode to."""
+        """Tick k before the step: the state, what each robot sensed, its command and status,
+        every 0.1 s the scene, in one call to the writer. Payloads are built straight from the
+        numbers (each robot's body once), the bytes the models would encode to."""
         tick, stamp = world.tick, world.time
         self._sim_time = stamp
         t_ns = stamp_ns(stamp)
-        write = self.writer.write
-        write(self._state_topic, world_state_payload(world), t_ns, t_ns)
-        for i, (spec, (obs_topic, cmd_topic, status_topic)) in enumerate(
-            zip(self._specs, self._topics, strict=True)
-        ):
-            write(obs_topic, observation_payload(world, i, goals[i], tick, stamp), t_ns, t_ns)
-            if decisions is None:
-                continue
-            d = decisions[i]
-            write(cmd_topic, command_payload(spec.id, tick, stamp, d), t_ns, t_ns)
-            write(status_topic, status_payload(spec, tick, stamp, d), t_ns, t_ns)
+        payloads = TickPayloads(world, goals, self._obstacle_json)
+        messages = [(self._state_topic, payloads.state())]
+        observations = payloads.observations()
+        if decisions is None:
+            messages += zip(self._obs_topics, observations, strict=True)
+        else:
+            for spec, (obs_topic, cmd_topic, status_topic), observation, d in zip(
+                self._specs, self._topics, observations, decisions, strict=True
+            ):
+                messages.append((obs_topic, observation))
+                messages.append((cmd_topic, command_payload(spec.id, tick, stamp, d)))
+                messages.append((status_topic, status_payload(spec, tick, stamp, d)))
         if self._cadence.due(t_ns):
             with_map = self._cadence.map_due(t_ns)
             update = scene.scene_update(world_state_from(world), self._map, include_map=with_map)
-            write(keys.scene_key(self.world_name), scene.encode(update), t_ns, t_ns)
+            messages.append((self._scene_topic, scene.encode(update)))
             self._cadence.sent(t_ns, with_map=with_map)
+        self.writer.write_many(messages, t_ns, t_ns)
 
     def on_events(self, world: World, events: Sequence[WorldEvent]) -> None:
         t_ns = stamp_ns(world.time)
