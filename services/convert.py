@@ -20,6 +20,7 @@ as the scenario says.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -485,12 +486,14 @@ def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> byte
 def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_status(...))` without building the model when the numbers are
     finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
-    numbers = [stamp, spec.alpha, d.range, d.los, d.los_rate, d.theta_star]
+    # One sum is finite only if every term is (a sum that overflows takes the model's path,
+    # which gives the same bytes).
+    total = stamp + spec.alpha + d.range + d.los + d.los_rate + d.theta_star
     if d.waypoint is not None:
-        numbers += d.waypoint
-    for sector in d.blocked:
-        numbers += sector
-    if not all(math.isfinite(x) for x in numbers) or not ROBOT_ID.fullmatch(spec.id):
+        total += d.waypoint[0] + d.waypoint[1]
+    for start, end in d.blocked:
+        total += start + end
+    if not math.isfinite(total) or not _valid_id(spec.id):
         return encode(decision_to_status(spec, tick, stamp, d))
     return to_json(
         {
@@ -509,6 +512,11 @@ def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> byt
             "blocked": d.blocked,
         }
     )
+
+
+@functools.lru_cache(maxsize=4096)
+def _valid_id(robot_id: str) -> bool:
+    return ROBOT_ID.fullmatch(robot_id) is not None
 
 
 def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:

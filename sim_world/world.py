@@ -30,6 +30,7 @@ deterministic for a given seed.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -135,6 +136,8 @@ class World:
         self.end_reason: str | None = None
         self.captured_by: list[str] = []
         self.capture_times: dict[str, float] = {}
+        self._sensed: tuple[int, SensedPairs] | None = None
+        """`sensed_pairs()` of the tick it was measured at"""
 
         maneuver_seq, noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         self._noise_rng = np.random.default_rng(noise_seq)
@@ -392,11 +395,10 @@ class World:
         """`sense(i)` of every robot at once: (obstacle indices, robot indices) per robot, as
         ascending lists (`sensed_pairs` as lists)."""
         pairs = self.sensed_pairs()
-        obstacles: list[list[int]] = [[] for _ in range(self.n)]
-        robots: list[list[int]] = [[] for _ in range(self.n)]
-        _fill(obstacles, pairs.obstacle_rows, pairs.obstacle_cols)
-        _fill(robots, pairs.robot_rows, pairs.robot_cols)
-        return obstacles, robots
+        return (
+            _split(pairs.obstacle_rows, pairs.obstacle_cols, self.n),
+            _split(pairs.robot_rows, pairs.robot_cols, self.n),
+        )
 
     def sensed_pairs(self) -> SensedPairs:
         """`sense(i)` of every robot at once, as (robot, obstacle) and (robot, robot) index
@@ -408,8 +410,16 @@ class World:
         `sensing_range + sense_slack + 2 max radius` apart, so the robots are binned in square
         cells that wide and only the pairs of neighbouring cells are measured (a cost that
         grows with the number of robots rather than its square). Obstacles: one array
-        operation over every (robot, obstacle) pair, in blocks of robots.
+        operation over every (robot, obstacle) pair, in blocks of robots. The pairs of a tick
+        are measured once (the simulator's guidance and its log both ask).
         """
+        if self._sensed is not None and self._sensed[0] == self.tick:
+            return self._sensed[1]
+        pairs = self._measure_pairs()
+        self._sensed = (self.tick, pairs)
+        return pairs
+
+    def _measure_pairs(self) -> SensedPairs:
         n = self.n
         xs = self._pm[:, 1]
         ys = self._pm[:, 2]
@@ -725,13 +735,8 @@ def _joined(parts: list[IntArray]) -> IntArray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
-def _fill(lists: list[list[int]], rows: IntArray, cols: IntArray) -> None:
-    """Append each `cols[k]` to `lists[rows[k]]`; `rows` ascending."""
-    if not len(rows):
-        return
-    cut = np.flatnonzero(np.diff(rows)) + 1
+def _split(rows: IntArray, cols: IntArray, n: int) -> list[list[int]]:
+    """`cols` as one ascending list per row 0..n-1 (`rows` ascending)."""
+    cut = np.searchsorted(rows, np.arange(n + 1)).tolist()
     values = cols.tolist()
-    starts = [0, *cut.tolist()]
-    ends = [*cut.tolist(), len(values)]
-    for row, a, b in zip(rows[starts].tolist(), starts, ends, strict=True):
-        lists[row] = values[a:b]
+    return [values[a:b] for a, b in itertools.pairwise(cut)]
