@@ -23,6 +23,7 @@ from services.convert import (
     observation_payload,
     params_from_map,
     perception_for,
+    perceptions_for,
     perception_from_observation,
     robot_specs,
     spec_from_info,
@@ -71,6 +72,30 @@ def test_the_wire_path_gives_guidance_the_headless_inputs_exactly(seed: int, tic
         wire = decode(Observation, payload)
         assert wire == obs
         same(perception_from_observation(wire), perception_for(world, i, goals[i]))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.integers(0, 60))
+def test_every_robots_perception_at_once_is_each_robots_own(seed: int, ticks: int) -> None:
+    world = swarm_world(seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(ticks):
+        if world.done:
+            break
+        world.step(rng.uniform(0, 1.25, world.n), rng.uniform(-3, 3, world.n))
+    goals = world.observed_goals()
+    every = perceptions_for(world, goals)
+    assert len(every) == world.n
+    assert sum(len(p.neighbors) for p in every) > 0
+    for i in range(world.n):
+        same(every[i], perception_for(world, i, goals[i]))
+
+
+def test_one_robots_perception_at_once_is_its_own() -> None:
+    world = World(load_scenario(Path(__file__).resolve().parents[2] / "scenarios/paper-s3.yaml"))
+    goals = world.observed_goals()
+    (only,) = perceptions_for(world, goals)
+    same(only, perception_for(world, 0, goals[0]))
 
 
 def test_observation_holds_only_what_is_in_sensing_range() -> None:

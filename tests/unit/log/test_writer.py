@@ -65,6 +65,29 @@ def test_chunks_close_by_size() -> None:
     assert LogReader(io.BytesIO(buf.getvalue())).info().chunk_count == writer.chunk_count
 
 
+def test_write_many_writes_what_write_writes_one_by_one() -> None:
+    # Several chunks, closed for size and for age, and a topic first seen inside a batch.
+    def log(batched: bool) -> bytes:
+        clock = FakeClock()
+        buf = io.BytesIO()
+        with LogWriter(buf, chunk_size=3000, max_chunk_age_s=0.05, clock=clock) as writer:
+            for tick in range(200):
+                clock.now = tick * 0.01
+                batch = [(f"t{k % (3 + tick // 50)}", b"y" * (tick + k)) for k in range(5)]
+                if batched:
+                    writer.write_many(batch, tick, tick + 1)
+                else:
+                    for topic, payload in batch:
+                        writer.write(topic, payload, tick, tick + 1)
+            assert writer.chunk_count > 10 and writer.message_count == 1000
+            assert writer.channel_counts["t0"] > writer.channel_counts["t4"] > 0
+        return buf.getvalue()
+
+    assert log(batched=True) == log(batched=False)
+    with LogWriter(io.BytesIO()) as writer, pytest.raises(LogError, match="2\\*\\*64"):
+        writer.write_many([("a", b"{}")], -1, 0)
+
+
 def test_errors() -> None:
     with pytest.raises(NotALog):
         list(LogReader(io.BytesIO(b"not an mcap file at all")).messages())

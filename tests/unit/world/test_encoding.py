@@ -22,7 +22,7 @@ from services.convert import (
 )
 from services.guidance import Decision
 from sim_world.scenario import Scenario, load_scenario
-from sim_world.world import World
+from sim_world.world import DENSE_PAIRS_UP_TO, World
 
 ROOT = Path(__file__).resolve().parents[3]
 DATA = ROOT / "tests" / "data"
@@ -103,6 +103,27 @@ def test_sensing_all_robots_at_once_finds_what_each_finds(
         want_obstacles, want_robots = world.sense(i)
         assert obstacles[i] == want_obstacles.tolist(), i
         assert robots[i] == want_robots.tolist(), i
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    st.integers(DENSE_PAIRS_UP_TO + 1, 320),
+    st.sampled_from([10.0, 40.0, 400.0]),
+    st.integers(0, 10_000),
+)
+def test_many_robots_sensed_through_the_grid_find_what_each_finds(
+    n: int, spread: float, seed: int
+) -> None:
+    world = _random_world(n, spread, seed, False)
+    rng = np.random.default_rng(seed)
+    for _ in range(2):  # each tick measures its own pairs (none are kept from the last)
+        obstacles, robots = world.sense_all()
+        assert sum(map(len, robots)) > 0
+        for i in range(world.n):
+            want_obstacles, want_robots = world.sense(i)
+            assert obstacles[i] == want_obstacles.tolist(), i
+            assert robots[i] == want_robots.tolist(), i
+        world.step(rng.uniform(0, 1.0, world.n) * 50, rng.uniform(-3, 3, world.n))
 
 
 @given(
