@@ -341,40 +341,39 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
 
 def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Perception]:
     """`[perception_for(world, i, goals[i]) for i in range(world.n)]` from one
-    `World.sensed_pairs()` pass and whole-array rows: the same floats (tested), at a cost of a
-    few array operations per robot rather than a dozen."""
+    `World.sensed_pairs()` pass and whole-array rows: the same floats (tested), in a few array
+    operations for all robots. The arrays are views of shared ones: guidance only reads them."""
     n = world.n
     if n == 1:  # one robot: sensing it alone is cheaper than the pairs
         return [perception_for(world, 0, goals[0])]
     poses = world.robot_poses()
     pairs = world.sensed_pairs()
-    circles = world.obstacle_circles()
     bodies = np.column_stack([poses[:, :2], world.robot_radii()])
     velocities = _velocities(world.robot_velocities()[:, 0], poses[:, 2])
+    # Every pair's rows at once, sorted by robot: each robot's are a slice (a read-only view).
+    sensed_obstacles = world.obstacle_circles()[pairs.obstacle_cols]
+    sensed_bodies = bodies[pairs.robot_cols]
+    sensed_velocities = velocities[pairs.robot_cols]
+    for shared in (sensed_obstacles, sensed_bodies, sensed_velocities):
+        shared.flags.writeable = False
     rows = np.arange(n + 1)
     o_cut = np.searchsorted(pairs.obstacle_rows, rows).tolist()
     r_cut = np.searchsorted(pairs.robot_rows, rows).tolist()
-    o_cols, r_cols = pairs.obstacle_cols, pairs.robot_cols
     stamp = world.time
     goal_velocity = _goal_velocity(world)
     out = []
     for i, (pose, goal) in enumerate(zip(poses.tolist(), goals.tolist(), strict=True)):
         a, b = o_cut[i], o_cut[i + 1]
         c, d = r_cut[i], r_cut[i + 1]
-        if d > c:
-            near = r_cols[c:d]
-            neighbors, moving = bodies[near], velocities[near]
-        else:
-            neighbors, moving = np.zeros((0, 3)), np.zeros((0, 2))
         out.append(
             Perception(
                 stamp=stamp,
                 pose=(pose[0], pose[1], pose[2]),
                 goal=(goal[0], goal[1]),
                 goal_velocity=goal_velocity,
-                obstacles=circles[o_cols[a:b]] if b > a else np.zeros((0, 3)),
-                neighbors=neighbors,
-                neighbor_velocities=moving,
+                obstacles=sensed_obstacles[a:b],
+                neighbors=sensed_bodies[c:d],
+                neighbor_velocities=sensed_velocities[c:d],
             )
         )
     return out
