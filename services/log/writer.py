@@ -183,21 +183,30 @@ class LogWriter:
             channels = self._channels
             counts = self.channel_counts
             add = self._writer.add_message
-            limit = self._chunk_size
-            mask = 0xFFFFFFFF
+            limit, max_age = self._chunk_size, self._max_age
             now = self._clock()
-            for topic, payload in messages:
-                channel_id = channels.get(topic)
-                if channel_id is None:
-                    channel_id = self.register_topic(topic, schema_for_topic(topic))
-                add(channel_id, log_time_ns, payload, publish_time_ns, self.message_count & mask)
-                self.message_count += 1
-                counts[topic] += 1
-                self._open_bytes += _MESSAGE_OVERHEAD + len(payload)
-                if self._open_since is None:
-                    self._open_since = now
-                if self._open_bytes >= limit or now - self._open_since >= self._max_age:
-                    self._close_chunk()
+            # The counters live in locals inside the loop (fewer attribute writes per message)
+            # and go back to the writer before anything else reads them.
+            count, size, since = self.message_count, self._open_bytes, self._open_since
+            try:
+                for topic, payload in messages:
+                    channel_id = channels.get(topic)
+                    if channel_id is None:
+                        self._open_bytes = size
+                        channel_id = self.register_topic(topic, schema_for_topic(topic))
+                        size = self._open_bytes
+                    add(channel_id, log_time_ns, payload, publish_time_ns, count & 0xFFFFFFFF)
+                    count += 1
+                    counts[topic] += 1
+                    size += _MESSAGE_OVERHEAD + len(payload)
+                    if since is None:
+                        since = now
+                    if size >= limit or now - since >= max_age:
+                        self.message_count, self._open_since = count, since
+                        self._close_chunk()
+                        size, since = 0, None
+            finally:
+                self.message_count, self._open_bytes, self._open_since = count, size, since
 
     def write_model(
         self,
