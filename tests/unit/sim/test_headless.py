@@ -6,15 +6,21 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
+from jsonschema.validators import validator_for
+from mcap.reader import make_reader
 
+from pursuit_msgs import codec
 from services.cli import main
 from services.log.reader import LogReader
 from services.sim.command import simulate
-from sim_world.scenario import load_scenario
+from services.sim.log_sink import SimLogSink
+from sim_world.scenario import Scenario, load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
+DATA = Path(__file__).resolve().parents[3] / "tests" / "data"
 
 HEAD = "name: x\ngoal: {start: [0, 0]}\n"
 SUMMARY_KEYS = {
@@ -213,3 +219,34 @@ def test_figure_4_dpgl_clears_the_obstacle_in_pursuit_mode() -> None:
     summary = simulate(load_scenario(SCENARIOS / "fig4.yaml"), sink=log).summary
     assert summary["captured"] and all(r["collisions"] == 0 for r in summary["robots"])
     assert set(log.modes) <= {"pursuit", "captured"}
+
+
+def test_a_swarm_log_holds_valid_messages_of_its_channels_schemas(tmp_path: Path) -> None:
+    # Every payload the headless log builds straight from numbers (observations joined from
+    # per-body pieces, commands, statuses, states, scene updates) against its channel's JSON
+    # Schema, as Foxglove reads it, and against its wire model.
+    data = load_scenario(DATA / "convert-swarm.yaml").model_dump(by_alias=True)
+    data["end"]["max_time"] = 1.5
+    scenario = Scenario.model_validate(data)
+    path = tmp_path / "swarm.mcap"
+    sink = SimLogSink(path, scenario)
+    simulate(scenario, sink=sink)
+    validators: dict[int, Any] = {}
+    kinds: dict[str, int] = {}
+    with path.open("rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            assert schema is not None, channel.topic
+            if schema.id not in validators:
+                body = json.loads(schema.data)
+                validators[schema.id] = validator_for(body)(body)
+            payload = json.loads(message.data)
+            validators[schema.id].validate(payload)
+            model = codec.model_for_key(channel.topic)
+            if model is not None:
+                codec.decode(model, message.data)
+            kind = channel.topic.rsplit("/", 1)[-1]
+            kinds[kind] = kinds.get(kind, 0) + 1
+    ticks = kinds["state"]
+    assert ticks == 30
+    assert kinds["obs"] == kinds["cmd"] == kinds["status"] == 12 * ticks
+    assert kinds["scene"] == 15 and kinds["map"] == 1
