@@ -339,13 +339,19 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     )
 
 
+EACH_UP_TO = 1
+EACH_INDEPENDENT_UP_TO = 4
+"""`perceptions_for` senses robot by robot up to this many robots (more when they do not sense
+each other, which makes each robot's perception cheap): measured crossovers 2 and 4-5."""
+
+
 def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Perception]:
     """`[perception_for(world, i, goals[i]) for i in range(world.n)]` from one
     `World.sensed_pairs()` pass and whole-array rows: the same floats (tested), in a few array
     operations for all robots. The arrays are views of shared ones: guidance only reads them."""
     n = world.n
-    if n == 1:  # one robot: sensing it alone is cheaper than the pairs
-        return [perception_for(world, 0, goals[0])]
+    if n <= EACH_UP_TO or (world.independent_robots and n <= EACH_INDEPENDENT_UP_TO):
+        return [perception_for(world, i, goals[i]) for i in range(n)]
     poses = world.robot_poses()
     pairs = world.sensed_pairs()
     bodies = np.column_stack([poses[:, :2], world.robot_radii()])
