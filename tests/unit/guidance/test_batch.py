@@ -16,9 +16,8 @@ from services.guidance import (
     Perception,
     Pursuer,
     RobotSpec,
+    batch_kernel,
 )
-from services.guidance import batch as batch_module
-from services.guidance.batch import dense_pairs, grid_pairs
 from services.guidance.geometry import wrap_angle
 from tests.support.guidance import DT
 
@@ -137,19 +136,15 @@ def test_batch_equals_scalar_dense(with_velocity: bool) -> None:
     assert _run_both(seed=3, n=24, steps=300, with_velocity=with_velocity) > 300
 
 
-def test_batch_equals_scalar_grid(monkeypatch: pytest.MonkeyPatch) -> None:
-    # Force the grid pairing for both circle families.
-    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+def test_batch_equals_scalar_other_seed() -> None:
     assert _run_both(seed=5, n=24, steps=300, with_velocity=False) > 300
 
 
-@pytest.mark.parametrize("dense", [True, False])
-def test_batch_equals_scalar_with_velocity_obstacles_and_braking(
-    monkeypatch: pytest.MonkeyPatch, dense: bool
-) -> None:
-    if not dense:
-        monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
-    assert _run_both(seed=7, n=24, steps=300, with_velocity=True, robot_avoidance="velocity") > 300
+@pytest.mark.parametrize("seed", [7, 11])
+def test_batch_equals_scalar_with_velocity_obstacles_and_braking(seed: int) -> None:
+    assert (
+        _run_both(seed=seed, n=24, steps=300, with_velocity=True, robot_avoidance="velocity") > 300
+    )
 
 
 def test_batch_modes_and_capture() -> None:
@@ -170,22 +165,52 @@ def test_batch_modes_and_capture() -> None:
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.integers(0, 10_000), st.floats(0.5, 20.0))
-def test_pairings_cover_every_close_pair(seed: int, cell: float) -> None:
+@given(st.integers(0, 10_000), st.floats(0.5, 20.0), st.sampled_from([1.0, 1e6]))
+def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: float) -> None:
+    """The kernel's grid finds every circle within a row's look-ahead plus its enlarged
+    radius, each once, sorted by family and index; with points spread over 1e8 m (more cells
+    than the grid's table) too."""
     rng = np.random.default_rng(seed)
-    p = rng.uniform(-50, 50, (40, 2))
-    q = rng.uniform(-50, 50, (60, 2))
-    dist = np.hypot(p[:, None, 0] - q[None, :, 0], p[:, None, 1] - q[None, :, 1])
-    close = set(zip(*np.nonzero(dist < cell), strict=True))
-    rows, cols = grid_pairs(p[:, 0], p[:, 1], q[:, 0], q[:, 1], cell)
-    assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
-    circles = np.column_stack([q, np.zeros(len(q))])
-    rows, cols = dense_pairs(p[:, 0], p[:, 1], circles, np.full(len(p), cell))
-    assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
+    n, m, k = 40, 30, 60
+    x, y = rng.uniform(-50, 50, (2, n)) * spread
+    obstacles = np.column_stack([rng.uniform(-50, 50, (m, 2)) * spread, rng.uniform(0, 2, m)])
+    others = np.column_stack([rng.uniform(-50, 50, (k, 2)) * spread, np.full(k, 0.3)])
+    others[:n, :2] = np.column_stack([x, y])  # the rows' own robots come first
+    own = np.arange(n)
+    enlarge = np.full(n, 0.5)
+    look_ahead = np.full(n, look)
+    cell = look + 0.5 + 2.0 + 1e-6
+    zeros = np.zeros(n)
+    pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
+        x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
+        np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
+        others, np.zeros((k, 2)), own, cell, cell, True, 0.3, 1.5, 0.1, 0.6, 16,
+    )  # fmt: skip
+    if pairs > 16:  # the room was too small: the caller asks again with more
+        pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
+            x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
+            np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
+            others, np.zeros((k, 2)), own, cell, cell, True, 0.3, 1.5, 0.1, 0.6, pairs,
+        )  # fmt: skip
+    want = []
+    for i in range(n):
+        for family, circles in enumerate((obstacles, others)):
+            for j in range(len(circles)):
+                reach = look + circles[j, 2] + 0.5
+                gap = math.hypot(circles[j, 0] - x[i], circles[j, 1] - y[i]) - reach
+                if (family, j) != (1, i) and gap < -1e-9:
+                    want.append((i, family, j))
+                elif (family, j) != (1, i) and gap <= 1e-6:  # at the slack: either way
+                    want.append(None)
+    got = list(
+        zip(prow[:pairs].tolist(), pfam[:pairs].tolist(), pcol[:pairs].tolist(), strict=True)
+    )
+    assert got == sorted(got)
+    assert set(w for w in want if w is not None) <= set(got)
+    assert len(got) <= len(want)
 
 
-def test_inactive_rows_may_carry_nan(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+def test_inactive_rows_may_carry_nan() -> None:
     specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "vpgl")]
     b = BatchPursuer(specs, GuidanceParams())
     poses = np.array([[0.0, 0.0, 0.0], [np.nan, np.nan, np.nan]])
