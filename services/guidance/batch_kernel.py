@@ -41,27 +41,52 @@ _CELLS = 1 << 20
 
 
 @njit(cache=True)
+def _mod(a: float) -> float:
+    """a % 2π with Python's semantics, without the slow fmod for |a| < 4π (every angle
+    here is a sum of two or three wrapped ones): a − 2π and a + 2π are then exact
+    (Sterbenz) where fmod subtracts, and the final + 2π of a negative rest is the one
+    Python rounds too."""
+    if a >= TWO_PI:
+        if a > 2.0 * TWO_PI:
+            return a % TWO_PI
+        a -= TWO_PI
+        return a if a < TWO_PI else a % TWO_PI
+    if a < 0.0:
+        if a < -2.0 * TWO_PI:
+            return a % TWO_PI
+        if a <= -TWO_PI:
+            a += TWO_PI
+        if a < 0.0:
+            a += TWO_PI
+    return a
+
+
+@njit(cache=True)
 def _wrap(a: float) -> float:
     """`geometry.wrap_angle`."""
     if -PI < a <= PI:
         return a
-    r = PI - (PI - a) % TWO_PI
+    r = PI - _mod(PI - a)
     return r + TWO_PI if r <= -PI else r
 
 
 @njit(cache=True)
 def _in_arc(angle: float, start: float, width: float) -> bool:
-    return (angle - start) % TWO_PI <= width
+    return _mod(angle - start) <= width
 
 
 @njit(cache=True)
-def _grid(px, py, cell):
-    """Points (px, py) binned in square cells of side >= `cell` (m): (cell, i0, j0, ni, nj,
-    first, order) with the points of cell (i, j) at order[first[c]:first[c + 1]],
-    c = i * nj + j, in increasing index."""
+def _grid(circles, cell):
+    """Circles (K, 3) [x, y, radius] binned by centre in square cells of side >= `cell` (m):
+    (cell, i0, j0, ni, nj, first, order, binned) with the circles of cell (i, j) at
+    order[first[c]:first[c + 1]], c = (i − i0) * nj + (j − j0), in increasing index, and
+    `binned` = circles[order] (read in that order, contiguously)."""
+    px = circles[:, 0]
+    py = circles[:, 1]
     k = len(px)
     if k == 0:
-        return cell, 0, 0, 1, 1, np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        empty = np.zeros(0, dtype=np.int64)
+        return cell, 0, 0, 1, 1, np.zeros(2, dtype=np.int64), empty, np.zeros((0, 3))
     xmin = px.min()
     ymin = py.min()
     span = max(px.max() - xmin, py.max() - ymin)
@@ -84,7 +109,12 @@ def _grid(px, py, cell):
     for q in range(k):
         order[fill[key[q]]] = q
         fill[key[q]] += 1
-    return cell, i0, j0, ni, nj, count, order
+    binned = np.empty((k, 3))
+    for s in range(k):
+        binned[s, 0] = circles[order[s], 0]
+        binned[s, 1] = circles[order[s], 1]
+        binned[s, 2] = circles[order[s], 2]
+    return cell, i0, j0, ni, nj, count, order, binned
 
 
 @njit(cache=True, inline="always")
@@ -94,7 +124,7 @@ def _gather(
     y,
     la,
     enlarge,
-    circles,
+    binned,
     own,
     cell,
     i0,
@@ -123,9 +153,9 @@ def _gather(
                 q = order[s]
                 if q == own:
                     continue
-                dx = circles[q, 0] - x
-                dy = circles[q, 1] - y
-                d = circles[q, 2] + enlarge
+                dx = binned[s, 0] - x
+                dy = binned[s, 1] - y
+                d = binned[s, 2] + enlarge
                 reach = la + d + SLACK
                 if dx * dx + dy * dy <= reach * reach:
                     if n < cap:
@@ -178,6 +208,8 @@ def _plan(
     velocity,
     moving,
     heading,
+    ch,
+    sh,
     speed,
     los,
     theta_star,
@@ -213,7 +245,7 @@ def _plan(
     deepest = -1
     depth = -1.0
     for k in range(s, e):
-        r = math.hypot(pdx[k], pdy[k])
+        r = math.sqrt(pdx[k] * pdx[k] + pdy[k] * pdy[k])  # hypot's value to an ulp, faster
         d = pd[k]
         if not r - d < look_ahead:
             continue
@@ -222,22 +254,27 @@ def _plan(
                 depth = d - r
                 deepest = k
             continue
-        lam[nb] = math.atan2(pdy[k], pdx[k])
-        beta[nb] = math.asin(d / r)
-        mv[nb] = False
+        used = False
         if moving and pfam[k] == 1:
             vx = velocity[pcol[k], 0]
             vy = velocity[pcol[k], 1]
             if vx != 0.0 or vy != 0.0:
-                lam[nb], beta[nb], mv[nb] = _velocity_beam(
-                    lam[nb], beta[nb], vx, vy, heading, speed
+                vlam, vbeta, used = _velocity_beam(
+                    pdx[k], pdy[k], r, d, vx, vy, speed * ch, speed * sh, speed
                 )
+        if used:
+            lam[nb] = vlam
+            beta[nb] = vbeta
+        else:
+            lam[nb] = math.atan2(pdy[k], pdx[k])
+            beta[nb] = math.asin(d / r)
+        mv[nb] = used
         free[nb] = r - d
         rr[nb] = r
         dd[nb] = d
         nb += 1
     if deepest >= 0:
-        r = math.hypot(pdx[deepest], pdy[deepest])
+        r = math.sqrt(pdx[deepest] * pdx[deepest] + pdy[deepest] * pdy[deepest])
         away = math.atan2(-pdy[deepest], -pdx[deepest]) if r > 0.0 else heading
         return AVOID, away, 0.0, committed, 0
 
@@ -255,7 +292,7 @@ def _plan(
     for j in range(nb):
         a = lam[j] - beta[j]
         start[j] = a + TWO_PI if a <= -PI else a
-        key[j] = start[j] % TWO_PI
+        key[j] = _mod(start[j])
         m = j
         while m > 0 and key[order[m - 1]] > key[j]:
             order[m] = order[m - 1]
@@ -301,8 +338,8 @@ def _plan(
     if tail > lead:
         prev = sg - 1 if sg > lead else tail
         nxt = sg + 1 if sg < tail else lead
-        before = (sec_start - (gstart[prev] + gcw[prev])) % TWO_PI
-        after = (gstart[nxt] - (sec_start + sec_width)) % TWO_PI
+        before = _mod(sec_start - (gstart[prev] + gcw[prev]))
+        after = _mod(gstart[nxt] - (sec_start + sec_width))
     else:
         before = TWO_PI - sec_width
         after = before
@@ -324,7 +361,7 @@ def _plan(
         rho = sec_start + sec_width if side > 0 else sec_start
         if abs(_wrap(rho - los)) >= HALF_PI:  # the edge itself points away from the goal
             return SCALAR, theta_star, 0.0, 0, 0
-        room = (sign * (los + sign * HALF_PI - rho)) % TWO_PI
+        room = _mod(sign * (los + sign * HALF_PI - rho))
         gap = after if side > 0 else before
         direction = _wrap(rho + sign * min(min(margin, 0.5 * gap), 0.5 * room))
 
@@ -352,29 +389,32 @@ def _plan(
 
 
 @njit(cache=True)
-def _velocity_beam(lam, beta, vx, vy, heading, speed):
-    """`velocity_obstacle.velocity_beam` of a neighbour moving at (vx, vy) m/s whose fixed
-    beam is λ ± β, for the robot at `heading` (rad) and `speed` (m/s), with the apex of
-    `velocity_obstacle.apex`: (direction, half-width, used)."""
-    ax = vx + _SHARE * (speed * math.cos(heading) - vx)
-    ay = vy + _SHARE * (speed * math.sin(heading) - vy)
+def _velocity_beam(dx, dy, r, d, vx, vy, ux, uy, speed):
+    """`velocity_obstacle.velocity_beam` of a neighbour at (dx, dy) m from the robot (range
+    r, enlarged radius d < r, m) moving at (vx, vy) m/s, for the robot moving at (ux, uy)
+    m/s with `speed`, with the apex of `velocity_obstacle.apex`: (direction, half-width,
+    True), or (0, 0, False) when the apex is not inside the speed circle. The cone's edge
+    directions λ ∓ β are the centre's direction turned by ∓β, cos β = sqrt(r² − d²)/r and
+    sin β = d/r: no trigonometry but the two exit points' atan2."""
+    ax = vx + _SHARE * (ux - vx)
+    ay = vy + _SHARE * (uy - vy)
     v2 = speed * speed
     room = v2 - (ax * ax + ay * ay)
-    if not room > _ROOM * v2:
-        return lam, beta, False
-    angle = lam - beta
-    ex = math.cos(angle)
-    ey = math.sin(angle)
+    if not room > _ROOM * v2:  # the same test as `step_rows`' pre-filter
+        return 0.0, 0.0, False
+    tangent = math.sqrt(max(r * r - d * d, 0.0))
+    r2 = r * r
+    ex = (dx * tangent + dy * d) / r2
+    ey = (dy * tangent - dx * d) / r2
     b = ax * ex + ay * ey
     t = math.sqrt(b * b + room) - b
     e0 = math.atan2(ay + t * ey, ax + t * ex)
-    angle = lam + beta
-    ex = math.cos(angle)
-    ey = math.sin(angle)
+    ex = (dx * tangent - dy * d) / r2
+    ey = (dy * tangent + dx * d) / r2
     b = ax * ex + ay * ey
     t = math.sqrt(b * b + room) - b
     e1 = math.atan2(ay + t * ey, ax + t * ex)
-    width = (e1 - e0) % TWO_PI
+    width = _mod(e1 - e0)
     return _wrap(e0 + 0.5 * width), 0.5 * width, True
 
 
@@ -453,21 +493,21 @@ def step_rows(
     f1 = np.empty((11, cap))
     mv = np.empty(cap, dtype=np.bool_)
     i1 = np.empty((4, cap), dtype=np.int64)
-    g_obs = _grid(obstacles[:, 0], obstacles[:, 1], obstacle_cell)
-    g_oth = _grid(others[:, 0], others[:, 1], other_cell)
+    g_obs = _grid(obstacles, obstacle_cell)
+    g_oth = _grid(others, other_cell)
     total = 0
     for i in range(n):
         if not live[i]:
             continue
         s = total
-        c, i0, j0, ni, nj, first, order = g_obs
+        c, i0, j0, ni, nj, first, order, binned = g_obs
         total = _gather(
             i,
             x[i],
             y[i],
             look_ahead[i],
             enlarge[i],
-            obstacles,
+            binned,
             -1,
             c,
             i0,
@@ -484,14 +524,14 @@ def step_rows(
             cap,
         )
         split = total
-        c, i0, j0, ni, nj, first, order = g_oth
+        c, i0, j0, ni, nj, first, order, binned = g_oth
         total = _gather(
             i,
             x[i],
             y[i],
             look_ahead[i],
             enlarge[i],
-            others,
+            binned,
             own[i],
             c,
             i0,
@@ -524,31 +564,41 @@ def step_rows(
             dy = pdy[k]
             d = pd[k]
             r2 = dx * dx + dy * dy
-            # θ* may be in the circle's beam, or the robot inside it (`batch._may_block`).
-            ds = d + SLACK
-            if (dx * ct + dy * st > -SLACK and abs(dy * ct - dx * st) <= ds) or r2 <= ds * ds:
-                flagged = True
             ux = v * ch
             uy = v * sh
+            cone = False
             if robot and moving:
                 vx = velocity[pcol[k], 0]
                 vy = velocity[pcol[k], 1]
                 ux -= vx
                 uy -= vy
-                if (vx != 0.0 or vy != 0.0) and not flagged:
-                    # θ* may be in the neighbour's velocity obstacle: the velocity at θ*
-                    # relative to the apex points into the collision cone (angle to the
-                    # centre at most β, cos β = sqrt(r² − d²)/r), with slack. No trigonometry:
-                    # the beam itself is only built for rows that need a plan.
+                if vx != 0.0 or vy != 0.0:
+                    # The beam of a moving neighbour is its velocity obstacle when the apex
+                    # is inside the speed circle (`velocity_obstacle.velocity_beam`).
                     ax = vx + _SHARE * (v * ch - vx)
                     ay = vy + _SHARE * (v * sh - vy)
-                    if v * v - (ax * ax + ay * ay) > _ROOM * v * v:
-                        wx = v * ct - ax
-                        wy = v * st - ay
-                        along = wx * dx + wy * dy
-                        tangent = math.sqrt(max(r2 - d * d, 0.0))
-                        if along >= (tangent - 1e-6 * math.sqrt(r2)) * math.hypot(wx, wy):
-                            flagged = True
+                    v2 = v * v
+                    cone = v2 - (ax * ax + ay * ay) > _ROOM * v2
+            ds = d + SLACK
+            if flagged:
+                pass
+            elif r2 <= ds * ds:  # inside the circle (or at its rim)
+                flagged = True
+            elif cone:
+                # θ* may be in the velocity obstacle: the velocity at θ* relative to the
+                # apex points into the collision cone (at most β from the centre's
+                # direction, cos β = sqrt(r² − d²)/r), with slack. No trigonometry: the
+                # beam itself is built only for the rows that need a plan.
+                wx = v * ct - ax
+                wy = v * st - ay
+                along = wx * dx + wy * dy
+                tangent = math.sqrt(r2 - d * d)
+                slack = 1e-6 * math.sqrt(r2)
+                flagged = along >= (tangent - slack) * math.sqrt(wx * wx + wy * wy)
+            else:
+                # θ* may be in the fixed circle's beam: the centre projects ahead within d
+                # of the ray.
+                flagged = dx * ct + dy * st > -SLACK and abs(dy * ct - dx * st) <= ds
             if moving:
                 tc = _contact_time(dx, dy, d - shrink, ux, uy)
                 if tc < horizon:
@@ -567,6 +617,8 @@ def step_rows(
             velocity,
             moving,
             heading[i],
+            ch,
+            sh,
             v,
             los[i],
             theta_star[i],
