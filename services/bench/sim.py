@@ -12,12 +12,18 @@ on an idle machine the two agree.
 - `swarm-chase` with its MCAP log (`pursuit sim --out`): messages/s of the log alone (the
   run with the log minus the run without it).
 - guidance per robot on the same perceptions: scalar `Pursuer` against `BatchPursuer`.
+- the compiled batch kernel's start-up: compiling it with an empty numba cache, and loading
+  it from the cache, each in a fresh process (its first `BatchPursuer.step` pays one of the
+  two). The swarm figures above are measured with it loaded.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -29,6 +35,7 @@ import numpy as np
 from services.bench.swarms import with_avoidance
 from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
 from services.guidance import BatchPursuer, Pursuer
+from services.guidance.batch import load_kernel
 from services.sim.command import simulate
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World
@@ -96,6 +103,33 @@ def swarm_rate(scenario: Scenario, seconds: float, budget: int) -> tuple[float, 
     return steps * n / wall, 1e6 * t_guidance / per, 1e6 * (wall - t_guidance) / per
 
 
+_KERNEL_START = (
+    "import time\n"
+    "t0 = time.process_time()\n"
+    "from services.guidance.batch import load_kernel\n"
+    "load_kernel()\n"
+    "print(time.process_time() - t0)\n"
+)
+
+
+def kernel_start_times() -> tuple[float, float]:
+    """(compile, cached load) CPU seconds of the batch kernel in fresh processes: the first
+    with an empty numba cache directory, the second with the cache the first one wrote."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        times = []
+        for _ in range(2):
+            out = subprocess.run(
+                [sys.executable, "-c", _KERNEL_START],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            times.append(float(out.stdout.strip().splitlines()[-1]))
+    return times[0], times[1]
+
+
 class TimedSink:
     """A `TickSink` that passes every call on to `inner` and adds up the CPU time it takes
     (s): the log's own cost, apart from the run's, and less skewed by a loaded machine than
@@ -142,6 +176,7 @@ def bench(args: argparse.Namespace) -> int:
         f"= {one_rate:,.0f} ticks/s (target 50,000)"
     )
 
+    load_kernel()  # its compilation or cache load is reported apart, at the end
     big = load_scenario(options.scenarios / "swarm-1000.yaml")
     budget = 5 if options.quick else 10**9
     per_robot: dict[int, float] = {}
@@ -216,5 +251,10 @@ def bench(args: argparse.Namespace) -> int:
     print(
         f"guidance per robot: scalar Pursuer {1e6 * per_scalar:.2f} µs, "
         f"BatchPursuer {1e6 * per_batch:.2f} µs (x{per_scalar / per_batch:.1f})"
+    )
+    compiled, cached = kernel_start_times()
+    print(
+        f"batch kernel start-up, CPU: {compiled:.2f} s compiling (empty cache), "
+        f"{cached:.2f} s loading it from the cache"
     )
     return 0

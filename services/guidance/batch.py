@@ -310,7 +310,8 @@ class BatchPursuer:
                 )
             if not np.isfinite(oth_v).all():
                 raise InvalidPerceptionError("other_velocity", "non-finite velocity")
-        own = np.asarray(self_index, dtype=np.int64).reshape(-1)
+        # Contiguous: numba compiles (and caches) one version per array layout.
+        own = np.ascontiguousarray(np.asarray(self_index, dtype=np.int64).reshape(-1))
         if own.shape != (n,):
             raise InvalidPerceptionError("self_index", f"expected ({n},), got {own.shape}")
         act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
@@ -473,9 +474,26 @@ class BatchPursuer:
             w[i] = plan_turn_rate(plan, float(context.heading[i]), k, float(self.max_rate[i]))
 
 
+def load_kernel() -> None:
+    """Compile `batch_kernel` (or load it from numba's cache) now rather than in the first
+    `BatchPursuer.step`: one step of two robots with every kind of circle."""
+    specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "vpgl")]
+    batch = BatchPursuer(specs, GuidanceParams(robot_avoidance="velocity"))
+    poses = np.array([[0.0, 0.0, 0.0], [2.0, 0.1, math.pi]])
+    batch.step(
+        0.0,
+        poses,
+        np.array([[10.0, 0.0], [-10.0, 0.0]]),
+        np.array([[5.0, 0.0, 1.0]]),
+        np.column_stack([poses[:, :2], [0.3, 0.3]]),
+        np.arange(2),
+        other_velocity=np.array([[1.0, 0.0], [-1.0, 0.0]]),
+    )
+
+
 def grid_cell(params: GuidanceParams, enlarge: FloatArray, circles: FloatArray) -> float:
     """Grid cell size: no circle farther than this can matter (sensing range + max d_i)."""
     return float(params.sensing_range + enlarge.max() + circles[:, 2].max()) + 2.0 * _SLACK
 
 
-__all__ = ["MODE_CAPTURED", "BatchDecision", "BatchPursuer"]
+__all__ = ["MODE_CAPTURED", "BatchDecision", "BatchPursuer", "load_kernel"]

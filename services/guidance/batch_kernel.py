@@ -237,8 +237,7 @@ def _plan(
     """`avoidance.assess` of one row from its pairs s..e−1 (circle centre minus robot pdx,
     pdy and enlarged radius pd, m; the circle's index pcol and family pfam, 1 for robots,
     whose `velocity` (m/s) makes a velocity obstacle when `moving`): (code, θ*, feed-forward
-    rate, side, turn), as `avoidance_rows.plan_rows` returns them. The arrays after
-    `turn_room` are scratch of at least e − s entries."""
+    rate, side, turn). The arrays after `turn_room` are scratch of at least e − s entries."""
     # diagram_at: beams nearer than the look-ahead; inside a circle, steer straight away
     # from the centre of the deepest (the first on a tie) and keep the side.
     nb = 0

@@ -12,17 +12,13 @@ same t_c and brake alike. A robot whose heading misses every contact circle, whi
 case whenever it tracks a heading outside the polar diagram's beams, is not slowed: the
 paper's runs are unchanged.
 
-`contact_time` is the scalar rule; `contact_times` the same arithmetic on numpy arrays.
+`contact_time` is the rule; `batch_kernel` runs the same arithmetic compiled, per row.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-
-import numpy as np
-
-from services.guidance.geometry import FloatArray
 
 
 def contact_time(dx: float, dy: float, rho: float, ux: float, uy: float) -> float:
@@ -70,19 +66,3 @@ def brake_factor(
         if t < horizon:
             factor = min(factor, t / horizon)
     return factor
-
-
-def contact_times(
-    dx: FloatArray, dy: FloatArray, rho: FloatArray, ux: FloatArray, uy: FloatArray
-) -> FloatArray:
-    """`contact_time` elementwise."""
-    closing = dx * ux + dy * uy
-    gap = dx * dx + dy * dy - rho * rho
-    disc = closing * closing - (ux * ux + uy * uy) * gap
-    root = np.sqrt(np.maximum(disc, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = gap / (closing + root)
-    t = np.where(disc < 0.0, np.inf, t)
-    t = np.where(gap <= 0.0, 0.0, t)
-    out: FloatArray = np.where(closing <= 0.0, np.inf, t)
-    return out

@@ -20,17 +20,15 @@ headings of the two exit points bound one ccw arc: the beam. Otherwise (a faster
 the beam falls back to the fixed circle's. The beam keeps the circle's free distance
 l_i = r_i − d_i, which decides whether it is near enough to count.
 
-`velocity_beam` is the scalar rule; `velocity_beams` the same arithmetic on numpy arrays.
+`velocity_beam` is the rule; `batch_kernel` runs the same arithmetic compiled, per row (with
+the cone's edge directions from the centre's direction turned by ±β without trigonometry).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-import numpy.typing as npt
-
-from services.guidance.geometry import TWO_PI, FloatArray, wrap_angle
+from services.guidance.geometry import TWO_PI, wrap_angle
 
 SHARE = 0.5
 """The robot's part of the avoidance between two moving robots (reciprocal: one half)."""
@@ -68,35 +66,3 @@ def velocity_beam(
         edges.append(math.atan2(ay + t * ey, ax + t * ex))
     width = (edges[1] - edges[0]) % TWO_PI
     return wrap_angle(edges[0] + 0.5 * width), 0.5 * width, True
-
-
-def velocity_beams(
-    lam: FloatArray, beta: FloatArray, ax: FloatArray, ay: FloatArray, speed: FloatArray
-) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
-    """`velocity_beam` elementwise: (direction, half-width, used)."""
-    v2 = speed * speed
-    room = v2 - (ax * ax + ay * ay)
-    ok = room > _ROOM * v2
-    safe = np.where(ok, room, 0.0)
-    lo = lam - beta
-    hi = lam + beta
-    out = []
-    for angle in (lo, hi):
-        ex = np.cos(angle)
-        ey = np.sin(angle)
-        b = ax * ex + ay * ey
-        t = np.sqrt(b * b + safe) - b
-        out.append(np.arctan2(ay + t * ey, ax + t * ex))
-    width = np.mod(out[1] - out[0], TWO_PI)
-    direction = wrap_angle(out[0] + 0.5 * width)
-    return np.where(ok, direction, lam), np.where(ok, 0.5 * width, beta), ok
-
-
-def apexes(
-    vx: FloatArray, vy: FloatArray, heading: FloatArray, speed: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """`apex` elementwise."""
-    return (
-        vx + SHARE * (speed * np.cos(heading) - vx),
-        vy + SHARE * (speed * np.sin(heading) - vy),
-    )

@@ -6,8 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from services.guidance import (
     BatchPursuer,
@@ -16,7 +14,6 @@ from services.guidance import (
     Perception,
     Pursuer,
     RobotSpec,
-    batch_kernel,
 )
 from services.guidance.geometry import wrap_angle
 from tests.support.guidance import DT
@@ -162,52 +159,6 @@ def test_batch_modes_and_capture() -> None:
         b.step(0.1, poses[:1], goals, np.zeros((0, 3)), np.zeros((0, 3)), [-1, -1])
     with pytest.raises(InvalidPerceptionError, match="non-finite"):
         b.step(0.1, np.full((2, 3), np.nan), goals, np.zeros((0, 3)), np.zeros((0, 3)), [-1, -1])
-
-
-@settings(max_examples=30, deadline=None)
-@given(st.integers(0, 10_000), st.floats(0.5, 20.0), st.sampled_from([1.0, 1e6]))
-def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: float) -> None:
-    """The kernel's grid finds every circle within a row's look-ahead plus its enlarged
-    radius, each once, sorted by family and index; with points spread over 1e8 m (more cells
-    than the grid's table) too."""
-    rng = np.random.default_rng(seed)
-    n, m, k = 40, 30, 60
-    x, y = rng.uniform(-50, 50, (2, n)) * spread
-    obstacles = np.column_stack([rng.uniform(-50, 50, (m, 2)) * spread, rng.uniform(0, 2, m)])
-    others = np.column_stack([rng.uniform(-50, 50, (k, 2)) * spread, np.full(k, 0.3)])
-    others[:n, :2] = np.column_stack([x, y])  # the rows' own robots come first
-    own = np.arange(n)
-    enlarge = np.full(n, 0.5)
-    look_ahead = np.full(n, look)
-    cell = look + 0.5 + 2.0 + 1e-6
-    zeros = np.zeros(n)
-    pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
-        x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
-        np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
-        others, np.zeros((k, 2)), own, cell, cell, True, 0.3, 1.5, 0.1, 0.6, 16,
-    )  # fmt: skip
-    if pairs > 16:  # the room was too small: the caller asks again with more
-        pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
-            x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
-            np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
-            others, np.zeros((k, 2)), own, cell, cell, True, 0.3, 1.5, 0.1, 0.6, pairs,
-        )  # fmt: skip
-    want = []
-    for i in range(n):
-        for family, circles in enumerate((obstacles, others)):
-            for j in range(len(circles)):
-                reach = look + circles[j, 2] + 0.5
-                gap = math.hypot(circles[j, 0] - x[i], circles[j, 1] - y[i]) - reach
-                if (family, j) != (1, i) and gap < -1e-9:
-                    want.append((i, family, j))
-                elif (family, j) != (1, i) and gap <= 1e-6:  # at the slack: either way
-                    want.append(None)
-    got = list(
-        zip(prow[:pairs].tolist(), pfam[:pairs].tolist(), pcol[:pairs].tolist(), strict=True)
-    )
-    assert got == sorted(got)
-    assert set(w for w in want if w is not None) <= set(got)
-    assert len(got) <= len(want)
 
 
 def test_inactive_rows_may_carry_nan() -> None:

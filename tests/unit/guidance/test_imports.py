@@ -22,7 +22,8 @@ def test_guidance_imports_no_transport_physics_or_models() -> None:
     )
     loaded = set(json.loads(out.stdout))
     assert "services.guidance.pursuer" in loaded
-    for banned in ("zenoh", "pymunk", "pydantic", "mcap", "yaml"):
+    # numba only with the batch kernel, on BatchPursuer's first step: an agent never pays it.
+    for banned in ("zenoh", "pymunk", "pydantic", "mcap", "yaml", "numba"):
         assert not any(m == banned or m.startswith(banned + ".") for m in loaded), banned
 
 
