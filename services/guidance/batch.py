@@ -59,7 +59,7 @@ def _kernel() -> ModuleType:
 
 
 def _circles_array(a: npt.ArrayLike, what: str) -> FloatArray:
-    arr = np.array(a, dtype=np.float64, copy=True)
+    arr = np.array(a, dtype=np.float64, copy=True, order="C")
     if arr.size == 0:
         return np.zeros((0, 3), dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -399,10 +399,12 @@ class BatchPursuer:
                 grid_cell(params, self.enlarge, obs) if len(obs) else 1.0,
                 grid_cell(params, self.enlarge, oth) if len(oth) else 1.0,
                 self._moving,
-                params.detour_margin,
-                params.heading_gain,
-                0.5 * params.safety_margin,
-                params.brake_horizon,
+                # Floats and C-ordered arrays only: numba compiles (for ~10 s) a version of
+                # the kernel per argument type, an int from a scenario file included.
+                float(params.detour_margin),
+                float(params.heading_gain),
+                0.5 * float(params.safety_margin),
+                float(params.brake_horizon),
                 self._pair_room,
             )
             if pairs <= self._pair_room:

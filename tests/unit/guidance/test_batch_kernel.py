@@ -8,7 +8,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from services.guidance import batch_kernel
+from services.guidance import BatchPursuer, GuidanceParams, RobotSpec, batch_kernel
+from services.guidance.batch import load_kernel
 
 
 @settings(max_examples=30, deadline=None)
@@ -20,8 +21,13 @@ def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: 
     rng = np.random.default_rng(seed)
     n, m, k = 40, 30, 60
     x, y = rng.uniform(-50, 50, (2, n)) * spread
-    obstacles = np.column_stack([rng.uniform(-50, 50, (m, 2)) * spread, rng.uniform(0, 2, m)])
-    others = np.column_stack([rng.uniform(-50, 50, (k, 2)) * spread, np.full(k, 0.3)])
+    # C order, as `BatchPursuer` passes them (one compiled version of the kernel).
+    obstacles = np.ascontiguousarray(
+        np.column_stack([rng.uniform(-50, 50, (m, 2)) * spread, rng.uniform(0, 2, m)])
+    )
+    others = np.ascontiguousarray(
+        np.column_stack([rng.uniform(-50, 50, (k, 2)) * spread, np.full(k, 0.3)])
+    )
     others[:n, :2] = np.column_stack([x, y])  # the rows' own robots come first
     own = np.arange(n)
     enlarge = np.full(n, 0.5)
@@ -64,3 +70,26 @@ def test_mod_is_pythons_modulo() -> None:
     edges += [math.nextafter(e, t) for e in edges for t in (-math.inf, math.inf)]
     for a in [*rng.uniform(-13.0, 13.0, 20_000).tolist(), *edges]:
         assert batch_kernel._mod(a) == a % two_pi, a
+
+
+def test_one_compiled_version_whatever_the_callers_types() -> None:
+    """Integers in the parameters, Fortran-ordered or strided arrays, int32 indices: the
+    batch still calls the kernel with the types `load_kernel` compiled for (a new set of
+    types would cost a compilation of ~10 s in the middle of a run)."""
+    load_kernel()
+    params = GuidanceParams(heading_gain=3, detour_margin=1, safety_margin=1, brake_horizon=1)
+    batch = BatchPursuer([RobotSpec("a", "vpgl"), RobotSpec("b", "pn")], params)
+    poses = np.asfortranarray([[0.0, 0.0, 0.0], [2.0, 0.5, 3.0]])
+    others = np.column_stack([poses[:, :2], [0.3, 0.3]])  # Fortran order
+    velocity = np.array([[1.0, 0.0, 9.0], [-1.0, 0.0, 9.0]])[:, :2]  # strided
+    for k in range(3):
+        batch.step(
+            0.1 * k,
+            poses,
+            np.asfortranarray([[10.0, 0.0], [-10.0, 1.0]]),
+            np.asfortranarray([[5.0, 0.0, 1.0]]),
+            others,
+            np.arange(2, dtype=np.int32),
+            other_velocity=velocity,
+        )
+    assert len(batch_kernel.step_rows.signatures) == 1
