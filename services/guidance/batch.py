@@ -166,7 +166,8 @@ class _StepContext:
         look_ahead: FloatArray,
         side: npt.NDArray[np.int8],
         pursuer: BatchPursuer,
-        sets: tuple[_CircleSet, _CircleSet],
+        families: tuple[FloatArray, FloatArray, FloatArray | None],
+        pairs: tuple[IntArray, IntArray, npt.NDArray[np.int8]],
     ) -> None:
         self.x = x
         self.y = y
@@ -177,7 +178,24 @@ class _StepContext:
         self.look_ahead = look_ahead
         self.side = side
         self.pursuer = pursuer
-        self.sets = sets
+        #: (static obstacles, robots, the robots' velocities or None) and the (row, column,
+        #: family) pairs of `batch_kernel.step_rows`, split into `_CircleSet`s on first use.
+        self._families = families
+        self._pairs = pairs
+        self._sets: tuple[_CircleSet, _CircleSet] | None = None
+
+    @property
+    def sets(self) -> tuple[_CircleSet, _CircleSet]:
+        """The static obstacles' and the robots' `_CircleSet`."""
+        if self._sets is None:
+            obs, oth, velocity = self._families
+            prow, pcol, pfam = self._pairs
+            static = pfam == 0
+            self._sets = (
+                _CircleSet(obs, prow[static], pcol[static]),
+                _CircleSet(oth, prow[~static], pcol[~static], velocity),
+            )
+        return self._sets
 
     def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
         """Each row's enlarged circles (x, y, d) that may matter, static obstacles first."""
@@ -410,18 +428,18 @@ class BatchPursuer:
             if pairs <= self._pair_room:
                 break
             self._pair_room = 2 * pairs  # the rows see more circles than last time
-        static = pfam[:pairs] == 0
-        sets = (
-            _CircleSet(obs, prow[:pairs][static], pcol[:pairs][static]),
-            _CircleSet(
-                oth,
-                prow[:pairs][~static],
-                pcol[:pairs][~static],
-                velocity if has_velocity else None,
-            ),
-        )
         context = _StepContext(
-            x, y, heading, los, los_rate, theta_star.copy(), look_ahead, committed, self, sets
+            x,
+            y,
+            heading,
+            los,
+            los_rate,
+            theta_star.copy(),
+            look_ahead,
+            committed,
+            self,
+            (obs, oth, velocity if has_velocity else None),
+            (prow[:pairs], pcol[:pairs], pfam[:pairs]),
         )
         self._side[:] = side
         avoid = code == kernel.AVOID
