@@ -107,3 +107,35 @@ def test_unicycle_step_straight() -> None:
     assert unicycle_step(1.0, 2.0, math.pi / 2, 2.0, 0.0, 0.5) == pytest.approx(
         (1.0, 3.0, math.pi / 2)
     )
+
+
+def batch_command_digest(n: int, steps: int, seed: int) -> str:
+    """SHA-256 of every command (v, w bytes) of `steps` closed-loop `BatchPursuer` steps of
+    n robots (mixed laws, velocity obstacles and braking, 30 obstacles) moved by exact
+    unicycle steps: equal digests mean bit-identical runs."""
+    import hashlib
+
+    from services.guidance import BatchPursuer
+
+    rng = np.random.default_rng(seed)
+    laws = ("vpgl", "dpgl", "pn")
+    specs = [RobotSpec(f"r{i}", laws[i % 3], alpha=float(rng.uniform(-0.5, 0.5))) for i in range(n)]
+    batch = BatchPursuer(specs, GuidanceParams(robot_avoidance="velocity"))
+    side = 3.0 * math.sqrt(n)
+    poses = np.column_stack([rng.uniform(-side, side, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
+    obstacles = np.column_stack([rng.uniform(-side, side, (30, 2)), rng.uniform(0.3, 2.0, 30)])
+    velocity = np.zeros((n, 2))
+    digest = hashlib.sha256()
+    for k in range(steps):
+        goals = np.tile([0.0, 0.5 * k * DT], (n, 1))
+        others = np.column_stack([poses[:, :2], np.full(n, 0.3)])
+        out = batch.step(
+            k * DT, poses, goals, obstacles, others, np.arange(n), other_velocity=velocity
+        )
+        digest.update(out.v.tobytes())
+        digest.update(out.w.tobytes())
+        for i in range(n):
+            x, y, th = unicycle_step(*poses[i], float(out.v[i]), float(out.w[i]), DT)
+            poses[i] = (x, y, th)
+        velocity = np.column_stack([out.v * np.cos(poses[:, 2]), out.v * np.sin(poses[:, 2])])
+    return digest.hexdigest()

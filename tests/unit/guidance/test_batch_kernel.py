@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 from hypothesis import given, settings
@@ -10,6 +13,9 @@ from hypothesis import strategies as st
 
 from services.guidance import BatchPursuer, GuidanceParams, RobotSpec, batch_kernel
 from services.guidance.batch import load_kernel
+from tests.support.guidance import batch_command_digest
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 @settings(max_examples=30, deadline=None)
@@ -93,3 +99,16 @@ def test_one_compiled_version_whatever_the_callers_types() -> None:
             other_velocity=velocity,
         )
     assert len(batch_kernel.step_rows.signatures) == 1
+
+
+def test_batch_runs_are_bit_identical_across_runs_and_processes() -> None:
+    """Lockstep runs must equal headless ones: the compiled kernel (one row after another,
+    no fast-math) gives the same bits every time, in a fresh process (cached code) too."""
+    here = batch_command_digest(150, 60, seed=3)
+    assert batch_command_digest(150, 60, seed=3) == here
+    assert batch_command_digest(150, 60, seed=4) != here
+    code = "from tests.support.guidance import batch_command_digest as d; print(d(150, 60, 3))"
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == here
