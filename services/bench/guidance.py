@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from services.guidance import BatchPursuer, GuidanceParams, Perception, Pursuer, RobotSpec
+from services.guidance.batch import load_kernel
 from services.guidance.geometry import FloatArray, wrap_angle
 
 DT = 0.01
@@ -95,6 +96,7 @@ def main() -> None:
         us = min(scalar_case(obs, steps) for _ in range(rounds))
         print(f"Pursuer.step, {name}: {us:.2f} µs")
     ticks = 20 if args.quick else 100
+    load_kernel()  # compiled or loaded once, outside the timed steps
     for neighbours in (False, True):
         rate, share = 0.0, 0.0
         for _ in range(rounds):

@@ -1,0 +1,158 @@
+"""Every key expression of docs/INTERFACES.md §1, built here and nowhere else."""
+
+from __future__ import annotations
+
+import re
+from typing import NamedTuple
+
+from pursuit_msgs.errors import KeyError_
+
+PREFIX = "pursuit"
+DEFAULT_WORLD = "default"
+_CHUNK = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
+ROLES = ("world", "agent", "agents", "recorder", "replay", "router", "viewer")
+
+
+def check_chunk(value: str, what: str) -> str:
+    """Return `value` if it can stand as one key-expression chunk, else raise KeyError_."""
+    if not isinstance(value, str) or not _CHUNK.match(value):
+        raise KeyError_(f"{what} {value!r} must be 1-64 characters of letters, digits, '_' or '-'")
+    return value
+
+
+def _base(world: str) -> str:
+    return f"{PREFIX}/{check_chunk(world, 'world name')}"
+
+
+def map_key(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/map"
+
+
+def state_key(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/state"
+
+
+def events_key(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/events"
+
+
+def obs_key(world: str, robot_id: str) -> str:
+    return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/obs"
+
+
+def cmd_key(world: str, robot_id: str) -> str:
+    return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/cmd"
+
+
+def status_key(world: str, robot_id: str) -> str:
+    return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/status"
+
+
+def scene_key(world: str = DEFAULT_WORLD) -> str:
+    """Foxglove `foxglove.SceneUpdate` channel (JSON)."""
+    return f"{_base(world)}/scene"
+
+
+def alive_key(world: str, role: str, ident: str) -> str:
+    return f"{_base(world)}/alive/{check_chunk(role, 'role')}/{check_chunk(ident, 'id')}"
+
+
+def world_token_key(world: str, run_id: str) -> str:
+    """The token of the world's run `run_id`: a new run declares a new one."""
+    return alive_key(world, "world", run_id)
+
+
+def all_world_tokens(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/alive/world/*"
+
+
+def agent_token_key(world: str, robot_id: str, holder: str) -> str:
+    """`alive/agent/{robot}/{holder}`: the claim of process `holder` to drive `robot_id`.
+
+    The holder in the key makes every claim a token of its own, so two processes claiming one
+    robot are two tokens (zenoh merges tokens of one key), and a withdrawn second claim does
+    not hide the first."""
+    return f"{alive_key(world, 'agent', robot_id)}/{check_chunk(holder, 'holder id')}"
+
+
+def all_agent_tokens(world: str, robot_id: str = "*") -> str:
+    return f"{_base(world)}/alive/agent/{robot_id}/*"
+
+
+def all_cmd_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/robot/*/cmd"
+
+
+def all_status_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/robot/*/status"
+
+
+def all_obs_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/robot/*/obs"
+
+
+def all_alive_keys(world: str = DEFAULT_WORLD, role: str = "*") -> str:
+    return f"{_base(world)}/alive/{role}/*"
+
+
+def alive_tree(world: str = DEFAULT_WORLD) -> str:
+    """Every liveliness token of one world, whatever its role."""
+    return f"{_base(world)}/alive/**"
+
+
+def map_pattern(world: str = "*") -> str:
+    """The map key of `world`, which may be `*` (the map of every world)."""
+    return f"{PREFIX}/{world}/map"
+
+
+def everything(world: str = "*") -> str:
+    return f"{PREFIX}/{world}/**"
+
+
+def robot_id_of(key: str) -> str | None:
+    """The robot id inside `pursuit/{w}/robot/{id}/...`, or None for any other key."""
+    parts = str(key).split("/")
+    if len(parts) >= 5 and parts[0] == PREFIX and parts[2] == "robot":
+        return parts[3]
+    return None
+
+
+class AliveToken(NamedTuple):
+    role: str
+    ident: str
+    holder: str = ""
+    """the process behind an agent's claim (`agent_token_key`); "" for other tokens"""
+
+
+def alive_parts(key: str) -> AliveToken | None:
+    """The parts of a liveliness key `pursuit/{w}/alive/{role}/{id}` or
+    `pursuit/{w}/alive/agent/{robot}/{holder}`, else None."""
+    parts = str(key).split("/")
+    if len(parts) < 5 or parts[0] != PREFIX or parts[2] != "alive":
+        return None
+    if len(parts) == 5:
+        return AliveToken(parts[3], parts[4])
+    if len(parts) == 6 and parts[3] == "agent":
+        return AliveToken(parts[3], parts[4], parts[5])
+    return None
+
+
+def topic_kind(key: str) -> str | None:
+    """The message kind a key carries: 'map', 'state', 'events', 'scene', 'obs', 'cmd',
+    'status', or None for a key outside docs/INTERFACES.md §1."""
+    parts = str(key).split("/")
+    if len(parts) == 3 and parts[0] == PREFIX and parts[2] in ("map", "state", "events", "scene"):
+        return parts[2]
+    robot_key = len(parts) == 5 and parts[0] == PREFIX and parts[2] == "robot"
+    if robot_key and parts[4] in ("obs", "cmd", "status"):
+        return parts[4]
+    return None
+
+
+def status_of_every_world() -> str:
+    """`pursuit/*/robot/*/status`: every robot's status in every world (a router's filters)."""
+    return f"{PREFIX}/*/robot/*/status"
+
+
+def events_of_every_world() -> str:
+    return f"{PREFIX}/*/events"

@@ -1,0 +1,165 @@
+"""`pursuit agent --robot ID`: one pursuer as its own process (docs/INTERFACES.md §1, §4).
+
+It asks the world for the Map (retrying until a world answers), keeps only the newest
+observation of its robot (a slot of one), runs the scalar `Pursuer` on it and puts the
+VelocityCommand answering that tick, and an AgentStatus every `--status-period` sim seconds
+(at once when the mode or the detour side changes). It holds the liveliness token
+`alive/agent/{ID}`, declared once it is subscribed, so the world waits for it only when it can
+answer.
+
+Where the robot's spec comes from: `--scenario FILE` if given (the robot of that id in it),
+else the world's Map (which lists every robot as the world runs it); `--law` and `--alpha`
+override either. A robot that is in neither is an error (exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
+from services.agent.core import (
+    AgentIO,
+    Rejections,
+    add_agent_arguments,
+    fetch_map,
+    resolve_specs,
+    run_option,
+    status_period,
+)
+from services.guidance import GuidanceError, Pursuer
+from services.runtime.interpreter import settle
+from services.runtime.mailbox import LatestSlot, Received, received
+from services.runtime.signals import exit_status, stop_on_signals
+from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
+from services.runtime.zenoh_config import options_from_args as zenoh_options
+
+EXIT_REFUSED = 2
+"""the world refused this agent: its robot has another one"""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robot", required=True, help="robot id")
+    parser.add_argument("--law", choices=("vpgl", "dpgl", "pn"), help="override the law")
+    parser.add_argument("--alpha", type=float, help="override the DPGL deviation, rad")
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument("--scenario", type=Path, help="take the robot's spec from this file")
+    add_agent_arguments(parser)
+
+
+@dataclass(frozen=True)
+class AgentOptions:
+    """`pursuit agent`, its flags checked."""
+
+    robot: str
+    world: str
+    law: str | None
+    alpha: float | None
+    """rad"""
+    scenario: Path | None
+    status_period: float
+    """sim s"""
+    quiet: bool
+    zenoh: ZenohOptions
+    run: str | None = None
+    """steer only this world run (None: follow the runs of the world found)"""
+
+
+def options_from(args: argparse.Namespace) -> AgentOptions:
+    return AgentOptions(
+        robot=keys.check_chunk(args.robot, "robot id"),
+        world=keys.check_chunk(args.world, "world name"),
+        law=args.law,
+        alpha=args.alpha,
+        scenario=args.scenario,
+        status_period=status_period(args.status_period),
+        quiet=args.quiet,
+        zenoh=zenoh_options(args, mode="client"),
+        run=run_option(args.run),
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    return serve(options_from(args))
+
+
+def serve(options: AgentOptions) -> int:
+    """Steer `options.robot` until stopped; the exit status."""
+    robot, world, period = options.robot, options.world, options.status_period
+    log = Rejections(f"pursuit agent {robot}", quiet=options.quiet)
+    slot: LatestSlot[Received] = LatestSlot()
+    with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
+
+        def on_obs(sample: zenoh.Sample) -> None:
+            slot.push(received(sample))
+
+        with session.declare_subscriber(keys.obs_key(world, robot), on_obs):
+            world_map = fetch_map(session, world, stop, log, run_id=options.run)
+            if world_map is None:
+                return exit_status(stop)
+            (spec,), params = resolve_specs(
+                world_map, [robot], options.scenario, law=options.law, alpha=options.alpha
+            )
+            pursuer = Pursuer(spec, params)
+            with AgentIO(
+                session,
+                world,
+                [spec],
+                host=None,
+                status_period=period,
+                run_id=world_map.run_id,
+                pinned=options.run is not None,
+            ) as io:
+                log.say(
+                    f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad) in run "
+                    f"{world_map.run_id or 'unnamed'}"
+                )
+                settle()
+                while not stop:
+                    io.housekeeping(log)
+                    if io.finished:
+                        break
+                    sample = slot.take(0.2)
+                    if sample is None:
+                        continue
+                    obs = io.accept(sample, log)
+                    if obs is None:
+                        continue
+                    if io.is_repeat(obs):
+                        io.repeat(spec.id)
+                        continue
+                    if io.restarted(obs):
+                        # The new run may be another scenario: its map says what to steer.
+                        new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                        if new_map is None:
+                            break
+                        try:
+                            (spec,), params = resolve_specs(
+                                new_map,
+                                [robot],
+                                options.scenario,
+                                law=options.law,
+                                alpha=options.alpha,
+                            )
+                        except ConfigError as exc:
+                            log.say(f"run {io.run_id}: {exc}; stopping")
+                            break
+                        pursuer = Pursuer(spec, params)
+                        log.say(
+                            f"guidance reset for run {io.run_id}: steering {spec.id} "
+                            f"({spec.law}, alpha {spec.alpha:+.4f} rad)"
+                        )
+                    try:
+                        io.answer(spec, obs, pursuer.step(io.perception(obs)))
+                    except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
+                        io.reject(log, spec.id, "unusable", str(exc))
+            refused = spec.id in io.refused
+    log.say("stopped")
+    if log.counts or not options.quiet:
+        print(log.summary(slot.overwritten), file=sys.stderr)
+    return EXIT_REFUSED if refused else exit_status(stop)

@@ -1,0 +1,460 @@
+"""What a single agent and an agent host share: getting the map, resolving robot specs,
+checking observations, putting commands and statuses, holding liveliness tokens.
+
+Hostile or broken observations are dropped: undecodable (`invalid`), non-finite
+(`non_finite`), larger than an observation can be (`oversized`: never copied out of zenoh),
+for another robot than their key (`wrong_robot`), with a magnitude no world produces
+(`out_of_range`: beyond `OBS_LIMIT`, where guidance's products would overflow), or older than
+the last one answered while the world did not restart (`stale`). The robot keeps its
+last good state and last command, the drop is counted, logged on stderr and reported as an
+`observation_rejected` Event, at most once a second per reason.
+
+Runs: the world's token `alive/world/{run}` names its run, and so does its Map. A new run is
+told by a token of another run id: only then may the tick go back (guidance reset, once). A
+tick that goes back otherwise is a replayed or forged observation. An agent started for one
+run (`--run ID`, as `pursuit up` starts them) steers only that run: it waits for a world of
+that run and stops when the run ends; an agent started without one follows the runs of the
+world it finds, saying when one ends and another starts.
+
+One agent per robot: each robot's claim `alive/agent/{robot}/{holder}` names its process; the
+world refuses a second claim with an `agent_refused` Event naming the holder, which then stops
+steering that robot (a single agent exits with status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from contextlib import ExitStack
+from pathlib import Path
+
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.codec import ENCODING, decode, encode
+from pursuit_msgs.errors import ConfigError, DecodeError
+from pursuit_msgs.models import Event, WorldMap
+from pursuit_msgs.views import ObservationView, decode_observation
+from services.convert import (
+    command_payload,
+    decision_to_status,
+    guidance_params,
+    params_from_map,
+    perception_from_observation,
+    robot_info,
+    spec_from_info,
+)
+from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
+from services.runtime.closing import ClosedOnExit
+from services.runtime.liveliness import process_ident, refused_holder
+from services.runtime.mailbox import Received
+from services.runtime.rate_limit import RateLimitedCounter
+from services.runtime.signals import StopFlag
+from services.runtime.zenoh_config import add_zenoh_arguments
+
+MAP_RETRY = 0.5
+"""wall s between map queries while no world answers"""
+REPORT_INTERVAL = 1.0
+"""wall s between reports of one kind of rejected observation"""
+STATUS_PERIOD = 0.1
+"""default sim s between AgentStatus messages of one robot"""
+OBS_LIMIT = 1e6
+"""largest magnitude of an observed coordinate (m), speed (m/s), turn rate (rad/s), angle (rad)
+or radius (m); a stamp may be 1e3 times larger (s)"""
+
+
+class UnusableDecisionError(GuidanceError):
+    """Guidance produced a non-finite command from a finite observation."""
+
+    def __init__(self, robot_id: str, decision: Decision) -> None:
+        super().__init__(f"non-finite decision for {robot_id}: v={decision.v}, w={decision.w}")
+
+
+def _observation_in_range(obs: ObservationView) -> bool:
+    """Every magnitude within `OBS_LIMIT` (the view's floats are all finite)."""
+    values = [obs.stamp / 1e3]
+    for b in (obs.robot, obs.goal, *obs.neighbors):
+        pose, twist = b.pose, b.twist
+        values += (pose.x, pose.y, pose.theta, twist.v, twist.w, b.radius)
+    for o in obs.obstacles:
+        values += (o.x, o.y, o.radius)
+    return max(map(abs, values)) <= OBS_LIMIT
+
+
+def _decision_finite(d: Decision) -> bool:
+    return all(math.isfinite(x) for x in (d.v, d.w, d.range, d.los, d.los_rate, d.theta_star))
+
+
+def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags `pursuit agent` and `pursuit agents` share: status period, quiet, zenoh."""
+    parser.add_argument(
+        "--status-period",
+        type=float,
+        default=STATUS_PERIOD,
+        metavar="S",
+        help=f"sim s between AgentStatus messages, 0: every tick (default {STATUS_PERIOD}); "
+        "a change of mode or detour side is sent at once",
+    )
+    parser.add_argument(
+        "--run",
+        metavar="ID",
+        help="steer only the world run ID (wait for it, stop when it ends); default: follow "
+        "the runs of the world found",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_zenoh_arguments(parser)
+
+
+def run_option(value: str | None) -> str | None:
+    """A `--run` value, checked."""
+    return None if value is None else keys.check_chunk(value, "run id")
+
+
+def status_period(value: float) -> float:
+    """A `--status-period` value, checked."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ConfigError(f"--status-period must be >= 0 s, not {value}")
+    return value
+
+
+class Rejections:
+    """Counts dropped observations; logs progress lines and rate-limited reports."""
+
+    def __init__(self, name: str, *, quiet: bool = False) -> None:
+        self.name = name
+        self.quiet = quiet
+        self._counter = RateLimitedCounter(REPORT_INTERVAL)
+
+    @property
+    def counts(self) -> Counter[str]:
+        """Rejections per reason."""
+        return self._counter.totals
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(f"{self.name}: {text}", file=sys.stderr, flush=True)
+
+    def count(self, reason: str, detail: str) -> str | None:
+        """Count one rejection; the report line when one is due, else None (a later one
+        reports it with its total)."""
+        report = self._counter.count(None, reason, detail, time.monotonic())
+        if report is None:
+            return None
+        line = f"observation rejected ({reason}, {report.total} so far): {report.detail}"
+        self.say(line)
+        return line
+
+    def summary(self, overwritten: int = 0) -> str:
+        """The exit line; `overwritten`: observations replaced by a newer one before use."""
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none"
+        return f"{self.name}: observations rejected: {counts}; unread (newer came): {overwritten}"
+
+
+def fetch_map(
+    session: zenoh.Session, world: str, stop: StopFlag, log: Rejections, run_id: str | None = None
+) -> WorldMap | None:
+    """Ask the world for its map until one answers (of run `run_id` when given; None if
+    stopped first)."""
+    key = keys.map_key(world)
+    waited = False
+    other_runs: set[str | None] = set()
+    while not stop:
+        for reply in session.get(key, timeout=1.0):
+            sample = reply.ok
+            if sample is None:
+                continue
+            try:
+                world_map = decode(WorldMap, sample.payload.to_bytes())
+            except DecodeError as exc:
+                log.count("bad_map", str(exc))
+                continue
+            if run_id is None or world_map.run_id == run_id:
+                return world_map
+            if world_map.run_id not in other_runs:
+                other_runs.add(world_map.run_id)
+                log.say(
+                    f"the world {world} that answers runs run {world_map.run_id or 'unnamed'}, "
+                    f"not {run_id}: waiting for run {run_id}"
+                )
+        if not waited:
+            which = f"world {world}" if run_id is None else f"run {run_id} of world {world}"
+            log.say(f"waiting for the {which} to answer on {key}")
+            waited = True
+        stop.wait(MAP_RETRY)
+    return None
+
+
+def resolve_specs(
+    world_map: WorldMap,
+    robot_ids: Sequence[str],
+    scenario_path: Path | None,
+    *,
+    law: str | None = None,
+    alpha: float | None = None,
+) -> tuple[list[RobotSpec], GuidanceParams]:
+    """Specs of `robot_ids` (from the scenario file if given, else the map) and the guidance
+    parameters; `law`/`alpha` override every robot's."""
+    if scenario_path is not None:
+        from sim_world.scenario import load_scenario
+
+        scenario = load_scenario(scenario_path)
+        infos = {r.id: robot_info(r) for r in scenario.robots}
+        params = guidance_params(scenario)
+        source = str(scenario_path)
+    else:
+        infos = {r.id: r for r in world_map.robots}
+        params = params_from_map(world_map)
+        source = f"the map of world {world_map.world!r}"
+    missing = [rid for rid in robot_ids if rid not in infos]
+    if missing:
+        raise ConfigError(f"robot {', '.join(missing)} not in {source}")
+    return [spec_from_info(infos[rid], law=law, alpha=alpha) for rid in robot_ids], params
+
+
+class AgentIO(ClosedOnExit):
+    """Publishers and tokens of the agents of `specs` (one, or a host's many)."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        specs: Sequence[RobotSpec],
+        *,
+        host: str | None,
+        status_period: float = 0.0,
+        holder: str | None = None,
+        run_id: str | None = None,
+        pinned: bool = False,
+    ) -> None:
+        """`holder`: this process's id in its claims (default `host`, else host-pid);
+        `run_id`: the run of the map this agent took; `pinned`: steer only that run."""
+        self.world = world
+        self.holder = holder or host or process_ident("agent-")
+        self.run_id = run_id
+        self.pinned = pinned
+        self.finished = False
+        """the run this agent was started for is over, or every robot was refused"""
+        self.refused: set[str] = set()
+        self._news: list[str] = []
+        self._new_run = False
+        self._over: str | None = None
+        """the run whose end was told"""
+        self._refusals: list[tuple[str, str]] = []
+        self.status_period = status_period
+        """sim s between AgentStatus puts (0: every tick); a mode or detour change is put at
+        once"""
+        self._last_status: dict[str, tuple[float, str, str | None]] = {}
+        self._stack = ExitStack()
+        enter = self._stack.enter_context
+        # Commands block rather than drop when the link's queue is full: a host answers a
+        # burst of them, and a lost one would cost the lockstep world a re-send interval. Not
+        # `express`: a host's answers to one tick then leave in a few batches, not one send
+        # each (zenoh sends a batch at once when the link is free).
+        self._cmd = {
+            s.id: enter(
+                session.declare_publisher(
+                    keys.cmd_key(world, s.id),
+                    encoding=ENCODING,
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
+            )
+            for s in specs
+        }
+        self._status = {
+            s.id: enter(session.declare_publisher(keys.status_key(world, s.id), encoding=ENCODING))
+            for s in specs
+        }
+        self._events = enter(session.declare_publisher(keys.events_key(world), encoding=ENCODING))
+        self.last_tick: dict[str, int] = {}
+        self.last_stamp: dict[str, float] = {}
+        self.encode_s = 0.0
+        """wall s spent encoding and putting commands and statuses (`answer`)"""
+        self._last_cmd: dict[str, bytes] = {}
+        liveliness = session.liveliness()
+        # Each new run's token is a new epoch: the tick may start again.
+        self._world_epoch = 0
+        self._epoch_lock = threading.Lock()
+        self._epoch_of_answer: dict[str, int] = {}
+        enter(
+            liveliness.declare_subscriber(
+                keys.all_world_tokens(world), self._on_world_token, history=True
+            )
+        )
+        enter(
+            session.declare_subscriber(
+                keys.events_key(world), self._on_event, allowed_origin=zenoh.Locality.REMOTE
+            )
+        )
+        if host is not None:
+            enter(liveliness.declare_token(keys.alive_key(world, "agents", host)))
+        self._claims = {
+            s.id: liveliness.declare_token(keys.agent_token_key(world, s.id, self.holder))
+            for s in specs
+        }
+
+    def accept(self, sample: Received, log: Rejections) -> ObservationView | None:
+        """The observation in `sample` if it is sound, else None (counted and reported)."""
+        rid = keys.robot_id_of(sample.key)
+        if rid in self.refused:
+            return None  # another agent steers it
+        if sample.oversized:
+            self.reject(log, rid, "oversized", f"observation of {sample.oversized} bytes")
+            return None
+        try:
+            obs = decode_observation(sample.payload)
+        except DecodeError as exc:
+            self.reject(log, rid, exc.category, exc.reason)
+            return None
+        if obs.robot.id != rid or rid not in self._cmd:
+            self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")
+            return None
+        if not _observation_in_range(obs):
+            self.reject(log, rid, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {obs.tick}")
+            return None
+        last = self.last_tick.get(rid)
+        if last is not None and obs.tick < last and not self._world_restarted_since(rid):
+            self.reject(log, rid, "stale", f"tick {obs.tick} < {last}, world not restarted")
+            return None
+        return obs
+
+    def _on_world_token(self, sample: zenoh.Sample) -> None:
+        token = keys.alive_parts(str(sample.key_expr))
+        if token is None:
+            return
+        run = token.ident
+        with self._epoch_lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                if self.run_id is None:
+                    self.run_id = run
+                elif run != self.run_id:
+                    if self.pinned:
+                        self._run_over(f"a new run {run} started")
+                    else:
+                        self._news.append(f"a new run {run} started")
+                        self.run_id = run
+                        self._world_epoch += 1
+                        self._new_run = True
+            elif run == self.run_id:
+                self._run_over(f"the world of run {run} is gone")
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        try:
+            event = decode(Event, sample.payload.to_bytes())
+        except DecodeError:
+            return  # the world reports what it cannot read; an agent only listens here
+        with self._epoch_lock:
+            if event.kind == "end":
+                self._run_over(f"run {self.run_id or 'of the world'} ended: {event.detail}")
+            elif (
+                event.kind == "agent_refused"
+                and event.robot_id in self._claims
+                and refused_holder(event.detail) == self.holder
+            ):
+                self._refusals.append((event.robot_id, event.detail))
+
+    def _run_over(self, what: str) -> None:
+        """Note the end of the current run, once (the caller holds the lock)."""
+        if self._over == self.run_id:
+            return
+        self._over = self.run_id
+        if self.pinned:
+            self._news.append(f"{what}; stopping: this agent was started for that run")
+            self.finished = True
+        else:
+            self._news.append(f"{what}; waiting for the next run")
+
+    def housekeeping(self, log: Rejections) -> None:
+        """Say what happened to the runs; stop steering refused robots (main thread)."""
+        with self._epoch_lock:
+            news, self._news = self._news, []
+            refusals, self._refusals = self._refusals, []
+        for line in news:
+            log.say(line)
+        for robot, detail in refusals:
+            if robot in self.refused:
+                continue
+            self.refused.add(robot)
+            self._claims[robot].undeclare()
+            log.say(f"the world refused {robot}: {detail.partition(' refused: ')[2]}")
+        if self.refused and self.refused >= set(self._claims):
+            self.finished = True
+
+    def _world_restarted_since(self, robot_id: str) -> bool:
+        """The world's token was declared again since `robot_id`'s last answer."""
+        with self._epoch_lock:
+            return self._world_epoch != self._epoch_of_answer.get(robot_id)
+
+    def reject(self, log: Rejections, rid: str | None, reason: str, detail: str) -> None:
+        """Count a dropped observation; report it when a report is due."""
+        line = log.count(reason, detail)
+        if line is None:
+            return
+        tick = self.last_tick.get(rid or "", 0)
+        stamp = self.last_stamp.get(rid or "", 0.0)
+        event = Event(
+            tick=tick, stamp=stamp, kind="observation_rejected", robot_id=rid, detail=line
+        )
+        self._events.put(encode(event))
+
+    def is_repeat(self, obs: ObservationView) -> bool:
+        """The world put this tick again (it waits for our answer): answer it again."""
+        return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
+
+    def repeat(self, robot_id: str) -> None:
+        self._cmd[robot_id].put(self._last_cmd[robot_id])
+
+    def restarted(self, obs: ObservationView) -> bool:
+        """A new run started since the last call (guidance must reset once); `obs` is the
+        first observation taken since."""
+        with self._epoch_lock:
+            new, self._new_run = self._new_run, False
+        return new
+
+    @staticmethod
+    def perception(obs: ObservationView) -> Perception:
+        return perception_from_observation(obs)
+
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None:
+        """Put the command of `decision`, and its status when one is due (`status_period`,
+        or a change of mode or detour side), from `full()` if given (the same decision with
+        its blocked sectors and point A, made only then); UnusableDecisionError if not
+        finite."""
+        if not _decision_finite(decision):
+            raise UnusableDecisionError(spec.id, decision)
+        t0 = time.perf_counter()
+        payload = command_payload(spec.id, obs.tick, obs.stamp, decision)
+        self._cmd[spec.id].put(payload)
+        self._last_cmd[spec.id] = payload
+        self.last_tick[spec.id] = obs.tick
+        self.last_stamp[spec.id] = obs.stamp
+        with self._epoch_lock:
+            self._epoch_of_answer[spec.id] = self._world_epoch
+        last = self._last_status.get(spec.id)
+        if (
+            last is None
+            or (decision.mode, decision.detour) != last[1:]
+            or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
+        ):
+            whole = decision if full is None else full()
+            status = decision_to_status(spec, obs.tick, obs.stamp, whole)
+            self._status[spec.id].put(encode(status))
+            self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+        self.encode_s += time.perf_counter() - t0
+
+    def close(self) -> None:
+        for robot, claim in self._claims.items():
+            if robot not in self.refused:
+                claim.undeclare()
+        self._claims.clear()
+        self._stack.close()

@@ -1,0 +1,398 @@
+"""`pursuit agents --robots ID,ID... | --all`: an agent host, many pursuers in one process.
+
+One session, one observation subscription per robot (newest per robot kept). Observations
+that arrive together are decided together: the host waits a moment (`GATHER_S`) after the
+first one of a round for the others. Below `BATCH_FROM` robots each has its scalar `Pursuer`
+(the same inputs and code as a single agent, so a run is the same as with one process per
+robot); from it on one `BatchPursuer` (numpy over the host's robots) steps once per tick
+number present, each robot seeing the union of what the host's robots sense (obstacles and
+neighbours): guidance's active-region filter keeps each one to its own sensing range.
+
+It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives. With
+`--summary FILE` it writes, when it stops, what its loop cost per robot (decode, guidance,
+encode and put, in us) and its CPU time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import ConfigError
+from pursuit_msgs.views import ObservationView
+from services.agent.core import (
+    AgentIO,
+    Rejections,
+    add_agent_arguments,
+    fetch_map,
+    resolve_specs,
+    run_option,
+    status_period,
+)
+from services.guidance import (
+    BatchPursuer,
+    Decision,
+    GuidanceError,
+    GuidanceParams,
+    Perception,
+    Pursuer,
+    RobotSpec,
+)
+from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
+from services.runtime.interpreter import settle
+from services.runtime.liveliness import process_ident
+from services.runtime.mailbox import LatestByKey, Received, received
+from services.runtime.signals import exit_status, stop_on_signals
+from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
+from services.runtime.zenoh_config import options_from_args as zenoh_options
+
+GATHER_S = 0.002
+"""wall s to wait after the first observation of a round for the other robots' ones"""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--robots", help="comma-separated robot ids")
+    which.add_argument("--all", action="store_true", help="every robot of the world")
+    parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
+    parser.add_argument("--scenario", type=Path, help="take the robots' specs from this file")
+    parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
+    parser.add_argument(
+        "--guidance",
+        choices=CHOICES,
+        default="auto",
+        help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
+    )
+    parser.add_argument(
+        "--summary",
+        type=Path,
+        metavar="FILE",
+        help="on exit, write the loop's costs per robot (us) and the CPU time here (JSON)",
+    )
+    add_agent_arguments(parser)
+
+
+@dataclass(frozen=True)
+class HostOptions:
+    """`pursuit agents`, its flags checked."""
+
+    world: str
+    robots: tuple[str, ...] | None
+    """None: every robot of the world's map"""
+    host: str
+    scenario: Path | None
+    guidance: str
+    """'auto' | 'scalar' | 'batch'"""
+    status_period: float
+    """sim s"""
+    quiet: bool
+    summary: Path | None
+    zenoh: ZenohOptions
+    run: str | None = None
+    """steer only this world run (None: follow the runs of the world found)"""
+
+
+def options_from(args: argparse.Namespace) -> HostOptions:
+    return HostOptions(
+        world=keys.check_chunk(args.world, "world name"),
+        robots=None if args.all else tuple(_robot_ids(args.robots)),
+        host=keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-"),
+        scenario=args.scenario,
+        guidance=args.guidance,
+        status_period=status_period(args.status_period),
+        quiet=args.quiet,
+        summary=args.summary,
+        zenoh=zenoh_options(args, mode="client"),
+        run=run_option(args.run),
+    )
+
+
+def _robot_ids(text: str) -> list[str]:
+    ids = [keys.check_chunk(r.strip(), "robot id") for r in text.split(",") if r.strip()]
+    if not ids or len(set(ids)) != len(ids):
+        raise ConfigError(f"--robots {text!r}: give distinct robot ids, comma-separated")
+    return ids
+
+
+class Answers(Protocol):
+    """What the decider needs of the host's I/O (an `AgentIO`)."""
+
+    def restarted(self, obs: ObservationView) -> bool: ...
+
+    def perception(self, obs: ObservationView) -> Perception: ...
+
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None: ...
+
+
+class HostDecider:
+    """Turns a round of observations into guidance steps: one scalar `Pursuer` per robot
+    below `BATCH_FROM` robots (numpy's per-call cost outweighs its gain on a few rows, the
+    rule `pursuit sim --guidance auto` follows too), else one `BatchPursuer` call per tick
+    number present in the round."""
+
+    def __init__(self, specs: list[RobotSpec], params: GuidanceParams, *, batch: bool) -> None:
+        self.specs = specs
+        self.index = {s.id: i for i, s in enumerate(specs)}
+        self.scalar = [] if batch else [Pursuer(s, params) for s in specs]
+        self.batch = BatchPursuer(specs, params) if batch else None
+        n = len(specs)
+        self.poses = np.zeros((n, 3))
+        self.goals = np.zeros((n, 2))
+        self.goal_velocity = np.zeros((n, 2))
+        self.seen = np.zeros(n, dtype=bool)
+        self.velocity = np.zeros((n, 2))  # [vx, vy] m/s, as each robot was last observed
+        self.radii = np.array([s.radius for s in specs], dtype=float)
+
+    def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
+        if any(io.restarted(obs) for obs in observations):
+            log.say("a new run: guidance reset")
+            for pursuer in self.scalar:
+                pursuer.reset()
+            if self.batch is not None:
+                self.batch.reset()
+        if self.batch is None:
+            for obs in observations:
+                i = self.index[obs.robot.id]
+                io.answer(self.specs[i], obs, self.scalar[i].step(io.perception(obs)))
+            return
+        by_tick: dict[int, list[ObservationView]] = defaultdict(list)
+        for obs in observations:
+            by_tick[obs.tick].append(obs)
+        for tick in sorted(by_tick):
+            self._batch_step(self.batch, by_tick[tick], io)
+
+    def _batch_step(self, batch: BatchPursuer, group: list[ObservationView], io: Answers) -> None:
+        n = len(self.specs)
+        active = np.zeros(n, dtype=bool)
+        obstacles: dict[str, tuple[float, float, float]] = {}
+        neighbours: dict[str, tuple[float, float, float]] = {}
+        neighbour_velocity: dict[str, tuple[float, float]] = {}
+        for obs in group:
+            i = self.index[obs.robot.id]
+            active[i] = self.seen[i] = True
+            p = io.perception(obs)
+            self.poses[i] = p.pose
+            self.goals[i] = p.goal
+            self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
+            twist = obs.robot.twist
+            self.velocity[i] = (twist.v * math.cos(p.pose[2]), twist.v * math.sin(p.pose[2]))
+            if p.neighbor_velocities is not None:
+                for b, vel in zip(obs.neighbors, p.neighbor_velocities.tolist(), strict=True):
+                    if b.id not in self.index:
+                        neighbour_velocity.setdefault(b.id, (vel[0], vel[1]))
+            for o in obs.obstacles:
+                obstacles.setdefault(o.id, (o.x, o.y, o.radius))
+            for b in obs.neighbors:
+                if b.id not in self.index:
+                    neighbours.setdefault(b.id, (b.pose.x, b.pose.y, b.radius))
+        # The host's own robots (those it has seen) and the others its robots sense.
+        rows = np.flatnonzero(self.seen)
+        self_index = np.full(n, -1)
+        self_index[rows] = np.arange(len(rows))
+        own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
+        others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        velocity = np.vstack(
+            [
+                self.velocity[rows],
+                np.array(
+                    [neighbour_velocity.get(k, (0.0, 0.0)) for k in neighbours], dtype=float
+                ).reshape(-1, 2),
+            ]
+        )
+        circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
+        out = batch.step(
+            group[0].stamp,
+            self.poses,
+            self.goals,
+            circles,
+            others,
+            self_index,
+            goal_velocity=self.goal_velocity,
+            active=active,
+            other_velocity=velocity,
+        )
+        # The command needs the row's numbers only; its full Decision (blocked sectors and
+        # point A, one polar diagram per row: most of the step's cost) only when a status is
+        # due (`full`).
+        v, w, ts = out.v.tolist(), out.w.tolist(), out.theta_star.tolist()
+        r, los, rate = out.range.tolist(), out.los.tolist(), out.los_rate.tolist()
+        modes, sides = out.mode.tolist(), out.detour_code.tolist()
+        for obs in group:
+            i = self.index[obs.robot.id]
+            side = {1: "left", -1: "right"}.get(sides[i]) if modes[i] == "avoidance" else None
+            brief = Decision(v[i], w[i], modes[i], ts[i], side, None, r[i], los[i], rate[i], ())
+            io.answer(self.specs[i], obs, brief, full=partial(out.decision, i))
+
+
+def run(args: argparse.Namespace) -> int:
+    return serve(options_from(args))
+
+
+def serve(options: HostOptions) -> int:
+    """Steer the robots of `options` until stopped; the exit status."""
+    log = Rejections(f"pursuit agents {options.host}", quiet=options.quiet)
+    slots: LatestByKey[Received] = LatestByKey()
+    world = options.world
+    with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
+        world_map = fetch_map(session, world, stop, log, run_id=options.run)
+        if world_map is None:
+            return exit_status(stop)
+        ids = list(options.robots or [r.id for r in world_map.robots])
+        specs, params = resolve_specs(world_map, ids, options.scenario)
+        batch = uses_batch(options.guidance, len(specs))
+        decider = HostDecider(specs, params, batch=batch)
+        costs = HostCosts(len(specs))
+        with AgentHostIO(
+            session,
+            world,
+            specs,
+            options.host,
+            slots,
+            options.status_period,
+            world_map.run_id,
+            options.run is not None,
+        ) as io:
+            log.say(f"steering {len(specs)} robots in run {world_map.run_id or 'unnamed'}")
+            settle()
+            costs.start()
+            n = len(specs)
+            while not stop:
+                io.housekeeping(log)
+                if io.finished:
+                    break
+                if not slots.wait_any(0.2):
+                    continue
+                slots.wait_for(lambda items: len(items) >= n, GATHER_S)
+                t0 = time.perf_counter()
+                fresh = []
+                for _rid, sample in slots.take_all(0.0).items():
+                    obs = io.accept(sample, log)
+                    if obs is None:
+                        continue
+                    if io.is_repeat(obs):
+                        io.repeat(obs.robot.id)
+                    else:
+                        fresh.append(obs)
+                if fresh and io.restarted(fresh[0]):
+                    # The new run may be another scenario: its map says what to steer.
+                    new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
+                    if new_map is None:
+                        break
+                    try:
+                        specs, params = resolve_specs(new_map, ids, options.scenario)
+                    except ConfigError as exc:
+                        log.say(f"run {io.run_id}: {exc}; stopping")
+                        break
+                    decider = HostDecider(specs, params, batch=batch)
+                    log.say(f"guidance reset for run {io.run_id}: specs from its map")
+                t1 = time.perf_counter()
+                encoded = io.encode_s
+                if fresh:
+                    try:
+                        decider.decide(fresh, io, log)
+                    except GuidanceError as exc:  # finite but unusable: drop the round
+                        io.reject(log, None, "unusable", str(exc))
+                costs.add(len(fresh), t1 - t0, time.perf_counter() - t1, io.encode_s - encoded)
+            refused = bool(io.refused) and io.refused >= set(ids)
+    log.say("stopped")
+    if log.counts or not options.quiet:
+        print(log.summary(slots.overwritten), file=sys.stderr)
+    if options.summary is not None:
+        options.summary.write_text(json.dumps(costs.summary(), indent=2) + "\n")
+    return 2 if refused else exit_status(stop)
+
+
+class HostCosts:
+    """Wall time of the host's loop per part, and its CPU time, from `start()` on."""
+
+    def __init__(self, robots: int) -> None:
+        self.robots = robots
+        self.decisions = 0
+        self.decode_s = 0.0
+        self.guidance_s = 0.0
+        self.encode_s = 0.0
+        self._cpu0 = self._wall0 = 0.0
+
+    def start(self) -> None:
+        self._cpu0 = time.process_time()
+        self._wall0 = time.monotonic()
+
+    def add(self, decided: int, decode_s: float, decide_s: float, encode_s: float) -> None:
+        """One round: `decided` robots answered; `decide_s` includes `encode_s`."""
+        self.decisions += decided
+        self.decode_s += decode_s
+        self.guidance_s += decide_s - encode_s
+        self.encode_s += encode_s
+
+    def summary(self) -> dict[str, Any]:
+        per = 1e6 / max(1, self.decisions)
+        return {
+            "robots": self.robots,
+            "decisions": self.decisions,
+            "cost_us_per_robot": {
+                "decode": round(self.decode_s * per, 3),
+                "guidance": round(self.guidance_s * per, 3),
+                "encode": round(self.encode_s * per, 3),
+            },
+            "cpu_s": round(time.process_time() - self._cpu0, 3),
+            "wall_s": round(time.monotonic() - self._wall0, 3),
+        }
+
+
+def _into(slots: LatestByKey[Received], robot_id: str) -> Callable[[zenoh.Sample], None]:
+    def push(sample: zenoh.Sample) -> None:
+        slots.push(robot_id, received(sample))
+
+    return push
+
+
+class AgentHostIO(AgentIO):
+    """AgentIO plus one observation subscription per robot, declared before the tokens."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        specs: list[RobotSpec],
+        host: str,
+        slots: LatestByKey[Received],
+        status_period: float,
+        run_id: str | None = None,
+        pinned: bool = False,
+    ) -> None:
+        self._subs = [
+            session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
+        ]
+        super().__init__(
+            session,
+            world,
+            specs,
+            host=host,
+            status_period=status_period,
+            run_id=run_id,
+            pinned=pinned,
+        )
+
+    def close(self) -> None:
+        super().close()
+        for sub in self._subs:
+            sub.undeclare()

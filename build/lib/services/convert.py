@@ -1,0 +1,483 @@
+"""Wire messages (pursuit_msgs.models) <-> the core's types (sim_world, services.guidance).
+
+The headless simulator and the networked processes build what a robot senses with the same two
+functions, `observation_for` (world -> Observation) and `perception_from_observation`
+(Observation -> guidance Perception), so guidance gets identical inputs on both paths: floats
+survive the JSON round trip exactly (pydantic writes the shortest repr that parses back to the
+same double).
+
+What a robot observes (docs/INTERFACES.md §2): its own state; the goal's position
+(`observed_goals()`,
+noisy when the scenario says so) and its velocity (heading in `pose.theta`, speed in
+`twist.v`); the enclosing circles of the obstacles and the robots inside its sensing range
+(`World.sense`). Its size does not grow with the number of robots far away.
+
+The Map carries, beyond the fields of docs/INTERFACES.md §1, the resolved robot specs and the
+guidance
+parameters (`WorldMap`), so that an agent started with nothing but `--robot ID` steers exactly
+as the scenario says.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, get_args
+
+import numpy as np
+import numpy.typing as npt
+from pydantic_core import to_json
+
+from pursuit_msgs.codec import encode
+from pursuit_msgs.models import (
+    ROBOT_ID_PATTERN,
+    AgentStatus,
+    BodyState,
+    CircleObstacle,
+    Event,
+    EventKind,
+    Observation,
+    PolygonObstacle,
+    RobotInfo,
+    VelocityCommand,
+    WorldMap,
+    WorldState,
+)
+from pursuit_msgs.views import BodyView, CircleView, ObservationView
+from services.guidance import Decision, GuidanceParams, Perception, RobotSpec
+from services.guidance.errors import InvalidParameterError
+
+ROBOT_ID = re.compile(ROBOT_ID_PATTERN)
+
+if TYPE_CHECKING:
+    from sim_world.scenario import Scenario
+    from sim_world.world import World, WorldEvent
+
+GOAL_ID = "goal"
+EVENT_KINDS: frozenset[str] = frozenset(get_args(EventKind))
+
+
+# -- world -> wire -------------------------------------------------------------------------
+
+
+def _body(
+    ident: str, x: float, y: float, theta: float, v: float, w: float, r: float
+) -> dict[str, Any]:
+    """A BodyState as the plain data it serializes to."""
+    return {
+        "id": ident,
+        "pose": {"x": x, "y": y, "theta": theta},
+        "twist": {"v": v, "w": w},
+        "radius": r,
+    }
+
+
+def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
+    vx, vy = (float(c) for c in world.goal_velocity())
+    speed = math.hypot(vx, vy)
+    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    return _body(GOAL_ID, float(goal_xy[0]), float(goal_xy[1]), heading, speed, 0.0, 0.0)
+
+
+class _Bodies:
+    """The robots' rows as Python floats, read from the world once."""
+
+    def __init__(self, world: World) -> None:
+        self.ids = world.robot_ids
+        self.poses: list[list[float]] = world.robot_poses().tolist()
+        self.twists: list[list[float]] = world.robot_velocities().tolist()
+        self.radii: list[float] = world.robot_radii().tolist()
+
+    def body(self, j: int) -> dict[str, Any]:
+        x, y, theta = self.poses[j]
+        v, w = self.twists[j]
+        return _body(self.ids[j], x, y, theta, v, w, self.radii[j])
+
+
+def _obstacle(world: World, k: int) -> dict[str, Any]:
+    """Obstacle `k` as an Observation lists it: its enclosing circle."""
+    x, y, r = world.obstacle_circles()[k].tolist()
+    return {"kind": "circle", "id": str(world.obstacles[k].id), "x": x, "y": y, "radius": r}
+
+
+def _observation_data(
+    world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
+) -> dict[str, Any]:
+    bodies = _Bodies(world)
+    obstacle_idx, neighbor_idx = world.sense(i)
+    return {
+        "tick": int(tick),
+        "stamp": float(stamp),
+        "robot": bodies.body(i),
+        "goal": _goal_body(world, goal_xy),
+        "obstacles": [_obstacle(world, k) for k in obstacle_idx.tolist()],
+        "neighbors": [bodies.body(j) for j in neighbor_idx.tolist()],
+    }
+
+
+def observation_for(
+    world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
+) -> Observation:
+    """What robot `i` senses at `tick` (sim time `stamp`), with the goal seen at `goal_xy`
+    (a row of `world.observed_goals()`, drawn once per tick)."""
+    return Observation.model_validate(_observation_data(world, i, goal_xy, tick, stamp))
+
+
+def observation_payload(
+    world: World, i: int, goal_xy: Sequence[float], tick: int, stamp: float
+) -> bytes:
+    """`encode(observation_for(...))`, built straight from the world's (finite) numbers.
+    Same bytes (tested); the world's loop uses `TickPayloads`, which gives them too."""
+    return to_json(_observation_data(world, i, goal_xy, tick, stamp))
+
+
+def _state_header(world: World) -> dict[str, Any]:
+    gx, gy, gtheta = world.goal_pose().tolist()
+    vx, vy = world.goal_velocity().tolist()
+    return {
+        "tick": world.tick,
+        "stamp": world.time,
+        "goal": _body(GOAL_ID, gx, gy, gtheta, math.hypot(vx, vy), 0.0, 0.0),
+    }
+
+
+def _state_data(world: World) -> dict[str, Any]:
+    bodies = _Bodies(world)
+    return {
+        **_state_header(world),
+        "robots": [bodies.body(j) for j in range(len(bodies.ids))],
+        "captured_by": list(world.captured_by),
+    }
+
+
+def world_state_from(world: World) -> WorldState:
+    return WorldState.model_validate(_state_data(world))
+
+
+def world_state_payload(world: World) -> bytes:
+    """`encode(world_state_from(world))` without building the model (tested)."""
+    return to_json(_state_data(world))
+
+
+def _open(data: dict[str, Any]) -> bytes:
+    """The JSON of `data` without its closing brace, for more fields to follow."""
+    return to_json(data)[:-1]
+
+
+class TickPayloads:
+    """Every Observation and the WorldState of one tick as JSON, each body serialized once.
+
+    The same bytes as `observation_payload` and `world_state_payload` (tested), built in time
+    linear in the number of robots: the JSON of every robot body (and of each distinct
+    observed goal) is made once per tick and the messages are joined from those pieces, the
+    obstacles' JSON once per world (`obstacle_json`), and what each robot senses comes from
+    `World.sense_all` (one pass for all robots). JSON objects are joined in the field order
+    of the plain data above, so that one definition of each message's layout holds.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        goals: npt.NDArray[np.float64],
+        obstacle_json: Sequence[bytes],
+    ) -> None:
+        self.world = world
+        bodies = _Bodies(world)
+        self.n = len(bodies.ids)
+        self._bodies = [to_json(bodies.body(j)) for j in range(self.n)]
+        self._goals = goals.tolist()
+        self._obstacles = obstacle_json
+        self._goal_json: dict[tuple[float, float], bytes] = {}
+        self._head = _open({"tick": int(world.tick), "stamp": float(world.time)})
+
+    def observations(self) -> list[bytes]:
+        """Robot i's Observation payload at index i."""
+        sensed_obstacles, sensed_robots = self.world.sense_all()
+        bodies, obstacles = self._bodies, self._obstacles
+        head = self._head
+        out = []
+        for i in range(self.n):
+            parts = [head, b',"robot":', bodies[i], b',"goal":', self._goal(i), b',"obstacles":[']
+            parts.append(b",".join([obstacles[k] for k in sensed_obstacles[i]]))
+            parts.append(b'],"neighbors":[')
+            parts.append(b",".join([bodies[j] for j in sensed_robots[i]]))
+            parts.append(b"]}")
+            out.append(b"".join(parts))
+        return out
+
+    def _goal(self, i: int) -> bytes:
+        gx, gy = self._goals[i]
+        key = (gx, gy)
+        found = self._goal_json.get(key)
+        if found is None:
+            found = self._goal_json[key] = to_json(_goal_body(self.world, (gx, gy)))
+        return found
+
+    def state(self) -> bytes:
+        """The WorldState payload."""
+        world = self.world
+        return b"".join(
+            [
+                _open(_state_header(world)),
+                b',"robots":[',
+                b",".join(self._bodies),
+                b'],"captured_by":',
+                to_json(list(world.captured_by)),
+                b"}",
+            ]
+        )
+
+
+def obstacle_json(world: World) -> list[bytes]:
+    """Each obstacle's JSON as an Observation lists it (the obstacles do not move)."""
+    return [to_json(_obstacle(world, k)) for k in range(len(world.obstacles))]
+
+
+def map_from(world: World, name: str, params: GuidanceParams) -> WorldMap:
+    """The world's static map, robot specs and guidance parameters."""
+    obstacles: list[CircleObstacle | PolygonObstacle] = []
+    for record in world.obstacles:
+        if record.points is not None and len(record.points) >= 3:
+            obstacles.append(
+                PolygonObstacle(
+                    id=str(record.id),
+                    points=[(float(x), float(y)) for x, y in record.points],
+                    x=float(record.x),
+                    y=float(record.y),
+                    radius=float(record.radius),
+                )
+            )
+        else:
+            obstacles.append(
+                CircleObstacle(
+                    id=str(record.id),
+                    x=float(record.x),
+                    y=float(record.y),
+                    radius=float(record.radius),
+                )
+            )
+    bounds = world.bounds
+    return WorldMap(
+        world=name,
+        bounds=None
+        if bounds is None
+        else (
+            (float(bounds[0][0]), float(bounds[0][1])),
+            (float(bounds[1][0]), float(bounds[1][1])),
+        ),
+        obstacles=obstacles,
+        capture_radius=float(world.capture_radius),
+        sensing_range=float(world.sensing_range),
+        dt=float(world.dt),
+        robots=[robot_info(spec) for spec in world.specs],
+        guidance={k: v if isinstance(v, str) else float(v) for k, v in params._asdict().items()},
+    )
+
+
+def robot_info(spec: Any) -> RobotInfo:
+    """From anything with RobotSpec's fields (a RobotSpec, a scenario robot)."""
+    return RobotInfo(
+        id=str(spec.id),
+        law=str(spec.law),
+        alpha=float(spec.alpha or 0.0),
+        speed=float(spec.speed),
+        max_turn_rate=float(spec.max_turn_rate),
+        radius=float(spec.radius),
+    )
+
+
+def event_from(event: WorldEvent, tick: int, stamp: float) -> Event | None:
+    """The wire Event of a world event; None for a kind the wire does not know."""
+    if event.kind not in EVENT_KINDS:
+        return None
+    return Event(
+        tick=tick, stamp=stamp, kind=event.kind, robot_id=event.robot_id, detail=event.detail
+    )
+
+
+def robot_specs(world: World) -> list[RobotSpec]:
+    """The guidance specs of the world's robots, in robot order."""
+    return list(world.specs)
+
+
+def guidance_params(scenario: Scenario) -> GuidanceParams:
+    """The scenario's guidance parameters: its sensing range and capture radius, its
+    `guidance:` overrides, the guidance core's defaults for the rest."""
+    overrides = {k: v for k, v in scenario.guidance.model_dump().items() if v is not None}
+    return GuidanceParams(
+        **{
+            **overrides,
+            "sensing_range": float(scenario.sensing.range),
+            "capture_radius": float(scenario.capture_radius),
+        }
+    )
+
+
+def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception:
+    """`perception_from_observation(observation_for(world, i, goal_xy, ...))` without building
+    the message: the headless simulator's fast path. Same floats, same order (tested)."""
+    poses = world.robot_poses()
+    obstacle_idx, neighbor_idx = world.sense(i)
+    vx, vy = (float(c) for c in world.goal_velocity())
+    speed = math.hypot(vx, vy)
+    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    if len(neighbor_idx):
+        radii = world.robot_radii()
+        neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
+        speeds = world.robot_velocities()[neighbor_idx, 0]
+        velocities = _velocities(speeds, poses[neighbor_idx, 2])
+    else:
+        neighbors = np.zeros((0, 3))
+        velocities = np.zeros((0, 2))
+    return Perception(
+        stamp=world.time,
+        pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
+        goal=(float(goal_xy[0]), float(goal_xy[1])),
+        goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
+        obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
+        neighbors=neighbors,
+        neighbor_velocities=velocities,
+    )
+
+
+def robot_velocity_vectors(world: World) -> np.ndarray:
+    """(N, 2) [vx, vy] (m/s) of every robot: its speed over the last step along its heading,
+    what an observation's neighbour carries (`perception_from_observation`)."""
+    return _velocities(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
+
+
+def _velocities(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad)."""
+    return np.column_stack([speed * np.cos(heading), speed * np.sin(heading)])
+
+
+# -- wire -> guidance ------------------------------------------------------------------------
+
+
+def _circles(
+    bodies: Sequence[CircleObstacle | CircleView] | Sequence[BodyState | BodyView],
+) -> np.ndarray:
+    rows = [
+        (b.pose.x, b.pose.y, b.radius)
+        if isinstance(b, BodyState | BodyView)
+        else (b.x, b.y, b.radius)
+        for b in bodies
+    ]
+    return np.array(rows, dtype=float).reshape(len(rows), 3)
+
+
+def perception_from_observation(obs: Observation | ObservationView) -> Perception:
+    """What guidance gets from an Observation (the model or its fast view: same floats)."""
+    goal = obs.goal
+    speed = goal.twist.v
+    return Perception(
+        stamp=obs.stamp,
+        pose=(obs.robot.pose.x, obs.robot.pose.y, obs.robot.pose.theta),
+        goal=(goal.pose.x, goal.pose.y),
+        goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
+        obstacles=_circles(obs.obstacles),
+        neighbors=_circles(obs.neighbors),
+        neighbor_velocities=_velocities(
+            np.array([b.twist.v for b in obs.neighbors], dtype=float),
+            np.array([b.pose.theta for b in obs.neighbors], dtype=float),
+        ),
+    )
+
+
+def spec_from_info(
+    info: RobotInfo, *, law: str | None = None, alpha: float | None = None
+) -> RobotSpec:
+    return RobotSpec(
+        id=info.id,
+        law=law or info.law,
+        alpha=info.alpha if alpha is None else alpha,
+        speed=info.speed,
+        max_turn_rate=info.max_turn_rate,
+        radius=info.radius,
+    )
+
+
+def params_from_map(world_map: WorldMap) -> GuidanceParams:
+    """The map's guidance parameters; fields it lacks take GuidanceParams' defaults, and the
+    sensing range and capture radius always follow the map's own."""
+    defaults = GuidanceParams()._asdict()
+    known: dict[str, Any] = {}
+    for k, v in world_map.guidance.items():
+        if k in defaults:
+            # Each field keeps its own type (a name stays a string, a number a float).
+            known[k] = str(v) if isinstance(defaults[k], str) else _number(k, v)
+    known["sensing_range"] = world_map.sensing_range
+    known["capture_radius"] = world_map.capture_radius
+    return GuidanceParams(**known)
+
+
+def _number(field: str, value: float | str) -> float:
+    try:
+        return float(value)
+    except ValueError:
+        raise InvalidParameterError(field, value, "a number") from None
+
+
+# -- guidance -> wire ------------------------------------------------------------------------
+
+
+def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> VelocityCommand:
+    """The command answering observation `tick`."""
+    return VelocityCommand(robot_id=robot_id, tick=tick, stamp=stamp, v=d.v, w=d.w)
+
+
+def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
+    """`encode(decision_to_command(...))` without building the model when the numbers are
+    finite (guidance's always are): the headless log's hot path. Same bytes (tested)."""
+    if not (math.isfinite(stamp) and math.isfinite(d.v) and math.isfinite(d.w)):
+        return encode(decision_to_command(robot_id, tick, stamp, d))
+    return to_json({"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w})
+
+
+def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
+    """`encode(decision_to_status(...))` without building the model when the numbers are
+    finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
+    numbers = [stamp, spec.alpha, d.range, d.los, d.los_rate, d.theta_star]
+    if d.waypoint is not None:
+        numbers += d.waypoint
+    for sector in d.blocked:
+        numbers += sector
+    if not all(math.isfinite(x) for x in numbers) or not ROBOT_ID.fullmatch(spec.id):
+        return encode(decision_to_status(spec, tick, stamp, d))
+    return to_json(
+        {
+            "robot_id": spec.id,
+            "tick": tick,
+            "stamp": stamp,
+            "mode": d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting",
+            "law": spec.law,
+            "alpha": spec.alpha,
+            "detour": d.detour if d.detour in ("left", "right") else None,
+            "waypoint": d.waypoint,
+            "range": max(0.0, d.range),
+            "los": d.los,
+            "los_rate": d.los_rate,
+            "theta_star": d.theta_star,
+            "blocked": d.blocked,
+        }
+    )
+
+
+def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:
+    mode = d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting"
+    return AgentStatus(
+        robot_id=spec.id,
+        tick=tick,
+        stamp=stamp,
+        mode=mode,
+        law=spec.law,
+        alpha=spec.alpha,
+        detour=d.detour if d.detour in ("left", "right") else None,
+        waypoint=d.waypoint,
+        range=max(0.0, d.range),
+        los=d.los,
+        los_rate=d.los_rate,
+        theta_star=d.theta_star,
+        blocked=list(d.blocked),
+    )

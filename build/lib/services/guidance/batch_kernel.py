@@ -1,0 +1,656 @@
+"""The compiled per-row part of `BatchPursuer.step` (numba): neighbours, pre-filter, avoidance
+plan and braking of every row in one pass, with the arithmetic of the scalar `Pursuer`.
+
+numpy pays a fixed cost per call, and the avoidance needs some hundred calls per step on
+arrays of pairs; at 1000 robots that alone was several µs per robot. Here each row walks
+the grid cells around it once: the circles of both families (static obstacles, then robots,
+each in its array's order, as `Pursuer` lists them) that may be nearer than the look-ahead,
+the conservative test whether θ* may be blocked, the moving neighbours' velocity-obstacle
+beams (`velocity_obstacle`), the time-to-contact braking (`braking`), and, for a row that
+may be blocked or is committed to a detour, `avoidance.assess`: the diagram, the blocking
+beam, the merge of beams into sectors, eq. 45 with the committed side, point A's direction,
+the feed-forward rate, the turning sense and the turn rate. Two rare cases are left to the
+scalar `assess` (code `SCALAR`): blocked sectors covering the whole circle, and a committed
+edge that itself lies in the escape half.
+
+The code runs one row after another in a fixed order and never uses fast-math, so a step
+gives the same floats on every run. numba's `math` functions may differ from numpy's and the
+`math` module's in the last bit; the commands agree with the scalar `Pursuer` to rounding
+(tested). Compiled code is cached in this package's `__pycache__` (numba's `cache=True`), so
+only the first run on a machine pays the compilation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+HALF_PI = 0.5 * math.pi
+#: Codes of a row's outcome: pursue (θ* free), avoid (plan below), or left to `assess`.
+PURSUE, AVOID, SCALAR = 0, 1, 2
+# Slack of the pre-filter (m), as `batch`: it must keep every circle the exact test finds.
+SLACK = 1e-6
+_ROOM = 1e-9  # `velocity_obstacle._ROOM`
+_SHARE = 0.5  # `velocity_obstacle.SHARE`
+# Largest grid table (cells); a wider spread of points gets larger cells.
+_CELLS = 1 << 20
+
+
+@njit(cache=True)
+def _mod(a: float) -> float:
+    """a % 2π with Python's semantics, without the slow fmod for |a| < 4π (every angle
+    here is a sum of two or three wrapped ones): a − 2π and a + 2π are then exact
+    (Sterbenz) where fmod subtracts, and the final + 2π of a negative rest is the one
+    Python rounds too."""
+    if a >= TWO_PI:
+        if a > 2.0 * TWO_PI:
+            return a % TWO_PI
+        a -= TWO_PI
+        return a if a < TWO_PI else a % TWO_PI
+    if a < 0.0:
+        if a < -2.0 * TWO_PI:
+            return a % TWO_PI
+        if a <= -TWO_PI:
+            a += TWO_PI
+        if a < 0.0:
+            a += TWO_PI
+    return a
+
+
+@njit(cache=True)
+def _wrap(a: float) -> float:
+    """`geometry.wrap_angle`."""
+    if -PI < a <= PI:
+        return a
+    r = PI - _mod(PI - a)
+    return r + TWO_PI if r <= -PI else r
+
+
+@njit(cache=True)
+def _in_arc(angle: float, start: float, width: float) -> bool:
+    return _mod(angle - start) <= width
+
+
+@njit(cache=True)
+def _grid(circles, cell):
+    """Circles (K, 3) [x, y, radius] binned by centre in square cells of side >= `cell` (m):
+    (cell, i0, j0, ni, nj, first, order, binned) with the circles of cell (i, j) at
+    order[first[c]:first[c + 1]], c = (i − i0) * nj + (j − j0), in increasing index, and
+    `binned` = circles[order] (read in that order, contiguously)."""
+    px = circles[:, 0]
+    py = circles[:, 1]
+    k = len(px)
+    if k == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return cell, 0, 0, 1, 1, np.zeros(2, dtype=np.int64), empty, np.zeros((0, 3))
+    xmin = px.min()
+    ymin = py.min()
+    span = max(px.max() - xmin, py.max() - ymin)
+    while (span / cell + 2.0) ** 2 > _CELLS:
+        cell *= 2.0
+    i0 = math.floor(xmin / cell)
+    j0 = math.floor(ymin / cell)
+    ni = math.floor(px.max() / cell) - i0 + 1
+    nj = math.floor(py.max() / cell) - j0 + 1
+    key = np.empty(k, dtype=np.int64)
+    count = np.zeros(ni * nj + 1, dtype=np.int64)
+    for q in range(k):
+        c = (math.floor(px[q] / cell) - i0) * nj + (math.floor(py[q] / cell) - j0)
+        key[q] = c
+        count[c + 1] += 1
+    for c in range(ni * nj):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    order = np.empty(k, dtype=np.int64)
+    for q in range(k):
+        order[fill[key[q]]] = q
+        fill[key[q]] += 1
+    binned = np.empty((k, 3))
+    for s in range(k):
+        binned[s, 0] = circles[order[s], 0]
+        binned[s, 1] = circles[order[s], 1]
+        binned[s, 2] = circles[order[s], 2]
+    return cell, i0, j0, ni, nj, count, order, binned
+
+
+@njit(cache=True, inline="always")
+def _gather(
+    i,
+    x,
+    y,
+    la,
+    enlarge,
+    binned,
+    own,
+    cell,
+    i0,
+    j0,
+    ni,
+    nj,
+    first,
+    order,
+    pcol,
+    pdx,
+    pdy,
+    pd,
+    n,
+    cap,
+):
+    """Append row i's circles of one family that may be nearer than its look-ahead `la` to
+    the pair arrays from index n on, sorted by the circle's index; returns the new count
+    (which may exceed `cap`: then nothing past it was written)."""
+    ci = math.floor(x / cell) - i0
+    cj = math.floor(y / cell) - j0
+    start = n
+    for a in range(max(ci - 1, 0), min(ci + 2, ni)):
+        for b in range(max(cj - 1, 0), min(cj + 2, nj)):
+            c = a * nj + b
+            for s in range(first[c], first[c + 1]):
+                q = order[s]
+                if q == own:
+                    continue
+                dx = binned[s, 0] - x
+                dy = binned[s, 1] - y
+                d = binned[s, 2] + enlarge
+                reach = la + d + SLACK
+                if dx * dx + dy * dy <= reach * reach:
+                    if n < cap:
+                        # Insertion by index: a row has a few circles.
+                        m = n
+                        while m > start and pcol[m - 1] > q:
+                            pcol[m] = pcol[m - 1]
+                            pdx[m] = pdx[m - 1]
+                            pdy[m] = pdy[m - 1]
+                            pd[m] = pd[m - 1]
+                            m -= 1
+                        pcol[m] = q
+                        pdx[m] = dx
+                        pdy[m] = dy
+                        pd[m] = d
+                    n += 1
+    return n
+
+
+@njit(cache=True)
+def _swept(heading, turn, nb, lam, beta, free, near):
+    """`avoidance._nearest_swept`: the free distance of the nearest beam within `near` that
+    turning by `turn` from `heading` sweeps (inf when none)."""
+    if turn >= 0.0:
+        start = heading
+        width = turn
+    else:
+        start = heading + turn
+        width = -turn
+    start = _wrap(start)
+    nearest = math.inf
+    for j in range(nb):
+        if free[j] >= min(near, nearest):
+            continue
+        lo = _wrap(lam[j] - beta[j])
+        if _in_arc(lo, start, width) or _in_arc(start, lo, 2.0 * beta[j]):
+            nearest = free[j]
+    return nearest
+
+
+@njit(cache=True)
+def _plan(
+    s,
+    e,
+    pdx,
+    pdy,
+    pd,
+    pcol,
+    pfam,
+    velocity,
+    moving,
+    heading,
+    ch,
+    sh,
+    speed,
+    los,
+    theta_star,
+    look_ahead,
+    committed,
+    margin,
+    turn_room,
+    lam,
+    beta,
+    free,
+    rr,
+    dd,
+    mv,
+    key,
+    start,
+    order,
+    grp,
+    gcs,
+    gce,
+    gcw,
+    gfirst,
+    glast,
+    gstart,
+):
+    """`avoidance.assess` of one row from its pairs s..e−1 (circle centre minus robot pdx,
+    pdy and enlarged radius pd, m; the circle's index pcol and family pfam, 1 for robots,
+    whose `velocity` (m/s) makes a velocity obstacle when `moving`): (code, θ*, feed-forward
+    rate, side, turn). The arrays after `turn_room` are scratch of at least e − s entries."""
+    # diagram_at: beams nearer than the look-ahead; inside a circle, steer straight away
+    # from the centre of the deepest (the first on a tie) and keep the side.
+    nb = 0
+    deepest = -1
+    depth = -1.0
+    for k in range(s, e):
+        r = math.sqrt(pdx[k] * pdx[k] + pdy[k] * pdy[k])  # hypot's value to an ulp, faster
+        d = pd[k]
+        if not r - d < look_ahead:
+            continue
+        if r <= d:
+            if d - r > depth:
+                depth = d - r
+                deepest = k
+            continue
+        used = False
+        if moving and pfam[k] == 1:
+            vx = velocity[pcol[k], 0]
+            vy = velocity[pcol[k], 1]
+            if vx != 0.0 or vy != 0.0:
+                vlam, vbeta, used = _velocity_beam(
+                    pdx[k], pdy[k], r, d, vx, vy, speed * ch, speed * sh, speed
+                )
+        if used:
+            lam[nb] = vlam
+            beta[nb] = vbeta
+        else:
+            lam[nb] = math.atan2(pdy[k], pdx[k])
+            beta[nb] = math.asin(d / r)
+        mv[nb] = used
+        free[nb] = r - d
+        rr[nb] = r
+        dd[nb] = d
+        nb += 1
+    if deepest >= 0:
+        r = math.sqrt(pdx[deepest] * pdx[deepest] + pdy[deepest] * pdy[deepest])
+        away = math.atan2(-pdy[deepest], -pdx[deepest]) if r > 0.0 else heading
+        return AVOID, away, 0.0, committed, 0
+
+    # blocking_beam: the nearest beam containing θ*, the first one on a tie.
+    hit = -1
+    best = math.inf
+    for j in range(nb):
+        if abs(_wrap(theta_star - lam[j])) <= beta[j] and free[j] < best:
+            best = free[j]
+            hit = j
+    if hit < 0:
+        return PURSUE, theta_star, 0.0, 0, 0
+
+    # merge_arcs: starts unrolled to [0, 2π), sorted (stably), swept; then the wrap-around.
+    for j in range(nb):
+        a = lam[j] - beta[j]
+        start[j] = a + TWO_PI if a <= -PI else a
+        key[j] = _mod(start[j])
+        m = j
+        while m > 0 and key[order[m - 1]] > key[j]:
+            order[m] = order[m - 1]
+            m -= 1
+        order[m] = j
+    ng = -1
+    for m in range(nb):
+        j = order[m]
+        w = 2.0 * beta[j]
+        if ng >= 0 and key[j] <= gce[ng]:
+            end = key[j] + w
+            if end > gce[ng]:
+                gce[ng] = end
+                gcw[ng] = end - gcs[ng]
+                glast[ng] = j
+        else:
+            ng += 1
+            gcs[ng] = key[j]
+            gce[ng] = key[j] + w
+            gcw[ng] = w
+            gfirst[ng] = j
+            glast[ng] = j
+            gstart[ng] = start[j]
+        grp[j] = ng
+    tail = ng
+    lead = 0
+    while tail > lead and gce[tail] >= gcs[lead] + TWO_PI:
+        if gce[lead] + TWO_PI > gce[tail]:
+            end = gce[lead] + TWO_PI
+            gce[tail] = end
+            gcw[tail] = end - gcs[tail]
+            glast[tail] = glast[lead]
+        lead += 1
+    if gcw[tail] >= TWO_PI:  # H1 covers every direction: boxed in
+        return SCALAR, theta_star, 0.0, 0, 0
+
+    # The sector holding the blocking beam and the free gaps on either side of it.
+    sg = grp[hit]
+    if sg < lead:  # absorbed by the wrapping last sector
+        sg = tail
+    sec_start = gstart[sg]
+    sec_width = gcw[sg]
+    if tail > lead:
+        prev = sg - 1 if sg > lead else tail
+        nxt = sg + 1 if sg < tail else lead
+        before = _mod(sec_start - (gstart[prev] + gcw[prev]))
+        after = _mod(gstart[nxt] - (sec_start + sec_width))
+    else:
+        before = TWO_PI - sec_width
+        after = before
+
+    # Eq. 45 unless committed (hysteresis); point A's direction just past the edge.
+    eps1 = abs(_wrap(los - sec_start))
+    eps2 = abs(_wrap(los - _wrap(sec_start + sec_width)))
+    side = committed
+    if side == 0:
+        side = 1 if eps2 < eps1 else -1
+    sign = float(side)
+    if side > 0:
+        direction = _wrap(sec_start + sec_width + min(margin, 0.5 * after))
+        edge = glast[sg]
+    else:
+        direction = _wrap(sec_start - min(margin, 0.5 * before))
+        edge = gfirst[sg]
+    if abs(_wrap(direction - los)) >= HALF_PI:
+        rho = sec_start + sec_width if side > 0 else sec_start
+        if abs(_wrap(rho - los)) >= HALF_PI:  # the edge itself points away from the goal
+            return SCALAR, theta_star, 0.0, 0, 0
+        room = _mod(sign * (los + sign * HALF_PI - rho))
+        gap = after if side > 0 else before
+        direction = _wrap(rho + sign * min(min(margin, 0.5 * gap), 0.5 * room))
+
+    # Feed-forward: the rate of the edge beam's tangent direction (`avoidance.edge_rate`);
+    # a velocity obstacle's edge has none.
+    rate = 0.0
+    if not mv[edge]:
+        e_lam = lam[edge]
+        e_r = rr[edge]
+        e_d = dd[edge]
+        lam_rate = -speed * math.sin(heading - e_lam) / e_r
+        tangent = math.sqrt(max(e_r * e_r - e_d * e_d, 0.0))
+        t = max(max(tangent, 0.05 * e_d), 1e-6)
+        rate = lam_rate + sign * (e_d * speed * math.cos(heading - e_lam) / (e_r * t))
+
+    # turn_sense: the longer way round when the shorter sweeps a nearer obstacle.
+    turn = 0
+    err = _wrap(direction - heading)
+    short = _swept(heading, err, nb, lam, beta, free, turn_room)
+    if short < turn_room:
+        longer = err - math.copysign(TWO_PI, err)
+        if _swept(heading, longer, nb, lam, beta, free, turn_room) > short:
+            turn = 1 if longer > 0.0 else -1
+    return AVOID, direction, rate, side, turn
+
+
+@njit(cache=True)
+def _velocity_beam(dx, dy, r, d, vx, vy, ux, uy, speed):
+    """`velocity_obstacle.velocity_beam` of a neighbour at (dx, dy) m from the robot (range
+    r, enlarged radius d < r, m) moving at (vx, vy) m/s, for the robot moving at (ux, uy)
+    m/s with `speed`, with the apex of `velocity_obstacle.apex`: (direction, half-width,
+    True), or (0, 0, False) when the apex is not inside the speed circle. The cone's edge
+    directions λ ∓ β are the centre's direction turned by ∓β, cos β = sqrt(r² − d²)/r and
+    sin β = d/r: no trigonometry but the two exit points' atan2."""
+    ax = vx + _SHARE * (ux - vx)
+    ay = vy + _SHARE * (uy - vy)
+    v2 = speed * speed
+    room = v2 - (ax * ax + ay * ay)
+    if not room > _ROOM * v2:  # the same test as `step_rows`' pre-filter
+        return 0.0, 0.0, False
+    tangent = math.sqrt(max(r * r - d * d, 0.0))
+    r2 = r * r
+    ex = (dx * tangent + dy * d) / r2
+    ey = (dy * tangent - dx * d) / r2
+    b = ax * ex + ay * ey
+    t = math.sqrt(b * b + room) - b
+    e0 = math.atan2(ay + t * ey, ax + t * ex)
+    ex = (dx * tangent - dy * d) / r2
+    ey = (dy * tangent + dx * d) / r2
+    b = ax * ex + ay * ey
+    t = math.sqrt(b * b + room) - b
+    e1 = math.atan2(ay + t * ey, ax + t * ex)
+    width = _mod(e1 - e0)
+    return _wrap(e0 + 0.5 * width), 0.5 * width, True
+
+
+@njit(cache=True, inline="always")
+def _contact_time(dx, dy, rho, ux, uy):
+    """`braking.contact_time`."""
+    closing = dx * ux + dy * uy
+    if closing <= 0.0:
+        return math.inf
+    gap = dx * dx + dy * dy - rho * rho
+    if gap <= 0.0:
+        return 0.0
+    disc = closing * closing - (ux * ux + uy * uy) * gap
+    if disc < 0.0:
+        return math.inf
+    return gap / (closing + math.sqrt(disc))
+
+
+@njit(cache=True)
+def step_rows(
+    x,
+    y,
+    heading,
+    theta_star,
+    look_ahead,
+    los,
+    live,
+    committed,
+    speed,
+    enlarge,
+    max_rate,
+    turn_room,
+    obstacles,
+    others,
+    velocity,
+    own,
+    obstacle_cell,
+    other_cell,
+    moving,
+    margin,
+    gain,
+    shrink,
+    horizon,
+    cap,
+):
+    """Every live row's avoidance and braking (module docstring).
+
+    Rows (N,): x, y (m), heading, theta_star (the law's θ*), los (rad), look_ahead (m),
+    live (bool), committed side (int8: +1 left, −1 right, 0), speed (m/s), enlarge
+    (d_R + margin, m), max_rate (rad/s), turn_room (m), own (int64: the row's index in
+    `others` or −1). obstacles (M, 3), others (P, 3) circles [x, y, radius]; velocity
+    (P, 2) the others' velocities (m/s), all zero for fixed circles; the cells (m) of the
+    two families' grids; moving: velocity obstacles and braking on; margin `detour_margin`
+    (rad), gain `heading_gain` (1/s), shrink (m) and horizon (s) of the braking; cap: room
+    for pairs.
+
+    Returns (pairs, code, heading, rate, side, factor, pair_row, pair_col, pair_family):
+    per row the outcome code (`PURSUE`, `AVOID`, `SCALAR`), for `AVOID` the plan's θ* and
+    its saturated turn rate (rad/s), the side after the step (int8), and the braking factor
+    in [0, 1]; and the rows' circles (pair arrays sorted by row, family, index), valid only
+    when `pairs` <= `cap` (else call again with more room).
+    """
+    n = len(x)
+    code = np.zeros(n, dtype=np.int8)
+    plan_heading = theta_star.copy()
+    rate = np.zeros(n)
+    side = committed.copy()
+    factor = np.ones(n)
+    prow = np.empty(cap, dtype=np.int64)
+    pcol = np.empty(cap, dtype=np.int64)
+    pfam = np.empty(cap, dtype=np.int8)
+    pdx = np.empty(cap)
+    pdy = np.empty(cap)
+    pd = np.empty(cap)
+    # Scratch of `_plan`, one row at a time.
+    f1 = np.empty((11, cap))
+    mv = np.empty(cap, dtype=np.bool_)
+    i1 = np.empty((4, cap), dtype=np.int64)
+    g_obs = _grid(obstacles, obstacle_cell)
+    g_oth = _grid(others, other_cell)
+    total = 0
+    for i in range(n):
+        if not live[i]:
+            continue
+        s = total
+        c, i0, j0, ni, nj, first, order, binned = g_obs
+        total = _gather(
+            i,
+            x[i],
+            y[i],
+            look_ahead[i],
+            enlarge[i],
+            binned,
+            -1,
+            c,
+            i0,
+            j0,
+            ni,
+            nj,
+            first,
+            order,
+            pcol,
+            pdx,
+            pdy,
+            pd,
+            total,
+            cap,
+        )
+        split = total
+        c, i0, j0, ni, nj, first, order, binned = g_oth
+        total = _gather(
+            i,
+            x[i],
+            y[i],
+            look_ahead[i],
+            enlarge[i],
+            binned,
+            own[i],
+            c,
+            i0,
+            j0,
+            ni,
+            nj,
+            first,
+            order,
+            pcol,
+            pdx,
+            pdy,
+            pd,
+            total,
+            cap,
+        )
+        if total > cap or total == s:
+            continue
+        ch = math.cos(heading[i])
+        sh = math.sin(heading[i])
+        ct = math.cos(theta_star[i])
+        st = math.sin(theta_star[i])
+        v = speed[i]
+        flagged = False
+        brake = 1.0
+        for k in range(s, total):
+            robot = k >= split
+            prow[k] = i
+            pfam[k] = 1 if robot else 0
+            dx = pdx[k]
+            dy = pdy[k]
+            d = pd[k]
+            r2 = dx * dx + dy * dy
+            ux = v * ch
+            uy = v * sh
+            cone = False
+            if robot and moving:
+                vx = velocity[pcol[k], 0]
+                vy = velocity[pcol[k], 1]
+                ux -= vx
+                uy -= vy
+                if vx != 0.0 or vy != 0.0:
+                    # The beam of a moving neighbour is its velocity obstacle when the apex
+                    # is inside the speed circle (`velocity_obstacle.velocity_beam`).
+                    ax = vx + _SHARE * (v * ch - vx)
+                    ay = vy + _SHARE * (v * sh - vy)
+                    v2 = v * v
+                    cone = v2 - (ax * ax + ay * ay) > _ROOM * v2
+            ds = d + SLACK
+            if flagged:
+                pass
+            elif r2 <= ds * ds:  # inside the circle (or at its rim)
+                flagged = True
+            elif cone:
+                # θ* may be in the velocity obstacle: the velocity at θ* relative to the
+                # apex points into the collision cone (at most β from the centre's
+                # direction, cos β = sqrt(r² − d²)/r), with slack. No trigonometry: the
+                # beam itself is built only for the rows that need a plan.
+                wx = v * ct - ax
+                wy = v * st - ay
+                along = wx * dx + wy * dy
+                tangent = math.sqrt(r2 - d * d)
+                slack = 1e-6 * math.sqrt(r2)
+                flagged = along >= (tangent - slack) * math.sqrt(wx * wx + wy * wy)
+            else:
+                # θ* may be in the fixed circle's beam: the centre projects ahead within d
+                # of the ray.
+                flagged = dx * ct + dy * st > -SLACK and abs(dy * ct - dx * st) <= ds
+            if moving:
+                tc = _contact_time(dx, dy, d - shrink, ux, uy)
+                if tc < horizon:
+                    brake = min(brake, tc / horizon)
+        factor[i] = brake
+        if not (flagged or committed[i] != 0):
+            continue
+        got, h, ff, sd, turn = _plan(
+            s,
+            total,
+            pdx,
+            pdy,
+            pd,
+            pcol,
+            pfam,
+            velocity,
+            moving,
+            heading[i],
+            ch,
+            sh,
+            v,
+            los[i],
+            theta_star[i],
+            look_ahead[i],
+            committed[i],
+            margin,
+            turn_room[i],
+            f1[0],
+            f1[1],
+            f1[2],
+            f1[3],
+            f1[4],
+            mv,
+            f1[5],
+            f1[6],
+            i1[0],
+            i1[1],
+            f1[7],
+            f1[8],
+            f1[9],
+            i1[2],
+            i1[3],
+            f1[10],
+        )
+        code[i] = got
+        side[i] = sd
+        if got == AVOID:
+            plan_heading[i] = h
+            # `avoidance.plan_turn_rate`: the long way round where the plan says so.
+            error = _wrap(h - heading[i])
+            if turn > 0 and error < 0.0:
+                error += TWO_PI
+            elif turn < 0 and error > 0.0:
+                error -= TWO_PI
+            rate[i] = max(-max_rate[i], min(max_rate[i], ff + gain * error))
+    return total, code, plan_heading, rate, side, factor, prow, pcol, pfam

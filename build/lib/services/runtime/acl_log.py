@@ -1,0 +1,191 @@
+"""zenoh's access-control refusals, counted: an operator sees an attack instead of nothing.
+
+A router with `access_control` drops what a login may not do without telling anyone: the
+sender gets no error, the receiver never sees it. zenoh reports each decision only in its log,
+at trace level, under the target `ACL_TARGET` ("... is unauthorized to Put (ingress) on KEY";
+allowed messages are logged there too, as "... is authorized to ..."). When zenoh first sees a
+key expression it works out, and logs, the decision for every kind of message on it ("caching
+permissions for `KEY`" and the nine decisions after it): those are not refusals of anything
+sent, and are not counted. `DenialWatch` turns that log on for this target only, reads it from
+a pipe on a thread of its own and counts the refusals per kind of message, so the process can
+report them (the world: `access_denied` Events, rate-limited, and `access_denied` in its
+summary).
+
+zenoh-python writes its log to file descriptor 1. The watch points descriptor 1 at its pipe
+and Python's `sys.stdout` at a copy of the original, so the process's own output is unchanged;
+the log lines that are not access decisions (zenoh's warnings and errors) are passed on to
+stderr. Costs: one formatted log line per message routed (a few microseconds each), counted by
+`bytes.count` on large reads (parsed line by line only around a caching line).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import sys
+import threading
+import time
+from collections import Counter
+from types import TracebackType
+from typing import TextIO
+
+import zenoh
+
+from services.runtime.rate_limit import RateLimitedCounter, Report
+
+ACL_TARGET = "zenoh::net::routing::interceptor::access_control"
+DENIED = b"is unauthorized to "
+ALLOWED = b"is authorized to "
+READ_BYTES = 1 << 20
+_ANSI = re.compile(rb"\x1b\[[0-9;]*m")
+_DECISION = re.compile(rb"is unauthorized to (.+?) \((ingress|egress)\) on (\S+)")
+CACHING = b"caching permissions for `"
+_CACHING = re.compile(rb"ACL \((ingress|egress)\): caching permissions for `([^`]*)`")
+CACHE_LINES = 12
+"""decision lines zenoh logs after `CACHING` for one key expression (9 message kinds)"""
+
+
+def has_access_control(config: zenoh.Config) -> bool:
+    return json.loads(config.get_json("access_control/enabled")) is True
+
+
+def log_filter(existing: str | None) -> str:
+    """A RUST_LOG value with the access-control decisions at trace level: `existing` (the
+    user's own, if any; zenoh's errors otherwise) plus this target."""
+    base = existing or "error"
+    return f"{base},{ACL_TARGET}=trace"
+
+
+class DenialWatch:
+    """Counts access-control refusals logged by this process's zenoh router. Start it (a
+    `with` block) before the session opens; zenoh's log can be set up once per process."""
+
+    def __init__(self, report_interval_s: float = 1.0) -> None:
+        self.denied = 0
+        self._counter = RateLimitedCounter(report_interval_s)
+        self._due: list[Report] = []
+        self._caching: tuple[bytes, bytes] = (b"", b"")
+        """(b"(flow)", key) whose permissions zenoh is caching"""
+        self._caching_left = 0
+        self._lock = threading.Lock()
+        self._reader: threading.Thread | None = None
+        self._read_fd = -1
+        self._saved_stdout = -1
+        self._old_sys_stdout: TextIO = sys.stdout
+        self._stdout: io.TextIOWrapper | None = None
+
+    def __enter__(self) -> DenialWatch:
+        read_fd, write_fd = os.pipe()
+        sys.stdout.flush()
+        self._saved_stdout = os.dup(1)
+        os.dup2(write_fd, 1)
+        os.close(write_fd)
+        self._read_fd = read_fd
+        self._old_sys_stdout = sys.stdout
+        self._stdout = io.TextIOWrapper(
+            os.fdopen(os.dup(self._saved_stdout), "wb", buffering=0),
+            encoding="utf-8",
+            line_buffering=True,
+        )
+        sys.stdout = self._stdout
+        os.environ["RUST_LOG"] = log_filter(os.environ.get("RUST_LOG"))
+        zenoh.try_init_log_from_env()
+        self._reader = threading.Thread(target=self._read, name="acl-log", daemon=True)
+        self._reader.start()
+        return self
+
+    def by_kind(self) -> dict[str, int]:
+        """Refusals so far per (message kind, flow), e.g. 'Put (ingress)'."""
+        with self._lock:
+            return dict(self._counter.totals)
+
+    def reports(self, now: float, *, flush: bool = False) -> list[str]:
+        """Lines to report at wall time `now` (s): at most one per kind per interval."""
+        with self._lock:
+            due, self._due = self._due, []
+            due += self._counter.due(now, flush=flush)
+        return [
+            f"{r.since_last} refused: {r.reason} (total {r.total}); last on {r.detail}" for r in due
+        ]
+
+    def _read(self) -> None:
+        rest = b""
+        while True:
+            try:
+                chunk = os.read(self._read_fd, READ_BYTES)
+            except OSError:
+                return
+            if not chunk:
+                return
+            data = rest + chunk
+            cut = data.rfind(b"\n") + 1
+            lines, rest = data[:cut], data[cut:]
+            self._take(lines)
+
+    def _take(self, lines: bytes) -> None:
+        if CACHING in lines or self._caching_left:
+            lines = self._without_cache_decisions(_ANSI.sub(b"", lines))
+        denied = lines.count(DENIED)
+        if denied:
+            kinds: Counter[str] = Counter()
+            last: dict[str, str] = {}
+            for match in _DECISION.finditer(_ANSI.sub(b"", lines)):
+                what, flow, key = (g.decode(errors="replace") for g in match.groups())
+                kinds[f"{what} ({flow})"] += 1
+                last[f"{what} ({flow})"] = key
+            now = time.monotonic()
+            with self._lock:
+                self.denied += denied
+                for kind, n in kinds.items():
+                    report = self._counter.count(None, kind, last[kind], now, n)
+                    if report is not None:
+                        self._due.append(report)
+        if denied + lines.count(ALLOWED) < lines.count(b"\n"):
+            # Something else: zenoh's warnings and errors belong on stderr.
+            other = [
+                line
+                for line in lines.splitlines(keepends=True)
+                if DENIED not in line and ALLOWED not in line
+            ]
+            os.write(2, b"".join(other))
+
+    def _without_cache_decisions(self, lines: bytes) -> bytes:
+        """`lines` without the decisions zenoh logs while caching a key expression's
+        permissions: after its `caching permissions` line, of the same flow and key, at most
+        `CACHE_LINES` (the state carries over from one read to the next)."""
+        out = []
+        for line in lines.splitlines(keepends=True):
+            started = _CACHING.search(line) if CACHING in line else None
+            if started is not None:
+                flow, key = started.groups()
+                self._caching = (b"(" + flow + b")", key)
+                self._caching_left = CACHE_LINES
+                continue
+            if self._caching_left and b"Using cached result" not in line:
+                flow, key = self._caching
+                decision = DENIED in line or ALLOWED in line
+                if decision and flow in line and line.rstrip().endswith(key):
+                    self._caching_left -= 1
+                    continue
+            out.append(line)
+        return b"".join(out)
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        # zenoh's logger keeps writing to descriptor 1 until the process ends: point it back at
+        # the original stdout, which also ends the reader (its pipe's last writer is gone).
+        sys.stdout.flush()
+        os.dup2(self._saved_stdout, 1)
+        os.close(self._saved_stdout)
+        if self._reader is not None:
+            self._reader.join(timeout=1.0)
+        os.close(self._read_fd)
+        sys.stdout = self._old_sys_stdout
+        if self._stdout is not None:
+            self._stdout.close()

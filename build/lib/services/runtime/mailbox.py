@@ -1,0 +1,290 @@
+"""Thread-safe hand-over points between zenoh callbacks and a process's main loop.
+
+zenoh calls a subscriber's callback on its own thread. A callback here only copies the sample's
+key and bytes into one of these and returns: it never decodes, never waits, never blocks the
+network thread. The main loop takes what arrived, with a timeout so that it can also watch its
+stop flag.
+
+- `LatestSlot`: a ring of one. An agent wants the newest observation only; an older one that was
+  never read is overwritten (and counted).
+- `LatestByKey`: one such slot per key (an agent host serving many robots).
+- `BoundedFifo`: keeps every item in arrival order up to a capacity in items and in bytes,
+  then drops the newest and counts it (the recorder's queue). zenoh's own `FifoChannel` blocks
+  the network thread when full instead, which would let a flood stall everything behind it.
+- `FairInbox`: one small FIFO per known key, bounded in items and in bytes, plus one shared
+  FIFO for every other key (the world's commands). A flood on one key fills only that key's
+  FIFO: it cannot drop another key's items.
+
+Every byte bound counts payload bytes; a payload over its key's limit
+(`pursuit_msgs.codec.max_bytes_for_key`) is dropped in the callback before it is copied out of
+zenoh.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter, deque
+from collections.abc import Callable, Iterable
+from typing import Generic, NamedTuple, TypeVar
+
+import zenoh
+
+from pursuit_msgs.codec import max_bytes_for_key
+
+T = TypeVar("T")
+
+
+class Received(NamedTuple):
+    """A sample as the main loop sees it."""
+
+    key: str
+    payload: bytes
+    wall: float
+    """time.monotonic() when the callback ran, s"""
+    put: bool = True
+    """False for a DELETE sample (a liveliness token that went away)."""
+    oversized: int = 0
+    """the size of a payload over its key's limit, which was not copied (`payload` is empty)"""
+
+
+def received(sample: zenoh.Sample) -> Received:
+    """The sample's key and bytes; a payload over its key's byte limit
+    (`pursuit_msgs.codec.max_bytes_for_key`) is left in zenoh, its size noted instead."""
+    key = str(sample.key_expr)
+    size = len(sample.payload)
+    put = sample.kind == zenoh.SampleKind.PUT
+    if size > max_bytes_for_key(key):
+        return Received(key, b"", time.monotonic(), put, oversized=size)
+    return Received(key, sample.payload.to_bytes(), time.monotonic(), put)
+
+
+class LatestSlot(Generic[T]):
+    """Holds the newest item; `take` waits for one that was not taken yet."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._item: T | None = None
+        self.overwritten = 0
+        """items replaced before the main loop took them"""
+
+    def push(self, item: T) -> None:
+        with self._cond:
+            if self._item is not None:
+                self.overwritten += 1
+            self._item = item
+            self._cond.notify()
+
+    def take(self, timeout: float) -> T | None:
+        """The newest item, or None after `timeout` seconds without one."""
+        with self._cond:
+            if self._item is None:
+                self._cond.wait(timeout)
+            item, self._item = self._item, None
+            return item
+
+
+class LatestByKey(Generic[T]):
+    """The newest item of each key; `take_all` waits until at least one key has one."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._items: dict[str, T] = {}
+        self.overwritten = 0
+
+    def push(self, key: str, item: T) -> None:
+        with self._cond:
+            if key in self._items:
+                self.overwritten += 1
+            self._items[key] = item
+            self._cond.notify()
+
+    def wait_any(self, timeout: float) -> bool:
+        """Wait (at most `timeout` s) until some key has an item; whether one has."""
+        with self._cond:
+            return self._cond.wait_for(lambda: bool(self._items), timeout)
+
+    def take_all(self, timeout: float) -> dict[str, T]:
+        with self._cond:
+            if not self._items:
+                self._cond.wait(timeout)
+            items, self._items = self._items, {}
+            return items
+
+    def wait_for(self, predicate: Callable[[dict[str, T]], bool], timeout: float) -> None:
+        """Wait (at most `timeout` s) until `predicate` holds on the pending items."""
+        with self._cond:
+            self._cond.wait_for(lambda: predicate(self._items), timeout)
+
+
+class BoundedFifo(Generic[T]):
+    """Every item in order, up to `capacity` items and `max_bytes` bytes (`size(item)` each;
+    no byte bound without `size`); beyond either, new items are dropped and counted."""
+
+    def __init__(
+        self,
+        capacity: int,
+        *,
+        max_bytes: int | None = None,
+        size: Callable[[T], int] | None = None,
+    ) -> None:
+        if capacity < 1:
+            raise ValueError("capacity must be at least 1")
+        if max_bytes is not None and (max_bytes < 1 or size is None):
+            raise ValueError("a byte bound needs max_bytes >= 1 and a size function")
+        self.capacity = capacity
+        self.max_bytes = max_bytes
+        self._size = size
+        self._cond = threading.Condition()
+        self._items: deque[T] = deque()
+        self._wanted = 1
+        self.bytes = 0
+        """bytes queued now"""
+        self.dropped = 0
+
+    def push(self, item: T) -> bool:
+        """Queue `item`; False if it was dropped (the FIFO was full)."""
+        nbytes = 0 if self._size is None else self._size(item)
+        with self._cond:
+            full = len(self._items) >= self.capacity
+            if self.max_bytes is not None and self.bytes + nbytes > self.max_bytes:
+                full = True
+            if full:
+                self.dropped += 1
+                return False
+            self._items.append(item)
+            self.bytes += nbytes
+            if len(self._items) >= self._wanted:
+                self._cond.notify()
+            return True
+
+    def count_drop(self) -> None:
+        """Count an item its producer dropped before pushing it (e.g. oversized)."""
+        with self._cond:
+            self.dropped += 1
+
+    def drain(self, timeout: float = 0.0, at_least: int = 1) -> list[T]:
+        """Everything queued; waits up to `timeout` s for `at_least` items when fewer are
+        queued (the waiter is woken once, not once per item: the lockstep world waits for
+        one command per agent)."""
+        with self._cond:
+            if len(self._items) < at_least and timeout > 0:
+                self._wanted = max(1, at_least)
+                try:
+                    self._cond.wait(timeout)
+                finally:
+                    self._wanted = 1
+            items = list(self._items)
+            self._items.clear()
+            self.bytes = 0
+            return items
+
+
+def payload_size(sample: Received) -> int:
+    return len(sample.payload)
+
+
+class _KeyFifo:
+    """One key's samples, bounded in items and bytes (FairInbox holds the lock)."""
+
+    __slots__ = ("bytes", "capacity", "items", "max_bytes")
+
+    def __init__(self, capacity: int, max_bytes: int) -> None:
+        self.items: deque[Received] = deque()
+        self.bytes = 0
+        self.capacity = capacity
+        self.max_bytes = max_bytes
+
+
+class FairInbox:
+    """Received samples in one FIFO per known key (`per_key` items, `per_key_bytes` bytes
+    each) and one shared FIFO (`other_capacity` items, as many bytes) for any other key. A
+    full FIFO drops its oldest samples for the new one: the newest is what a receiver of
+    commands wants. Drops are counted per key (`dropped`; None for the shared FIFO), and
+    payloads over their key's limit apart (`oversized`), never silently.
+
+    `drain(timeout, at_least)` returns everything queued, key by key in arrival order within a
+    key, waiting until `at_least` samples are queued in all (as `BoundedFifo.drain`)."""
+
+    def __init__(
+        self,
+        known_keys: Iterable[str],
+        *,
+        per_key: int,
+        per_key_bytes: int,
+        other_capacity: int,
+        max_payload: Callable[[str], int],
+    ) -> None:
+        if per_key < 1 or per_key_bytes < 1 or other_capacity < 1:
+            raise ValueError("capacities must be at least 1")
+        self._fifos: dict[str | None, _KeyFifo] = {
+            key: _KeyFifo(per_key, per_key_bytes) for key in known_keys
+        }
+        self._fifos[None] = _KeyFifo(other_capacity, per_key_bytes)
+        self._max_payload = max_payload
+        self._cond = threading.Condition()
+        self._ready: dict[str | None, None] = {}
+        """keys with something queued, in the order they got it (a dict keeps order)"""
+        self._queued = 0
+        self._wanted = 1
+        self.dropped: Counter[str | None] = Counter()
+        """samples dropped because their FIFO was full, per key (None: the shared FIFO)"""
+        self.oversized: Counter[str | None] = Counter()
+        """samples dropped unread because their payload was over their key's limit"""
+
+    def slot_of(self, key: str) -> str | None:
+        """The FIFO `key` goes to: its own, or None (the shared one)."""
+        return key if key in self._fifos else None
+
+    def push_sample(self, sample: zenoh.Sample) -> None:
+        """zenoh's callback: drop an oversized payload before copying it, queue the rest."""
+        key = str(sample.key_expr)
+        if len(sample.payload) > self._max_payload(key):
+            with self._cond:
+                self.oversized[self.slot_of(key)] += 1
+            return
+        self.push(received(sample))
+
+    def push(self, item: Received) -> None:
+        slot = self.slot_of(item.key)
+        nbytes = len(item.payload)
+        with self._cond:
+            fifo = self._fifos[slot]
+            if nbytes > fifo.max_bytes:
+                self.dropped[slot] += 1
+                return
+            while fifo.items and (
+                len(fifo.items) >= fifo.capacity or fifo.bytes + nbytes > fifo.max_bytes
+            ):
+                old = fifo.items.popleft()
+                fifo.bytes -= len(old.payload)
+                self._queued -= 1
+                self.dropped[slot] += 1
+            fifo.items.append(item)
+            fifo.bytes += nbytes
+            self._queued += 1
+            self._ready[slot] = None
+            if self._queued >= self._wanted:
+                self._cond.notify()
+
+    def queued_bytes(self) -> int:
+        with self._cond:
+            return sum(f.bytes for f in self._fifos.values())
+
+    def drain(self, timeout: float = 0.0, at_least: int = 1) -> list[Received]:
+        with self._cond:
+            if self._queued < at_least and timeout > 0:
+                self._wanted = max(1, at_least)
+                try:
+                    self._cond.wait(timeout)
+                finally:
+                    self._wanted = 1
+            out: list[Received] = []
+            for slot in self._ready:
+                fifo = self._fifos[slot]
+                out.extend(fifo.items)
+                fifo.items.clear()
+                fifo.bytes = 0
+            self._ready.clear()
+            self._queued = 0
+            return out

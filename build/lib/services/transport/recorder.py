@@ -1,0 +1,275 @@
+"""`pursuit record`: every message on `pursuit/**` (or the given key expressions) into MCAP.
+
+The zenoh callback only copies (key, payload, receive time) into a bounded FIFO and returns: it
+never blocks the network thread. A writer thread drains the FIFO into the log. When the FIFO is
+full a message is dropped and counted, never silently: each new drop count is written into the
+file as an Event (`recorder_dropped`) on the events key and published there, and the totals go
+into the closing metadata record `pursuit.recorder.end`.
+
+Times: log time = receive time (Unix ns); publish time = the message's `stamp` in ns (the
+receive time for a message without one, e.g. a Map). Chunks are closed at least every
+`--chunk-age` seconds (0.5 by default, checked every 0.05 s), so a killed recorder loses at
+most about that much; SIGINT or SIGTERM finishes the file (summary and index) with everything
+received. The map is queried at start (a recorder started after the world still gets it) and
+written again at the start of every part of a split log (`F-000.mcap`, `F-001.mcap`, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import shlex
+import sys
+import threading
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+import zenoh
+
+from pursuit_msgs import codec, keys
+from pursuit_msgs.errors import ConfigError
+from services.log import scene
+from services.log.writer import SplitLogWriter
+from services.runtime.liveliness import process_ident
+from services.runtime.signals import exit_status, stop_on_signals
+from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.transport.recording import (
+    QUEUE_BYTES,
+    QUEUE_CAPACITY,
+    Recording,
+    package_versions,
+    run_path,
+)
+
+END_GRACE_S = 0.5
+"""wall s recorded after the `end` event with --stop-at-end (the last statuses and events)"""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", "-o", required=True, type=Path, metavar="F.mcap")
+    parser.add_argument(
+        "--keys",
+        action="append",
+        default=None,
+        metavar="EXPR",
+        help="key expression to record (repeatable; default pursuit/** or pursuit/WORLD/**)",
+    )
+    parser.add_argument("--world", default=None, help="record only this world")
+    parser.add_argument("--id", default=None, help="recorder id in its liveliness key")
+    parser.add_argument(
+        "--split-size",
+        type=float,
+        default=None,
+        metavar="MB",
+        help="start a new part after MB megabytes (10^6 bytes): F-000.mcap, F-001.mcap, ...",
+    )
+    parser.add_argument(
+        "--split-duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="start a new part every S seconds of wall time",
+    )
+    parser.add_argument(
+        "--scene",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also write a Foxglove SceneUpdate channel pursuit/WORLD/scene (default: yes)",
+    )
+    parser.add_argument(
+        "--scene-rate",
+        type=float,
+        default=1.0 / scene.PERIOD_S,
+        metavar="HZ",
+        help="scene messages per second",
+    )
+    parser.add_argument(
+        "--chunk-age", type=float, default=0.5, metavar="S", help="close chunks this old (s)"
+    )
+    parser.add_argument(
+        "--queue", type=int, default=QUEUE_CAPACITY, metavar="N", help="FIFO capacity (messages)"
+    )
+    parser.add_argument(
+        "--queue-mb",
+        type=float,
+        default=QUEUE_BYTES / 1e6,
+        metavar="MB",
+        help=f"FIFO capacity in payload megabytes (default {QUEUE_BYTES / 1e6:.0f})",
+    )
+    parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
+    parser.add_argument(
+        "--stop-at-end",
+        action="store_true",
+        help="stop when the world's run ends (its `end` event, or another run starts); "
+        "default: a new file for each run, F-run2.mcap, F-run3.mcap, ...",
+    )
+    parser.add_argument("--progress", type=float, default=5.0, metavar="S", help="0: quiet")
+    add_zenoh_arguments(parser)
+
+
+def _exprs(args: argparse.Namespace) -> list[str]:
+    if args.keys:
+        return list(args.keys)
+    return [keys.everything(args.world)] if args.world else [keys.everything()]
+
+
+def _start_metadata(args: argparse.Namespace, exprs: list[str], ident: str) -> dict[str, str]:
+    now = datetime.now(UTC)
+    return {
+        "role": "recorder",
+        "recorder_id": ident,
+        "command": shlex.join(sys.argv),
+        "keys": " ".join(exprs),
+        "world": args.world or "",
+        "start_time": now.isoformat(),
+        "start_time_ns": str(time.time_ns()),
+        "chunk_age_s": str(args.chunk_age),
+        "queue_capacity": str(args.queue),
+        "queue_mb": str(args.queue_mb),
+        **package_versions(),
+    }
+
+
+def _progress(rec: Recording, since: float, count_before: int, now: float) -> str:
+    out = rec.out
+    rate = (out.message_count - count_before) / max(now - since, 1e-9)
+    return (
+        f"pursuit record: {out.message_count} messages ({rate:.0f}/s), "
+        f"{len(out.channel_counts)} channels, {out.bytes_written / 1e6:.1f} MB, "
+        f"{rec.inbox.dropped} dropped -> {out.paths[-1]}"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.split_size is not None and args.split_size <= 0:
+        raise ConfigError("--split-size must be positive (MB)")
+    if not args.chunk_age > 0 or args.queue < 1 or not args.queue_mb >= 1:
+        raise ConfigError("--chunk-age must be positive, --queue and --queue-mb at least 1")
+    world = args.world or keys.DEFAULT_WORLD
+    ident = args.id or process_ident("rec-")
+    token_key = keys.alive_key(world, "recorder", ident)
+    try:
+        exprs = [str(zenoh.KeyExpr.autocanonize(e)) for e in _exprs(args)]
+    except zenoh.ZError as exc:
+        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
+        raise ConfigError(f"--keys: not a key expression: {reason}") from None
+    config = config_from_args(args, mode="client")
+    _check_allowed(config, args)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    metadata = _start_metadata(args, exprs, ident)
+
+    def open_log(number: int) -> SplitLogWriter:
+        path = run_path(args.out, number)
+        if number > 1:
+            print(f"pursuit record: a new run of the world: now recording to {path}",
+                  file=sys.stderr, flush=True)  # fmt: skip
+        return SplitLogWriter(
+            path,
+            split_bytes=None if args.split_size is None else round(args.split_size * 1e6),
+            split_duration_s=args.split_duration,
+            metadata=metadata,
+            max_chunk_age_s=args.chunk_age,
+        )
+
+    out = open_log(1)
+    writer_stop = threading.Event()
+    with (
+        stop_on_signals() as stop,
+        contextlib.ExitStack() as finish,
+        open_session(config) as session,
+    ):
+        publisher = session.declare_publisher(
+            keys.events_key(world),
+            encoding=codec.ENCODING,
+            allowed_destination=zenoh.Locality.REMOTE,
+        )
+        rec = Recording(
+            out,
+            world=world,
+            capacity=args.queue,
+            max_bytes=round(args.queue_mb * 1e6),
+            scene_rate_hz=args.scene_rate if args.scene else None,
+            publish=lambda _topic, payload: publisher.put(payload),
+            new_file=None if args.stop_at_end else open_log,
+        )
+        finish.callback(lambda: rec.out.finish())
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            key, payload = str(sample.key_expr), sample.payload
+            if len(payload) > codec.max_bytes_for_key(key):  # not copied out of zenoh at all
+                rec.drop_oversized()
+            else:
+                rec.push(key, payload.to_bytes())
+
+        writer = threading.Thread(target=rec.run, args=(writer_stop,), name="mcap-writer")
+        writer.start()
+        try:
+            subscribers = [session.declare_subscriber(e, on_sample) for e in exprs]
+            token = session.liveliness().declare_token(token_key)
+            _query_maps(session, exprs, world if args.world else "*", rec)
+            print(f"pursuit record: recording {' '.join(exprs)} -> {args.out}", file=sys.stderr)
+            started = last = time.monotonic()
+            count_before = 0
+            ended_at: float | None = None
+            while not stop.wait(0.1) and not writer_stop.is_set():
+                now = time.monotonic()
+                if args.duration is not None and now - started >= args.duration:
+                    break
+                if args.stop_at_end and (rec.run_ended or rec.halted):
+                    ended_at = ended_at or now
+                    if rec.halted or now - ended_at >= END_GRACE_S:
+                        print("pursuit record: the run ended; stopping", file=sys.stderr)
+                        break
+                if args.progress > 0 and now - last >= args.progress:
+                    print(_progress(rec, last, count_before, now), file=sys.stderr)
+                    last, count_before = now, rec.out.message_count
+            for subscriber in subscribers:
+                subscriber.undeclare()
+            token.undeclare()
+        finally:
+            writer_stop.set()
+            writer.join()
+        publisher.undeclare()
+        rec.out.add_metadata(
+            "pursuit.recorder.end",
+            {
+                "end_time": datetime.now(UTC).isoformat(),
+                "messages": str(rec.out.message_count),
+                "dropped": str(rec.inbox.dropped),
+                "stopped_by": "signal" if stop.signal else "end",
+            },
+        )
+    if rec.error is not None:
+        raise ConfigError(f"writing {rec.out.paths[-1]} failed: {rec.error}")
+    print(_progress(rec, started, 0, time.monotonic()), file=sys.stderr)
+    paths = [*rec.paths, *rec.out.paths]
+    print(f"pursuit record: wrote {', '.join(map(str, paths))}", file=sys.stderr)
+    return exit_status(stop)
+
+
+def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:
+    """Under a login (the secure profile) the router lets a recorder hear `pursuit/WORLD/**`
+    only, and refuses a wider subscription without a word: the log would stay empty. So a
+    recorder that logs in must name its world (or its keys)."""
+    user = json.loads(config.get_json("transport/auth/usrpwd/user"))
+    if user is not None and args.world is None and not args.keys:
+        raise ConfigError(
+            f"logged in as {user!r}: the secure profile allows recording one world only "
+            f"({keys.everything('WORLD')}), and would silently refuse {keys.everything()}; "
+            "pass --world NAME"
+        )
+
+
+def _query_maps(session: zenoh.Session, exprs: list[str], world: str, rec: Recording) -> None:
+    """Ask the world's map queryable for the current Map (a recorder may start late)."""
+    wanted = [zenoh.KeyExpr(e) for e in exprs]
+    map_expr = keys.map_pattern(world)
+    if not any(w.intersects(zenoh.KeyExpr(map_expr)) for w in wanted):
+        return
+    for reply in session.get(map_expr, timeout=1.0):
+        if reply.ok is not None:
+            key = str(reply.ok.key_expr)
+            if any(w.intersects(zenoh.KeyExpr(key)) for w in wanted):
+                rec.push(key, reply.ok.payload.to_bytes())

@@ -1,0 +1,223 @@
+"""The world's inbox of velocity commands: input hygiene and the watchdog (docs/INTERFACES.md §2).
+
+Nothing reaches the physics unchecked. A command is dropped, counted under one reason and
+reported (rate-limited) when it
+
+- `invalid`: does not decode or validate as a VelocityCommand (bad JSON, missing field, ...),
+- `non_finite`: carries NaN or an infinity,
+- `oversized`: is larger than a command can be (`pursuit_msgs.codec.MAX_BYTES`; dropped by the
+  inbox before it is copied, counted here),
+- `unknown_robot`: arrives on the cmd key of a robot the world does not have,
+- `wrong_robot`: names another robot than the one of its key,
+- `stale`: answers a tick older than the one the world waits for (lockstep), older than the
+  newest command already taken for that robot, or older than `command_timeout` (realtime),
+- `future`: answers a tick the world has not published yet,
+- `inbox_full`: came while its robot's FIFO in the inbox was full, which drops that robot's
+  oldest (counted by the inbox, reported here; a flood on one robot's key drops only that
+  robot's commands).
+
+An accepted command is kept as sent (finite, by the codec); `World.step` is the one place that
+saturates it to the robot's limits (0 <= v <= speed, |w| <= max_turn_rate).
+
+Watchdog: a robot whose newest accepted command was received more than `command_timeout` wall
+seconds ago (lockstep: that does not answer the tick being stepped), or that never got one,
+gets v = w = 0; `robot_stopped` and `robot_resumed` mark
+the transitions (a robot that never had a command is reported stopped once).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from pursuit_msgs import keys
+from pursuit_msgs.errors import DecodeError
+from pursuit_msgs.views import decode_command
+from services.runtime.mailbox import Received
+from services.runtime.rate_limit import RateLimitedCounter, Report
+
+REASONS = (
+    "invalid",
+    "non_finite",
+    "oversized",
+    "unknown_robot",
+    "wrong_robot",
+    "stale",
+    "future",
+    "inbox_full",
+)
+
+
+class Notice(NamedTuple):
+    """Something the world reports as an Event."""
+
+    kind: str
+    robot_id: str | None
+    detail: str
+
+
+@dataclass
+class _Latest:
+    tick: int
+    v: float
+    w: float
+    wall: float
+
+
+@dataclass
+class CommandGate:
+    robot_ids: list[str]
+    command_timeout: float
+    """wall seconds"""
+    report_interval: float = 1.0
+    """at most one command_rejected Event per (robot, reason) per this many wall seconds"""
+    accepted: int = 0
+    duplicates: int = 0
+    """late repeats of an answer already taken (lockstep re-sends): dropped, not reported"""
+
+    def __post_init__(self) -> None:
+        self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
+        self._latest: list[_Latest | None] = [None] * len(self.robot_ids)
+        self.accepted_by_robot = [0] * len(self.robot_ids)
+        self.heard = [float("-inf")] * len(self.robot_ids)
+        """per robot, wall s of the newest command that named it, of whatever tick"""
+        self._stopped: list[bool | None] = [None] * len(self.robot_ids)  # None: not yet known
+        self._counter = RateLimitedCounter(self.report_interval, max_subjects=len(self.robot_ids))
+        self._due: list[Report] = []
+        self._inbox_seen: dict[tuple[str, str | None], int] = {}
+        self._by_robot: dict[str, Counter[str]] = {rid: Counter() for rid in self.robot_ids}
+
+    def rejected_by_robot(self) -> dict[str, dict[str, int]]:
+        """Commands dropped per robot of the world and reason (robots with none left out)."""
+        return {rid: dict(c) for rid, c in self._by_robot.items() if c}
+
+    @property
+    def rejected(self) -> Counter[str]:
+        """Commands dropped, per reason."""
+        return self._counter.totals
+
+    def offer(self, sample: Received, *, newest_tick: int, oldest_tick: int) -> str | None:
+        """Check one received command against the world's published tick `newest_tick` and the
+        oldest tick still accepted; keep it, or return the reason it was dropped."""
+        rid = keys.robot_id_of(sample.key)
+        index = self._index.get(rid) if rid is not None else None
+        if index is None:
+            return self._reject(rid, "unknown_robot", sample.key, sample.wall)
+        try:
+            cmd = decode_command(sample.payload)
+        except DecodeError as exc:
+            return self._reject(rid, exc.category, exc.reason, sample.wall)
+        if cmd.robot_id != rid:
+            return self._reject(rid, "wrong_robot", f"names {cmd.robot_id!r}", sample.wall)
+        self.heard[index] = sample.wall
+        if cmd.tick > newest_tick:
+            return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", sample.wall)
+        latest = self._latest[index]
+        floor = max(oldest_tick, latest.tick if latest is not None else 0)
+        if latest is not None and cmd.tick == latest.tick < floor:
+            # The agent answered a re-sent observation of a tick already stepped: not an
+            # input error, just late. Dropped and counted, not reported.
+            self.duplicates += 1
+            return "duplicate"
+        if cmd.tick < floor:
+            return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", sample.wall)
+        self._latest[index] = _Latest(cmd.tick, cmd.v, cmd.w, sample.wall)
+        self.accepted += 1
+        self.accepted_by_robot[index] += 1
+        return None
+
+    def note_inbox_drops(
+        self,
+        full: Mapping[str | None, int],
+        oversized: Mapping[str | None, int],
+        wall: float,
+    ) -> None:
+        """Account for the commands the inbox dropped: its running totals per cmd key (None:
+        keys of no robot) of drops because the key's FIFO was full and of oversized ones."""
+        for reason, totals in (("inbox_full", full), ("oversized", oversized)):
+            for key, total in list(totals.items()):
+                seen = self._inbox_seen.get((reason, key), 0)
+                if total <= seen:
+                    continue
+                self._inbox_seen[(reason, key)] = total
+                rid = keys.robot_id_of(key) if key is not None else None
+                detail = f"{reason.replace('_', ' ')} on {key or 'a cmd key of no robot'}"
+                for _ in range(total - seen):
+                    self._reject(rid, reason, detail, wall)
+
+    def last_tick_of(self, key: str) -> int | None:
+        """The tick of the newest command taken from the cmd key `key`."""
+        rid = keys.robot_id_of(key)
+        index = self._index.get(rid) if rid is not None else None
+        return None if index is None else self.last_tick(index)
+
+    def answered(self, index: int, tick: int) -> bool:
+        latest = self._latest[index]
+        return latest is not None and latest.tick == tick
+
+    def last_tick(self, index: int) -> int | None:
+        latest = self._latest[index]
+        return None if latest is None else latest.tick
+
+    def velocities(
+        self, now: float, *, require_tick: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, list[Notice]]:
+        """(v, w) per robot for the next step at wall time `now`, watchdog applied, and the
+        stop/resume transitions. With `require_tick` (lockstep) a command is fresh if and only
+        if it answers that tick, however long ago it came (the world waited for it)."""
+        n = len(self.robot_ids)
+        v = np.zeros(n)
+        w = np.zeros(n)
+        notices: list[Notice] = []
+        for i, latest in enumerate(self._latest):
+            if latest is None:
+                fresh = False
+            elif require_tick is None:
+                fresh = now - latest.wall <= self.command_timeout
+            else:  # lockstep: the wait for this tick's commands already bounded their age
+                fresh = latest.tick == require_tick
+            if fresh and latest is not None:
+                v[i], w[i] = latest.v, latest.w
+                if self._stopped[i]:
+                    notices.append(Notice("robot_resumed", self.robot_ids[i], "commands back"))
+                self._stopped[i] = False
+            elif self._stopped[i] is not True:
+                if latest is None:
+                    detail = "no command yet"
+                elif require_tick is not None and latest.tick != require_tick:
+                    detail = f"no command for tick {require_tick} (newest: {latest.tick})"
+                else:
+                    detail = f"newest command {now - latest.wall:.2f} s old (tick {latest.tick})"
+                notices.append(Notice("robot_stopped", self.robot_ids[i], detail))
+                self._stopped[i] = True
+        return v, w, notices
+
+    def stopped(self) -> list[str]:
+        return [rid for rid, s in zip(self.robot_ids, self._stopped, strict=True) if s is True]
+
+    def reports(self, now: float, *, flush: bool = False) -> list[Notice]:
+        """command_rejected notices due at wall time `now` (all pending ones with `flush`)."""
+        due, self._due = self._due, []
+        due += self._counter.due(now, flush=flush)
+        return [
+            Notice(
+                "command_rejected",
+                r.subject,
+                f"{r.reason}: {r.since_last} dropped (total {r.total}); last: {r.detail}",
+            )
+            for r in due
+        ]
+
+    def _reject(self, rid: str | None, reason: str, detail: str, wall: float) -> str:
+        # Ids of unknown robots come from the sender: they are all counted under None.
+        subject = rid if reason != "unknown_robot" else None
+        if subject is not None and subject in self._by_robot:
+            self._by_robot[subject][reason] += 1
+        report = self._counter.count(subject, reason, detail, wall)
+        if report is not None:
+            self._due.append(report)
+        return reason

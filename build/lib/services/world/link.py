@@ -1,0 +1,148 @@
+"""The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
+
+Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
+Observation per robot, Events. Takes: every robot's commands (into a FairInbox: a small FIFO
+per robot, bounded in items and bytes, so a flood on one robot's key cannot drop another
+robot's commands, and one shared FIFO for keys of no robot) and the
+liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
+were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
+answered by the main loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from contextlib import ExitStack
+
+import zenoh
+
+from pursuit_msgs import keys
+from pursuit_msgs.codec import ENCODING, max_bytes_for_key
+from services.runtime.closing import ClosedOnExit
+from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
+
+QUERY_BACKLOG = 256
+COMMANDS_PER_ROBOT = 256
+"""commands one robot's FIFO holds between two drains of the world's loop: a lockstep agent
+sends one a tick (and one per re-send), a real-time one one a period; 256 between two drains
+(a quarter of a second of a stalled loop at 1000 commands/s) is a flood: the oldest go."""
+BYTES_PER_ROBOT = 64 * 1024
+"""payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
+With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
+64 MB; with one agent's login, 64 KiB."""
+OTHER_KEYS_BACKLOG = 64
+"""commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
+
+
+class WorldLink(ClosedOnExit):
+    """`WorldPort` over a zenoh session."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        world: str,
+        robot_ids: Iterable[str],
+        *,
+        drop_stale_observations: bool = False,
+        run_id: str | None = None,
+    ) -> None:
+        self.session = session
+        self.world = world
+        robot_ids = list(robot_ids)
+        self.commands = FairInbox(
+            [keys.cmd_key(world, rid) for rid in robot_ids],
+            per_key=COMMANDS_PER_ROBOT,
+            per_key_bytes=BYTES_PER_ROBOT,
+            other_capacity=OTHER_KEYS_BACKLOG,
+            max_payload=max_bytes_for_key,
+        )
+        self.liveliness: BoundedFifo[Received] = BoundedFifo(4096)
+        self.queries: BoundedFifo[zenoh.Query] = BoundedFifo(QUERY_BACKLOG)
+        self._map_payload: bytes | None = None
+        self._stack = ExitStack()
+        enter = self._stack.enter_context
+        block = zenoh.CongestionControl.BLOCK
+        # Observations are not `express`: zenoh then packs the puts of one tick into a few
+        # batches instead of one send each (with 100 robots a put cost the world's loop 140 us
+        # as express, 12 us batched); zenoh sends a batch as soon as its link is free, so this
+        # adds no wait on an idle link. In lockstep they block rather than drop when a link's
+        # queue is full (a burst of one per robot overflows it, and a lost one costs a re-send
+        # interval); in real time a newer one follows within a period, and a frozen agent
+        # must not stall the world: they drop. Events and the map must reach the recorder:
+        # they block. The state follows the observations: in lockstep nothing waits on the
+        # clock, so it blocks and the log has every tick; in real time it drops under
+        # congestion, so that the loop keeps its pace (a slow remote recorder must not slow
+        # the robots) and the log loses a sample.
+        obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
+        self._obs = {
+            rid: enter(
+                session.declare_publisher(
+                    keys.obs_key(world, rid),
+                    encoding=ENCODING,
+                    congestion_control=obs_congestion,
+                )
+            )
+            for rid in robot_ids
+        }
+        self._state = enter(
+            session.declare_publisher(
+                keys.state_key(world), encoding=ENCODING, congestion_control=obs_congestion
+            )
+        )
+        self._events = enter(
+            session.declare_publisher(
+                keys.events_key(world), encoding=ENCODING, congestion_control=block
+            )
+        )
+        self._map = enter(
+            session.declare_publisher(
+                keys.map_key(world), encoding=ENCODING, congestion_control=block
+            )
+        )
+        commands = self.commands
+        enter(
+            session.declare_subscriber(
+                keys.all_cmd_keys(world),
+                commands.push_sample,
+            )
+        )
+        alive = self.liveliness
+        enter(
+            session.liveliness().declare_subscriber(
+                keys.alive_tree(world),
+                lambda s: alive.push(received(s)),
+                history=True,
+            )
+        )
+        queries = self.queries
+        enter(session.declare_queryable(keys.map_key(world), queries.push, complete=True))
+        # The token names the run: an agent or recorder tells a new run by a new token.
+        token = keys.world_token_key(world, run_id or world)
+        enter(session.liveliness().declare_token(token))
+
+    def put_map(self, payload: bytes) -> None:
+        self._map_payload = payload
+        self._map.put(payload)
+
+    def answer_queries(self) -> int:
+        """Reply to pending map queries with the map; returns how many were answered."""
+        pending = self.queries.drain()
+        for query in pending:
+            with query:
+                if self._map_payload is not None:
+                    query.reply(keys.map_key(self.world), self._map_payload, encoding=ENCODING)
+        return len(pending)
+
+    def put_obs(self, robot_id: str, payload: bytes) -> None:
+        self._obs[robot_id].put(payload)
+
+    def put_state(self, payload: bytes) -> None:
+        self._state.put(payload)
+
+    def put_event(self, payload: bytes) -> None:
+        self._events.put(payload)
+
+    def close(self) -> None:
+        self._stack.close()
+        for query in self.queries.drain():
+            query.drop()
