@@ -29,10 +29,13 @@ def wrap_angle(a: float | FloatArray) -> float | FloatArray:
     """Angle `a` (rad) wrapped to (−π, π]; works elementwise on arrays."""
     # Angles already in range come back unchanged, bit for bit.
     if isinstance(a, np.ndarray):
+        inside = (a > -PI) & (a <= PI)
+        if inside.all():  # the common case, without the modulo (a third of the cost)
+            return a.copy()
         m = PI - np.mod(PI - a, TWO_PI)
         # The modulo can round up to exactly 2π, which would give −π.
         m = np.where(m <= -PI, m + TWO_PI, m)
-        return np.where((a > -PI) & (a <= PI), a, m)
+        return np.where(inside, a, m)
     if -PI < a <= PI:
         return a
     r = PI - (PI - a) % TWO_PI
