@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -287,6 +288,7 @@ class BatchPursuer:
         self._side = np.zeros(self.n, dtype=np.int8)
         #: Room for (row, circle) pairs in `batch_kernel.step_rows`, grown when a step needs more.
         self._pair_room = 64 * max(1, self.n)
+        self._lists = _NeighbourLists(self.params, self.enlarge)
 
     def step(
         self,
@@ -413,9 +415,7 @@ class BatchPursuer:
                 obs,
                 oth,
                 velocity,
-                own,
-                grid_cell(params, self.enlarge, obs) if len(obs) else 1.0,
-                grid_cell(params, self.enlarge, oth) if len(oth) else 1.0,
+                *self._lists.get(kernel, x, y, obs, oth, own),
                 self._moving,
                 # Floats and C-ordered arrays only: numba compiles (for ~10 s) a version of
                 # the kernel per argument type, an int from a scenario file included.
@@ -492,6 +492,73 @@ class BatchPursuer:
             mode[i] = CODE_AVOIDANCE
             theta_star[i] = plan.heading
             w[i] = plan_turn_rate(plan, float(context.heading[i]), k, float(self.max_rate[i]))
+
+
+class _NeighbourLists:
+    """Each row's candidate circles of both families (`batch_kernel.neighbour_lists`), built
+    with a margin (`skin`, m) beyond the largest distance that can matter (sensing range +
+    enlarged radius) and kept while the rows and the circles have moved less than the
+    margin between them since: robots move a few cm per tick, so a list serves tens of
+    ticks. A change of the circles' count, radii or the rows' own indices rebuilds."""
+
+    SKIN_SHARE = 0.08
+    """The margin as a share of the sensing range: 1.2 m at 15 m, about 50 ticks of two
+    robots closing at 1.25 m/s each with dt = 0.01 s, for ~17 % more candidates."""
+
+    def __init__(self, params: GuidanceParams, enlarge: FloatArray) -> None:
+        self.skin = self.SKIN_SHARE * params.sensing_range
+        self.reach = params.sensing_range + enlarge + self.skin + _SLACK
+        self._built: list[tuple[Any, ...] | None] = [None, None]
+
+    def get(
+        self,
+        kernel: ModuleType,
+        x: FloatArray,
+        y: FloatArray,
+        obs: FloatArray,
+        oth: FloatArray,
+        own: IntArray,
+    ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+        """(obstacle starts, obstacle columns, robot starts, robot columns) for this step."""
+        out: list[IntArray] = []
+        for family, (circles, skip) in enumerate(((obs, None), (oth, own))):
+            built = self._built[family]
+            if built is None or not self._valid(built, x, y, circles, skip):
+                mine = np.full(len(x), -1, dtype=np.int64) if skip is None else skip
+                cell = float(self.reach.max() + (circles[:, 2].max() if len(circles) else 0.0))
+                start, cols = kernel.neighbour_lists(x, y, self.reach, circles, mine, cell)
+                built = (
+                    x.copy(),
+                    y.copy(),
+                    circles.copy(),
+                    None if skip is None else skip.copy(),
+                    start,
+                    cols,
+                )
+                self._built[family] = built
+            out += [built[4], built[5]]
+        return out[0], out[1], out[2], out[3]
+
+    def _valid(
+        self,
+        built: tuple[Any, ...],
+        x: FloatArray,
+        y: FloatArray,
+        circles: FloatArray,
+        skip: IntArray | None,
+    ) -> bool:
+        """Whether the lists `built` from earlier positions still hold every candidate."""
+        x0, y0, c0, skip0 = built[:4]
+        if len(x0) != len(x) or c0.shape != circles.shape:
+            return False
+        if not np.array_equal(c0[:, 2], circles[:, 2]):
+            return False
+        if skip is not None and not np.array_equal(skip0, skip):
+            return False
+        rows = float(np.max((x - x0) ** 2 + (y - y0) ** 2)) if len(x) else 0.0
+        moved = c0[:, :2] - circles[:, :2]
+        them = float(np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2)) if len(circles) else 0.0
+        return math.sqrt(rows) + math.sqrt(them) <= self.skin
 
 
 def load_kernel() -> None:

@@ -3,8 +3,10 @@ plan and braking of every row in one pass, with the arithmetic of the scalar `Pu
 
 numpy pays a fixed cost per call, and the avoidance needs some hundred calls per step on
 arrays of pairs; at 1000 robots that alone was several µs per robot. Here each row walks
-the grid cells around it once: the circles of both families (static obstacles, then robots,
-each in its array's order, as `Pursuer` lists them) that may be nearer than the look-ahead,
+its candidate circles once (`neighbour_lists`, from a grid, kept over the ticks in which
+nothing moved farther than their margin allows): the circles of both families (static
+obstacles, then robots, each in its array's order, as `Pursuer` lists them) that may be
+nearer than the look-ahead,
 the conservative test whether θ* may be blocked, the moving neighbours' velocity-obstacle
 beams (`velocity_obstacle`), the time-to-contact braking (`braking`), and, for a row that
 may be blocked or is committed to a detour, `avoidance.assess`: the diagram, the blocking
@@ -118,61 +120,68 @@ def _grid(circles, cell):
 
 
 @njit(cache=True, inline="always")
-def _gather(
-    i,
-    x,
-    y,
-    la,
-    enlarge,
-    binned,
-    own,
-    cell,
-    i0,
-    j0,
-    ni,
-    nj,
-    first,
-    order,
-    pcol,
-    pdx,
-    pdy,
-    pd,
-    n,
-    cap,
-):
-    """Append row i's circles of one family that may be nearer than its look-ahead `la` to
-    the pair arrays from index n on, sorted by the circle's index; returns the new count
-    (which may exceed `cap`: then nothing past it was written)."""
-    ci = math.floor(x / cell) - i0
-    cj = math.floor(y / cell) - j0
-    start = n
-    for a in range(max(ci - 1, 0), min(ci + 2, ni)):
-        for b in range(max(cj - 1, 0), min(cj + 2, nj)):
-            c = a * nj + b
-            for s in range(first[c], first[c + 1]):
-                q = order[s]
-                if q == own:
-                    continue
-                dx = binned[s, 0] - x
-                dy = binned[s, 1] - y
-                d = binned[s, 2] + enlarge
-                reach = la + d + SLACK
-                if dx * dx + dy * dy <= reach * reach:
-                    if n < cap:
-                        # Insertion by index: a row has a few circles.
-                        m = n
-                        while m > start and pcol[m - 1] > q:
-                            pcol[m] = pcol[m - 1]
-                            pdx[m] = pdx[m - 1]
-                            pdy[m] = pdy[m - 1]
-                            pd[m] = pd[m - 1]
-                            m -= 1
-                        pcol[m] = q
-                        pdx[m] = dx
-                        pdy[m] = dy
-                        pd[m] = d
-                    n += 1
+def _take(i, x, y, la, enlarge, circles, start, cols, pcol, pdx, pdy, pd, n, cap):
+    """Append row i's circles of one family (its `neighbour_lists` candidates, in index
+    order) that may be nearer than its look-ahead `la` (m) to the pair arrays from index n
+    on; returns the new count (which may exceed `cap`: then nothing past it was written)."""
+    for s in range(start[i], start[i + 1]):
+        q = cols[s]
+        dx = circles[q, 0] - x
+        dy = circles[q, 1] - y
+        d = circles[q, 2] + enlarge
+        near = la + d + SLACK
+        if dx * dx + dy * dy <= near * near:
+            if n < cap:
+                pcol[n] = q
+                pdx[n] = dx
+                pdy[n] = dy
+                pd[n] = d
+            n += 1
     return n
+
+
+@njit(cache=True)
+def neighbour_lists(x, y, reach, circles, own, cell):
+    """Each row's candidate circles: those whose centre is within reach[i] plus the
+    circle's radius (m) of the row (x[i], y[i]), the row's own robot own[i] left out (−1:
+    none), through a grid of `cell` m (at least the largest such distance). Returns (start
+    (N + 1,), cols): row i's circles are cols[start[i]:start[i + 1]], in increasing index."""
+    n = len(x)
+    start = np.zeros(n + 1, dtype=np.int64)
+    if len(circles) == 0:
+        return start, np.zeros(0, dtype=np.int64)
+    c, i0, j0, ni, nj, first, order, binned = _grid(circles, cell)
+    for sweep in range(2):
+        if sweep == 1:
+            for i in range(n):
+                start[i + 1] += start[i]
+            cols = np.empty(start[n], dtype=np.int64)
+        for i in range(n):
+            ci = math.floor(x[i] / c) - i0
+            cj = math.floor(y[i] / c) - j0
+            m0 = start[i]
+            m = m0
+            for a in range(max(ci - 1, 0), min(ci + 2, ni)):
+                for b in range(max(cj - 1, 0), min(cj + 2, nj)):
+                    cc = a * nj + b
+                    for q in range(first[cc], first[cc + 1]):
+                        j = order[q]
+                        if j == own[i]:
+                            continue
+                        dx = binned[q, 0] - x[i]
+                        dy = binned[q, 1] - y[i]
+                        r = reach[i] + binned[q, 2]
+                        if dx * dx + dy * dy <= r * r:
+                            if sweep == 0:
+                                start[i + 1] += 1
+                            else:
+                                k = m
+                                while k > m0 and cols[k - 1] > j:
+                                    cols[k] = cols[k - 1]
+                                    k -= 1
+                                cols[k] = j
+                                m += 1
+    return start, cols
 
 
 @njit(cache=True)
@@ -449,9 +458,10 @@ def step_rows(
     obstacles,
     others,
     velocity,
-    own,
-    obstacle_cell,
-    other_cell,
+    obs_start,
+    obs_cols,
+    oth_start,
+    oth_cols,
     moving,
     margin,
     gain,
@@ -463,10 +473,11 @@ def step_rows(
 
     Rows (N,): x, y (m), heading, theta_star (the law's θ*), los (rad), look_ahead (m),
     live (bool), committed side (int8: +1 left, −1 right, 0), speed (m/s), enlarge
-    (d_R + margin, m), max_rate (rad/s), turn_room (m), own (int64: the row's index in
-    `others` or −1). obstacles (M, 3), others (P, 3) circles [x, y, radius]; velocity
-    (P, 2) the others' velocities (m/s), all zero for fixed circles; the cells (m) of the
-    two families' grids; moving: velocity obstacles and braking on; margin `detour_margin`
+    (d_R + margin, m), max_rate (rad/s), turn_room (m). obstacles (M, 3), others (P, 3)
+    circles [x, y, radius]; velocity (P, 2) the others' velocities (m/s), all zero for fixed
+    circles; each family's candidates per row (`neighbour_lists`: a superset of the circles
+    within the look-ahead plus the enlarged radius, the row's own robot left out); moving:
+    velocity obstacles and braking on; margin `detour_margin`
     (rad), gain `heading_gain` (1/s), shrink (m) and horizon (s) of the braking; cap: room
     for pairs.
 
@@ -492,60 +503,20 @@ def step_rows(
     f1 = np.empty((11, cap))
     mv = np.empty(cap, dtype=np.bool_)
     i1 = np.empty((4, cap), dtype=np.int64)
-    g_obs = _grid(obstacles, obstacle_cell)
-    g_oth = _grid(others, other_cell)
     total = 0
     for i in range(n):
         if not live[i]:
             continue
         s = total
-        c, i0, j0, ni, nj, first, order, binned = g_obs
-        total = _gather(
-            i,
-            x[i],
-            y[i],
-            look_ahead[i],
-            enlarge[i],
-            binned,
-            -1,
-            c,
-            i0,
-            j0,
-            ni,
-            nj,
-            first,
-            order,
-            pcol,
-            pdx,
-            pdy,
-            pd,
-            total,
-            cap,
-        )
+        total = _take(
+            i, x[i], y[i], look_ahead[i], enlarge[i], obstacles, obs_start, obs_cols, pcol, pdx,
+            pdy, pd, total, cap,
+        )  # fmt: skip
         split = total
-        c, i0, j0, ni, nj, first, order, binned = g_oth
-        total = _gather(
-            i,
-            x[i],
-            y[i],
-            look_ahead[i],
-            enlarge[i],
-            binned,
-            own[i],
-            c,
-            i0,
-            j0,
-            ni,
-            nj,
-            first,
-            order,
-            pcol,
-            pdx,
-            pdy,
-            pd,
-            total,
-            cap,
-        )
+        total = _take(
+            i, x[i], y[i], look_ahead[i], enlarge[i], others, oth_start, oth_cols, pcol, pdx,
+            pdy, pd, total, cap,
+        )  # fmt: skip
         if total > cap or total == s:
             continue
         ch = math.cos(heading[i])

@@ -21,9 +21,9 @@ ROOT = Path(__file__).resolve().parents[3]
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 10_000), st.floats(0.5, 20.0), st.sampled_from([1.0, 1e6]))
 def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: float) -> None:
-    """The kernel's grid finds every circle within a row's look-ahead plus its enlarged
-    radius, each once, sorted by family and index; with points spread over 1e8 m (more cells
-    than the grid's table) too."""
+    """The candidate lists (from the grid) and the kernel find every circle within a row's
+    look-ahead plus its enlarged radius, each once, sorted by family and index; with points
+    spread over 1e8 m (more cells than the grid's table) too."""
     rng = np.random.default_rng(seed)
     n, m, k = 40, 30, 60
     x, y = rng.uniform(-50, 50, (2, n)) * spread
@@ -38,19 +38,23 @@ def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: 
     own = np.arange(n)
     enlarge = np.full(n, 0.5)
     look_ahead = np.full(n, look)
-    cell = look + 0.5 + 2.0 + 1e-6
+    # Candidate lists with a margin of 1 m, through a grid of the largest reach.
+    reach = np.full(n, look + 0.5 + 1.0 + 1e-6)
+    cell = float(reach.max()) + 2.0
+    lists = []
+    for circles, skip in ((obstacles, np.full(n, -1)), (others, own)):
+        lists += batch_kernel.neighbour_lists(x, y, reach, circles, skip, cell)
     zeros = np.zeros(n)
-    pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
-        x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
-        np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
-        others, np.zeros((k, 2)), own, cell, cell, True, 0.3, 1.5, 0.1, 0.6, 16,
-    )  # fmt: skip
-    if pairs > 16:  # the room was too small: the caller asks again with more
+    room = 16
+    while True:
         pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
             x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
             np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
-            others, np.zeros((k, 2)), own, cell, cell, True, 0.3, 1.5, 0.1, 0.6, pairs,
+            others, np.zeros((k, 2)), *lists, True, 0.3, 1.5, 0.1, 0.6, room,
         )  # fmt: skip
+        if pairs <= room:
+            break
+        room = pairs  # the room was too small: the caller asks again with more
     want = []
     for i in range(n):
         for family, circles in enumerate((obstacles, others)):
