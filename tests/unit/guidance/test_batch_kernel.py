@@ -116,3 +116,37 @@ def test_batch_runs_are_bit_identical_across_runs_and_processes() -> None:
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == here
+
+
+def test_neighbour_lists_are_kept_while_valid_and_agree_with_fresh_ones() -> None:
+    """Moves within the lists' margin keep them (the same arrays); the commands equal those
+    of a pursuer that builds its lists afresh at every step; a move past the margin, a new
+    radius or a new count of circles rebuilds them."""
+    rng = np.random.default_rng(5)
+    n = 80
+    specs = [RobotSpec(f"r{i}", "dpgl", alpha=float(rng.uniform(-0.5, 0.5))) for i in range(n)]
+    params = GuidanceParams(robot_avoidance="velocity", sensing_range=10.0)
+    kept = BatchPursuer(specs, params)
+    poses = np.column_stack([rng.uniform(-25, 25, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
+    obstacles = np.column_stack([rng.uniform(-25, 25, (20, 2)), rng.uniform(0.3, 2.0, 20)])
+    velocity = np.column_stack([np.full(n, 0.5), np.zeros(n)])
+    goals = np.tile([0.0, 30.0], (n, 1))
+    built = []
+    for k in range(12):
+        poses[:, 0] += 0.05  # rows and circles 5 cm a step: 10 cm apart of the margin's 80
+        others = np.column_stack([poses[:, :2], np.full(n, 0.3)])
+        if k == 11:
+            others[3, 2] = 0.4  # a new radius
+        fresh = BatchPursuer(specs, params)  # the same state, lists built afresh
+        fresh._prev_los, fresh._prev_stamp = kept._prev_los.copy(), kept._prev_stamp.copy()
+        fresh._side = kept._side.copy()
+        args = (k * 0.01, poses, goals, obstacles, others, np.arange(n))
+        got = kept.step(*args, other_velocity=velocity)
+        want = fresh.step(*args, other_velocity=velocity)
+        assert got.v.tobytes() == want.v.tobytes() and got.w.tobytes() == want.w.tobytes()
+        assert (got.mode_code == want.mode_code).all()
+        built.append(kept._lists._built[1])
+    assert all(b is built[0] for b in built[1:8])  # up to 70 cm moved between them
+    assert built[8] is not built[7]  # 80 cm: at the margin (rounded past it)
+    assert built[10] is built[9] is built[8]
+    assert built[11] is not built[10]  # a new radius
