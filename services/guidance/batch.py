@@ -523,7 +523,7 @@ class _NeighbourLists:
         out: list[IntArray] = []
         for family, (circles, skip) in enumerate(((obs, None), (oth, own))):
             built = self._built[family]
-            if built is None or not self._valid(built, x, y, circles, skip):
+            if built is None or not self._valid(kernel, built, x, y, circles, skip):
                 mine = np.full(len(x), -1, dtype=np.int64) if skip is None else skip
                 cell = float(self.reach.max() + (circles[:, 2].max() if len(circles) else 0.0))
                 start, cols = kernel.neighbour_lists(x, y, self.reach, circles, mine, cell)
@@ -541,6 +541,7 @@ class _NeighbourLists:
 
     def _valid(
         self,
+        kernel: ModuleType,
         built: tuple[Any, ...],
         x: FloatArray,
         y: FloatArray,
@@ -551,14 +552,9 @@ class _NeighbourLists:
         x0, y0, c0, skip0 = built[:4]
         if len(x0) != len(x) or c0.shape != circles.shape:
             return False
-        if not np.array_equal(c0[:, 2], circles[:, 2]):
-            return False
         if skip is not None and not np.array_equal(skip0, skip):
             return False
-        rows = float(np.max((x - x0) ** 2 + (y - y0) ** 2)) if len(x) else 0.0
-        moved = c0[:, :2] - circles[:, :2]
-        them = float(np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2)) if len(circles) else 0.0
-        return math.sqrt(rows) + math.sqrt(them) <= self.skin
+        return bool(kernel.moved_within(x, y, x0, y0, circles, c0, self.skin))
 
 
 def load_kernel() -> None:

@@ -119,6 +119,25 @@ def _grid(circles, cell):
     return cell, i0, j0, ni, nj, count, order, binned
 
 
+@njit(cache=True)
+def moved_within(x, y, x0, y0, circles, circles0, skin):
+    """Whether rows now at (x, y), built at (x0, y0), and circles now `circles`, built as
+    `circles0` (same count), moved at most `skin` m together (the largest row move plus the
+    largest circle move), the circles' radii unchanged: then every circle within a distance
+    of a row is still within that distance plus `skin` of where the lists were built."""
+    rows = 0.0
+    for i in range(len(x)):
+        rows = max(rows, (x[i] - x0[i]) ** 2 + (y[i] - y0[i]) ** 2)
+    them = 0.0
+    for j in range(len(circles)):
+        if circles[j, 2] != circles0[j, 2]:
+            return False
+        them = max(
+            them, (circles[j, 0] - circles0[j, 0]) ** 2 + (circles[j, 1] - circles0[j, 1]) ** 2
+        )
+    return math.sqrt(rows) + math.sqrt(them) <= skin
+
+
 @njit(cache=True, inline="always")
 def _take(i, x, y, la, enlarge, circles, start, cols, pcol, pdx, pdy, pd, n, cap):
     """Append row i's circles of one family (its `neighbour_lists` candidates, in index
