@@ -1,13 +1,14 @@
 """Guidance of N robots at once; decides as N scalar `Pursuer`s would.
 
 The common path (range, LOS, λ̇, the law) runs on numpy arrays. Everything that depends on
-the circles near a row (the neighbours through a uniform grid, cell = sensing range + the
-largest enlarged radius, so the cost grows with the neighbours in range rather than with N
-× P; the conservative test whether θ* may be blocked; the velocity obstacles; the braking;
-and `avoidance.assess` for the rows that may be blocked or are committed to a detour) runs
-row by row in the compiled `batch_kernel`; the few rows it leaves (rare geometric cases) go
-through `assess` itself. A row's full `Decision` (polar diagram, point A) is built on request
-by the scalar code from what the step saw.
+the circles near a row runs row by row in the compiled `batch_kernel`: its candidate circles
+from neighbour lists (built through a uniform grid and kept over the ticks in which nothing
+moved farther than their margin, so the cost grows with the neighbours in range rather than
+with N × P), the conservative test whether θ* may be blocked, the velocity obstacles, the
+braking, and `avoidance.assess` for the rows that may be blocked or are committed to a
+detour. The few rows it leaves (rare geometric cases) go through `assess` itself. A row's
+full `Decision` (polar diagram, point A) is built on request by the scalar code from what
+the step saw.
 """
 
 from __future__ import annotations
