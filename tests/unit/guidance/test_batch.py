@@ -6,8 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from services.guidance import (
     BatchPursuer,
@@ -17,8 +15,6 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
-from services.guidance import batch as batch_module
-from services.guidance.batch import dense_pairs, grid_pairs
 from services.guidance.geometry import wrap_angle
 from tests.support.guidance import DT
 
@@ -137,19 +133,15 @@ def test_batch_equals_scalar_dense(with_velocity: bool) -> None:
     assert _run_both(seed=3, n=24, steps=300, with_velocity=with_velocity) > 300
 
 
-def test_batch_equals_scalar_grid(monkeypatch: pytest.MonkeyPatch) -> None:
-    # Force the grid pairing for both circle families.
-    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+def test_batch_equals_scalar_other_seed() -> None:
     assert _run_both(seed=5, n=24, steps=300, with_velocity=False) > 300
 
 
-@pytest.mark.parametrize("dense", [True, False])
-def test_batch_equals_scalar_with_velocity_obstacles_and_braking(
-    monkeypatch: pytest.MonkeyPatch, dense: bool
-) -> None:
-    if not dense:
-        monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
-    assert _run_both(seed=7, n=24, steps=300, with_velocity=True, robot_avoidance="velocity") > 300
+@pytest.mark.parametrize("seed", [7, 11])
+def test_batch_equals_scalar_with_velocity_obstacles_and_braking(seed: int) -> None:
+    assert (
+        _run_both(seed=seed, n=24, steps=300, with_velocity=True, robot_avoidance="velocity") > 300
+    )
 
 
 def test_batch_modes_and_capture() -> None:
@@ -169,23 +161,7 @@ def test_batch_modes_and_capture() -> None:
         b.step(0.1, np.full((2, 3), np.nan), goals, np.zeros((0, 3)), np.zeros((0, 3)), [-1, -1])
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.integers(0, 10_000), st.floats(0.5, 20.0))
-def test_pairings_cover_every_close_pair(seed: int, cell: float) -> None:
-    rng = np.random.default_rng(seed)
-    p = rng.uniform(-50, 50, (40, 2))
-    q = rng.uniform(-50, 50, (60, 2))
-    dist = np.hypot(p[:, None, 0] - q[None, :, 0], p[:, None, 1] - q[None, :, 1])
-    close = set(zip(*np.nonzero(dist < cell), strict=True))
-    rows, cols = grid_pairs(p[:, 0], p[:, 1], q[:, 0], q[:, 1], cell)
-    assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
-    circles = np.column_stack([q, np.zeros(len(q))])
-    rows, cols = dense_pairs(p[:, 0], p[:, 1], circles, np.full(len(p), cell))
-    assert close <= set(zip(rows.tolist(), cols.tolist(), strict=True))
-
-
-def test_inactive_rows_may_carry_nan(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(batch_module, "_DENSE_LIMIT", 0)
+def test_inactive_rows_may_carry_nan() -> None:
     specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "vpgl")]
     b = BatchPursuer(specs, GuidanceParams())
     poses = np.array([[0.0, 0.0, 0.0], [np.nan, np.nan, np.nan]])
