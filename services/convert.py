@@ -20,6 +20,7 @@ as the scenario says.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -319,9 +320,6 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     the message: the headless simulator's fast path. Same floats, same order (tested)."""
     poses = world.robot_poses()
     obstacle_idx, neighbor_idx = world.sense(i)
-    vx, vy = (float(c) for c in world.goal_velocity())
-    speed = math.hypot(vx, vy)
-    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
@@ -334,11 +332,66 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         stamp=world.time,
         pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
         goal=(float(goal_xy[0]), float(goal_xy[1])),
-        goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
+        goal_velocity=_goal_velocity(world),
         obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
         neighbors=neighbors,
         neighbor_velocities=velocities,
     )
+
+
+EACH_UP_TO = 1
+EACH_INDEPENDENT_UP_TO = 4
+"""`perceptions_for` senses robot by robot up to this many robots (more when they do not sense
+each other, which makes each robot's perception cheap): measured crossovers 2 and 4-5."""
+
+
+def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Perception]:
+    """`[perception_for(world, i, goals[i]) for i in range(world.n)]` from one
+    `World.sensed_pairs()` pass and whole-array rows: the same floats (tested), in a few array
+    operations for all robots. The arrays are views of shared ones: guidance only reads them."""
+    n = world.n
+    if n <= EACH_UP_TO or (world.independent_robots and n <= EACH_INDEPENDENT_UP_TO):
+        return [perception_for(world, i, goals[i]) for i in range(n)]
+    poses = world.robot_poses()
+    pairs = world.sensed_pairs()
+    bodies = np.column_stack([poses[:, :2], world.robot_radii()])
+    velocities = _velocities(world.robot_velocities()[:, 0], poses[:, 2])
+    # Every pair's rows at once, sorted by robot: each robot's are a slice (a read-only view).
+    sensed_obstacles = world.obstacle_circles()[pairs.obstacle_cols]
+    sensed_bodies = bodies[pairs.robot_cols]
+    sensed_velocities = velocities[pairs.robot_cols]
+    for shared in (sensed_obstacles, sensed_bodies, sensed_velocities):
+        shared.flags.writeable = False
+    rows = np.arange(n + 1)
+    o_cut = np.searchsorted(pairs.obstacle_rows, rows).tolist()
+    r_cut = np.searchsorted(pairs.robot_rows, rows).tolist()
+    stamp = world.time
+    goal_velocity = _goal_velocity(world)
+    out = []
+    for i, (pose, goal) in enumerate(zip(poses.tolist(), goals.tolist(), strict=True)):
+        a, b = o_cut[i], o_cut[i + 1]
+        c, d = r_cut[i], r_cut[i + 1]
+        out.append(
+            Perception(
+                stamp=stamp,
+                pose=(pose[0], pose[1], pose[2]),
+                goal=(goal[0], goal[1]),
+                goal_velocity=goal_velocity,
+                obstacles=sensed_obstacles[a:b],
+                neighbors=sensed_bodies[c:d],
+                neighbor_velocities=sensed_velocities[c:d],
+            )
+        )
+    return out
+
+
+def _goal_velocity(world: World) -> tuple[float, float]:
+    """(vx, vy) m/s of the goal as an observation carries it (speed and heading, `_goal_body`)
+    and `perception_from_observation` turns it back."""
+    vx, vy = (float(c) for c in world.goal_velocity())
+    speed = math.hypot(vx, vy)
+    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    return (speed * math.cos(heading), speed * math.sin(heading))
 
 
 def robot_velocity_vectors(world: World) -> np.ndarray:
@@ -438,12 +491,14 @@ def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> byte
 def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_status(...))` without building the model when the numbers are
     finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
-    numbers = [stamp, spec.alpha, d.range, d.los, d.los_rate, d.theta_star]
+    # One sum is finite only if every term is (a sum that overflows takes the model's path,
+    # which gives the same bytes).
+    total = stamp + spec.alpha + d.range + d.los + d.los_rate + d.theta_star
     if d.waypoint is not None:
-        numbers += d.waypoint
-    for sector in d.blocked:
-        numbers += sector
-    if not all(math.isfinite(x) for x in numbers) or not ROBOT_ID.fullmatch(spec.id):
+        total += d.waypoint[0] + d.waypoint[1]
+    for start, end in d.blocked:
+        total += start + end
+    if not math.isfinite(total) or not _valid_id(spec.id):
         return encode(decision_to_status(spec, tick, stamp, d))
     return to_json(
         {
@@ -462,6 +517,11 @@ def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> byt
             "blocked": d.blocked,
         }
     )
+
+
+@functools.lru_cache(maxsize=4096)
+def _valid_id(robot_id: str) -> bool:
+    return ROBOT_ID.fullmatch(robot_id) is not None
 
 
 def decision_to_status(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> AgentStatus:
