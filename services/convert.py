@@ -73,11 +73,25 @@ def _body(
     }
 
 
-def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
+def _goal_motion(world: World) -> tuple[float, float]:
+    """The goal's (speed m/s, heading rad) as an Observation carries them."""
     vx, vy = (float(c) for c in world.goal_velocity())
     speed = math.hypot(vx, vy)
     heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    return speed, heading
+
+
+def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
+    speed, heading = _goal_motion(world)
     return _body(GOAL_ID, float(goal_xy[0]), float(goal_xy[1]), heading, speed, 0.0, 0.0)
+
+
+def observed_goal_velocity(world: World) -> tuple[float, float]:
+    """The goal's [vx, vy] (m/s) as a robot's guidance gets it from an Observation
+    (`perception_from_observation`): the same floats, so a headless batch step and an agent
+    host's see the same input."""
+    speed, heading = _goal_motion(world)
+    return speed * math.cos(heading), speed * math.sin(heading)
 
 
 class _Bodies:
@@ -319,14 +333,11 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
     the message: the headless simulator's fast path. Same floats, same order (tested)."""
     poses = world.robot_poses()
     obstacle_idx, neighbor_idx = world.sense(i)
-    vx, vy = (float(c) for c in world.goal_velocity())
-    speed = math.hypot(vx, vy)
-    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
     if len(neighbor_idx):
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
         speeds = world.robot_velocities()[neighbor_idx, 0]
-        velocities = _velocities(speeds, poses[neighbor_idx, 2])
+        velocities = velocity_vectors(speeds, poses[neighbor_idx, 2])
     else:
         neighbors = np.zeros((0, 3))
         velocities = np.zeros((0, 2))
@@ -334,7 +345,7 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         stamp=world.time,
         pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
         goal=(float(goal_xy[0]), float(goal_xy[1])),
-        goal_velocity=(speed * math.cos(heading), speed * math.sin(heading)),
+        goal_velocity=observed_goal_velocity(world),
         obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
         neighbors=neighbors,
         neighbor_velocities=velocities,
@@ -344,11 +355,12 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
 def robot_velocity_vectors(world: World) -> np.ndarray:
     """(N, 2) [vx, vy] (m/s) of every robot: its speed over the last step along its heading,
     what an observation's neighbour carries (`perception_from_observation`)."""
-    return _velocities(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
+    return velocity_vectors(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
 
 
-def _velocities(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad)."""
+def velocity_vectors(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad): one rule
+    for the headless run, the observations' neighbours and an agent host's own robots."""
     return np.column_stack([speed * np.cos(heading), speed * np.sin(heading)])
 
 
@@ -378,7 +390,7 @@ def perception_from_observation(obs: Observation | ObservationView) -> Perceptio
         goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
         obstacles=_circles(obs.obstacles),
         neighbors=_circles(obs.neighbors),
-        neighbor_velocities=_velocities(
+        neighbor_velocities=velocity_vectors(
             np.array([b.twist.v for b in obs.neighbors], dtype=float),
             np.array([b.pose.theta for b in obs.neighbors], dtype=float),
         ),

@@ -1,8 +1,10 @@
 """`pursuit agent --robot ID`: one pursuer as its own process (docs/INTERFACES.md §1, §4).
 
 It asks the world for the Map (retrying until a world answers), keeps only the newest
-observation of its robot (a slot of one), runs the scalar `Pursuer` on it and puts the
-VelocityCommand answering that tick, and an AgentStatus every `--status-period` sim seconds
+observation of its robot (a slot of one), runs guidance on it (the scalar `Pursuer`, or a
+`BatchPursuer` row when the run has `BATCH_FROM` robots or more: the engine `pursuit sim`
+runs, so a lockstep run reproduces the headless one) and puts the VelocityCommand answering
+that tick, and an AgentStatus every `--status-period` sim seconds
 (at once when the mode or the detour side changes). It holds the liveliness token
 `alive/agent/{ID}`, declared once it is subscribed, so the world waits for it only when it can
 answer.
@@ -32,7 +34,9 @@ from services.agent.core import (
     run_option,
     status_period,
 )
-from services.guidance import GuidanceError, Pursuer
+from services.agent.host import HostDecider
+from services.guidance import GuidanceError
+from services.guidance.engine import uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.mailbox import LatestSlot, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
@@ -62,6 +66,8 @@ class AgentOptions:
     alpha: float | None
     """rad"""
     scenario: Path | None
+    guidance: str
+    """'auto' | 'scalar' | 'batch' (`uses_batch` of the run's robot count)"""
     status_period: float
     """sim s"""
     quiet: bool
@@ -77,6 +83,7 @@ def options_from(args: argparse.Namespace) -> AgentOptions:
         law=args.law,
         alpha=args.alpha,
         scenario=args.scenario,
+        guidance=args.guidance,
         status_period=status_period(args.status_period),
         quiet=args.quiet,
         zenoh=zenoh_options(args, mode="client"),
@@ -105,7 +112,8 @@ def serve(options: AgentOptions) -> int:
             (spec,), params = resolve_specs(
                 world_map, [robot], options.scenario, law=options.law, alpha=options.alpha
             )
-            pursuer = Pursuer(spec, params)
+            batch = uses_batch(options.guidance, len(world_map.robots))
+            decider = HostDecider([spec], params, batch=batch)
             with AgentIO(
                 session,
                 world,
@@ -116,7 +124,8 @@ def serve(options: AgentOptions) -> int:
                 pinned=options.run is not None,
             ) as io:
                 log.say(
-                    f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad) in run "
+                    f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad, "
+                    f"{'batch' if batch else 'scalar'} guidance) in run "
                     f"{world_map.run_id or 'unnamed'}"
                 )
                 settle()
@@ -149,13 +158,14 @@ def serve(options: AgentOptions) -> int:
                         except ConfigError as exc:
                             log.say(f"run {io.run_id}: {exc}; stopping")
                             break
-                        pursuer = Pursuer(spec, params)
+                        batch = uses_batch(options.guidance, len(new_map.robots))
+                        decider = HostDecider([spec], params, batch=batch)
                         log.say(
                             f"guidance reset for run {io.run_id}: steering {spec.id} "
                             f"({spec.law}, alpha {spec.alpha:+.4f} rad)"
                         )
                     try:
-                        io.answer(spec, obs, pursuer.step(io.perception(obs)))
+                        decider.decide([obs], io, log)
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
             refused = spec.id in io.refused

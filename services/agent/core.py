@@ -50,6 +50,7 @@ from services.convert import (
     spec_from_info,
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
+from services.guidance.engine import BATCH_FROM, CHOICES
 from services.runtime.closing import ClosedOnExit
 from services.runtime.liveliness import process_ident, refused_holder
 from services.runtime.mailbox import Received
@@ -91,7 +92,15 @@ def _decision_finite(d: Decision) -> bool:
 
 
 def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
-    """The flags `pursuit agent` and `pursuit agents` share: status period, quiet, zenoh."""
+    """The flags `pursuit agent` and `pursuit agents` share: guidance engine, status period,
+    run, quiet, zenoh."""
+    parser.add_argument(
+        "--guidance",
+        choices=CHOICES,
+        default="auto",
+        help="scalar Pursuer per robot, or BatchPursuer rows (auto: batch when the world's run "
+        f"has {BATCH_FROM} robots or more, as `pursuit sim` chooses)",
+    )
     parser.add_argument(
         "--status-period",
         type=float,

@@ -2,11 +2,13 @@
 
 One session, one observation subscription per robot (newest per robot kept). Observations
 that arrive together are decided together: the host waits a moment (`GATHER_S`) after the
-first one of a round for the others. Below `BATCH_FROM` robots each has its scalar `Pursuer`
-(the same inputs and code as a single agent, so a run is the same as with one process per
-robot); from it on one `BatchPursuer` (numpy over the host's robots) steps once per tick
-number present, each robot seeing the union of what the host's robots sense (obstacles and
-neighbours): guidance's active-region filter keeps each one to its own sensing range.
+first one of a round for the others. The engine is chosen as `pursuit sim` chooses it, from
+the run's robot count (`services/guidance/engine.py`), never from the host's share: below
+`BATCH_FROM` robots each has its scalar `Pursuer`, from it on one `BatchPursuer` (numpy over
+the host's robots) steps once per tick number present, each robot seeing the union of what
+the host's robots sense (obstacles and neighbours): guidance's active-region filter keeps each
+one to its own sensing range, and a row's floats do not depend on the rows beside it, so a
+lockstep run is the headless one whichever robots share a process.
 
 It holds `alive/agents/{host}` and one `alive/agent/{ID}` per robot it drives. With
 `--summary FILE` it writes, when it stops, what its loop cost per robot (decode, guidance,
@@ -17,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from collections import defaultdict
@@ -42,6 +43,7 @@ from services.agent.core import (
     run_option,
     status_period,
 )
+from services.convert import velocity_vectors
 from services.guidance import (
     BatchPursuer,
     Decision,
@@ -51,7 +53,7 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
-from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
+from services.guidance.engine import uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import LatestByKey, Received, received
@@ -71,12 +73,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", type=Path, help="take the robots' specs from this file")
     parser.add_argument("--id", help="host id in its liveliness key (default: host-pid)")
     parser.add_argument(
-        "--guidance",
-        choices=CHOICES,
-        default="auto",
-        help=f"a scalar Pursuer per robot, or one BatchPursuer (auto: batch from {BATCH_FROM})",
-    )
-    parser.add_argument(
         "--summary",
         type=Path,
         metavar="FILE",
@@ -95,7 +91,7 @@ class HostOptions:
     host: str
     scenario: Path | None
     guidance: str
-    """'auto' | 'scalar' | 'batch'"""
+    """'auto' | 'scalar' | 'batch' (`uses_batch` of the run's robot count)"""
     status_period: float
     """sim s"""
     quiet: bool
@@ -144,10 +140,9 @@ class Answers(Protocol):
 
 
 class HostDecider:
-    """Turns a round of observations into guidance steps: one scalar `Pursuer` per robot
-    below `BATCH_FROM` robots (numpy's per-call cost outweighs its gain on a few rows, the
-    rule `pursuit sim --guidance auto` follows too), else one `BatchPursuer` call per tick
-    number present in the round."""
+    """Turns a round of observations into guidance steps: one scalar `Pursuer` per robot, or
+    (`batch`, `uses_batch` of the run) one `BatchPursuer` call per tick number present in the
+    round."""
 
     def __init__(self, specs: list[RobotSpec], params: GuidanceParams, *, batch: bool) -> None:
         self.specs = specs
@@ -158,8 +153,7 @@ class HostDecider:
         self.poses = np.zeros((n, 3))
         self.goals = np.zeros((n, 2))
         self.goal_velocity = np.zeros((n, 2))
-        self.seen = np.zeros(n, dtype=bool)
-        self.velocity = np.zeros((n, 2))  # [vx, vy] m/s, as each robot was last observed
+        self.speed = np.zeros(n)  # m/s, as each robot was last observed
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
     def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
@@ -186,33 +180,34 @@ class HostDecider:
         obstacles: dict[str, tuple[float, float, float]] = {}
         neighbours: dict[str, tuple[float, float, float]] = {}
         neighbour_velocity: dict[str, tuple[float, float]] = {}
+        in_group = {obs.robot.id for obs in group}
         for obs in group:
             i = self.index[obs.robot.id]
-            active[i] = self.seen[i] = True
+            active[i] = True
             p = io.perception(obs)
             self.poses[i] = p.pose
             self.goals[i] = p.goal
             self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
-            twist = obs.robot.twist
-            self.velocity[i] = (twist.v * math.cos(p.pose[2]), twist.v * math.sin(p.pose[2]))
-            if p.neighbor_velocities is not None:
-                for b, vel in zip(obs.neighbors, p.neighbor_velocities.tolist(), strict=True):
-                    if b.id not in self.index:
-                        neighbour_velocity.setdefault(b.id, (vel[0], vel[1]))
+            self.speed[i] = obs.robot.twist.v
+            velocities = p.neighbor_velocities
+            for k, b in enumerate(obs.neighbors):
+                # The host's robots outside this round (their observation of this tick not in
+                # yet) count as the neighbours the observation lists: at this tick's pose.
+                if b.id not in in_group and b.id not in neighbours:
+                    neighbours[b.id] = (b.pose.x, b.pose.y, b.radius)
+                    if velocities is not None:
+                        neighbour_velocity[b.id] = (velocities[k, 0], velocities[k, 1])
             for o in obs.obstacles:
                 obstacles.setdefault(o.id, (o.x, o.y, o.radius))
-            for b in obs.neighbors:
-                if b.id not in self.index:
-                    neighbours.setdefault(b.id, (b.pose.x, b.pose.y, b.radius))
-        # The host's own robots (those it has seen) and the others its robots sense.
-        rows = np.flatnonzero(self.seen)
+        # The round's robots, then the others they sense.
+        rows = np.flatnonzero(active)
         self_index = np.full(n, -1)
         self_index[rows] = np.arange(len(rows))
         own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
         others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
         velocity = np.vstack(
             [
-                self.velocity[rows],
+                velocity_vectors(self.speed[rows], self.poses[rows, 2]),
                 np.array(
                     [neighbour_velocity.get(k, (0.0, 0.0)) for k in neighbours], dtype=float
                 ).reshape(-1, 2),
@@ -258,7 +253,7 @@ def serve(options: HostOptions) -> int:
             return exit_status(stop)
         ids = list(options.robots or [r.id for r in world_map.robots])
         specs, params = resolve_specs(world_map, ids, options.scenario)
-        batch = uses_batch(options.guidance, len(specs))
+        batch = uses_batch(options.guidance, len(world_map.robots))
         decider = HostDecider(specs, params, batch=batch)
         costs = HostCosts(len(specs))
         with AgentHostIO(
@@ -271,7 +266,10 @@ def serve(options: HostOptions) -> int:
             world_map.run_id,
             options.run is not None,
         ) as io:
-            log.say(f"steering {len(specs)} robots in run {world_map.run_id or 'unnamed'}")
+            log.say(
+                f"steering {len(specs)} robots ({'batch' if batch else 'scalar'} guidance) in "
+                f"run {world_map.run_id or 'unnamed'}"
+            )
             settle()
             costs.start()
             n = len(specs)
@@ -302,6 +300,7 @@ def serve(options: HostOptions) -> int:
                     except ConfigError as exc:
                         log.say(f"run {io.run_id}: {exc}; stopping")
                         break
+                    batch = uses_batch(options.guidance, len(new_map.robots))
                     decider = HostDecider(specs, params, batch=batch)
                     log.say(f"guidance reset for run {io.run_id}: specs from its map")
                 t1 = time.perf_counter()

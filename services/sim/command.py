@@ -20,7 +20,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from services.convert import guidance_params, perception_for, robot_specs, robot_velocity_vectors
+from services.convert import (
+    guidance_params,
+    observed_goal_velocity,
+    perception_for,
+    robot_specs,
+    robot_velocity_vectors,
+)
 from services.guidance import BatchPursuer, Decision, Pursuer
 from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
 from services.runtime.progress import RunProgress
@@ -120,7 +126,14 @@ def simulate(
                 others = np.column_stack([poses[:, :2], world.robot_radii()])
                 velocity = robot_velocity_vectors(world)
             out = group.step(
-                world.time, poses, goals, obstacles, others, self_index, other_velocity=velocity
+                world.time,
+                poses,
+                goals,
+                obstacles,
+                others,
+                self_index,
+                goal_velocity=np.tile(observed_goal_velocity(world), (len(specs), 1)),
+                other_velocity=velocity,
             )
             v, w = out.v, out.w
             if sink is not None:

@@ -110,3 +110,20 @@ def test_a_dense_swarm_in_agent_hosts_has_the_headless_trajectories(
         assert got["final_poses"][rid] == pytest.approx(final[i].tolist(), abs=0.0), rid
     assert got["network"]["commands_rejected"] == {}
     assert got["network"]["lockstep_waits_timed_out"] == 0
+
+
+@pytest.mark.slow
+def test_a_dense_batch_swarm_split_unevenly_has_the_headless_trajectories(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    # 72 robots: `pursuit sim` runs them through BatchPursuer, and so must hosts of 25, 25 and
+    # 22 robots (the engine follows the run's robot count, not a host's share).
+    scenario = REPO / "tests" / "data" / "dense-batch.yaml"
+    reference = simulate(load_scenario(scenario))
+    got = up(procs, free_port, scenario, tmp_path / "batch.json", "--agents-per-process", "25")
+    assert got["ticks"] == reference.summary["ticks"]
+    final = reference.trace.robots[-1]
+    for i, rid in enumerate(r["id"] for r in got["robots"]):
+        assert got["final_poses"][rid] == pytest.approx(final[i].tolist(), abs=0.0), rid
+    assert got["network"]["commands_rejected"] == {}
+    assert got["network"]["lockstep_waits_timed_out"] == 0

@@ -1,6 +1,7 @@
 """The agent host's decider against a fake I/O: its scalar path answers as one Pursuer per
-robot, its batch path as BatchPursuer on the union of what its robots sense, and a tick that
-goes back resets guidance."""
+robot, its batch path as BatchPursuer on the union of what its robots sense (and, however the
+robots are split into hosts, as the headless batch run exactly), and a tick that goes back
+resets guidance."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from services.convert import (
     robot_specs,
 )
 from services.guidance import Decision, Perception, Pursuer, RobotSpec
+from services.sim.command import simulate
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 
@@ -54,6 +56,19 @@ class FakeIO:
             assert whole.detour == decision.detour or decision.mode != "avoidance"
         self.answers.append((spec.id, obs.tick, decision))
         self.last_tick[spec.id] = obs.tick
+
+
+class QuickIO(FakeIO):
+    """FakeIO that leaves the full decisions unbuilt, as a host does when no status is due."""
+
+    def answer(
+        self,
+        spec: RobotSpec,
+        obs: ObservationView,
+        decision: Decision,
+        full: Callable[[], Decision] | None = None,
+    ) -> None:
+        super().answer(spec, obs, decision)
 
 
 def observations(world: World) -> list[ObservationView]:
@@ -105,3 +120,40 @@ def test_a_tick_that_goes_back_resets_guidance() -> None:
     io.answers.clear()
     decider.decide(first, io, log)  # tick 0 again: a new run
     assert [d for _, _, d in io.answers] == start
+
+
+@pytest.mark.parametrize(
+    ("split", "rounds"), [((30,), 1), ((15, 15), 1), ((7, 11, 12), 1), ((1,) * 30, 1), ((30,), 3)]
+)
+def test_batch_hosts_however_split_have_the_headless_batch_trajectories(
+    split: tuple[int, ...], rounds: int
+) -> None:
+    # The engine is chosen from the run's robot count, so every split of a batch run must
+    # compute the floats of `pursuit sim --guidance batch`: the same poses, not close ones;
+    # also when a tick's observations reach a host in several rounds.
+    scenario = load_scenario(DATA / "dense-small.yaml")
+    reference = simulate(scenario, guidance="batch", trace_every=1)
+    world = World(scenario)
+    params = guidance_params(scenario)
+    specs = robot_specs(world)
+    starts = np.cumsum((0, *split))
+    hosts = [
+        (a, HostDecider(specs[a:b], params, batch=True))
+        for a, b in zip(starts[:-1], starts[1:], strict=True)
+    ]
+    log = Rejections("test", quiet=True)
+    while not world.done:
+        np.testing.assert_array_equal(world.robot_poses(), reference.trace.robots[world.tick])
+        seen = observations(world)
+        v = np.zeros(world.n)
+        w = np.zeros(world.n)
+        for a, decider in hosts:
+            io = QuickIO()
+            mine = seen[a : a + len(decider.specs)]
+            for part in np.array_split(np.arange(len(mine)), rounds):
+                decider.decide([mine[k] for k in part], io, log)
+            for k, (_, _, d) in enumerate(io.answers):
+                v[a + k], w[a + k] = d.v, d.w
+        world.step(v, w)
+    assert world.tick == reference.summary["ticks"]
+    np.testing.assert_array_equal(world.robot_poses(), reference.trace.robots[-1])
