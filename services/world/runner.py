@@ -151,17 +151,21 @@ class WorldRunner:
             goals = world.observed_goals()  # draws the goal noise: once per tick
             payloads = TickPayloads(world, goals, self._obstacle_json)
             self._obs_payloads = payloads.observations()
-            state = payloads.state()
             t1 = time.perf_counter()
             self._obs_tick = world.tick
             self._obs_wall = time.monotonic()
             put = self.link.put_obs
             for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
                 put(rid, payload)
-            # After the observations: the state is for the record, not for the loop.
+            # After the observations, made and put while the agents decide: the state is for
+            # the record, not for the loop.
+            t2 = time.perf_counter()
+            state = payloads.state()
+            t3 = time.perf_counter()
             self.link.put_state(state)
-            costs["encode"] += t1 - t0
-            costs["send"] += time.perf_counter() - t1
+            t4 = time.perf_counter()
+            costs["encode"] += (t1 - t0) + (t3 - t2)
+            costs["send"] += (t2 - t1) + (t4 - t3)
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:
