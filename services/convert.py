@@ -379,15 +379,21 @@ def _circles(
     return np.array(rows, dtype=float).reshape(len(rows), 3)
 
 
+def goal_velocity_of(obs: Observation | ObservationView) -> tuple[float, float]:
+    """The goal's [vx, vy] (m/s) as guidance gets it from an Observation."""
+    goal = obs.goal
+    speed = goal.twist.v
+    return speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)
+
+
 def perception_from_observation(obs: Observation | ObservationView) -> Perception:
     """What guidance gets from an Observation (the model or its fast view: same floats)."""
     goal = obs.goal
-    speed = goal.twist.v
     return Perception(
         stamp=obs.stamp,
         pose=(obs.robot.pose.x, obs.robot.pose.y, obs.robot.pose.theta),
         goal=(goal.pose.x, goal.pose.y),
-        goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
+        goal_velocity=goal_velocity_of(obs),
         obstacles=_circles(obs.obstacles),
         neighbors=_circles(obs.neighbors),
         neighbor_velocities=velocity_vectors(

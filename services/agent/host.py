@@ -43,7 +43,7 @@ from services.agent.core import (
     run_option,
     status_period,
 )
-from services.convert import velocity_vectors
+from services.convert import goal_velocity_of, velocity_vectors
 from services.guidance import (
     BatchPursuer,
     Decision,
@@ -175,28 +175,29 @@ class HostDecider:
             self._batch_step(self.batch, by_tick[tick], io)
 
     def _batch_step(self, batch: BatchPursuer, group: list[ObservationView], io: Answers) -> None:
+        # The rows' numbers straight from the observations, the floats
+        # `perception_from_observation` gives (tested against the headless run), without a
+        # Perception and its arrays per robot.
         n = len(self.specs)
         active = np.zeros(n, dtype=bool)
         obstacles: dict[str, tuple[float, float, float]] = {}
         neighbours: dict[str, tuple[float, float, float]] = {}
-        neighbour_velocity: dict[str, tuple[float, float]] = {}
+        motion: list[tuple[float, float]] = []  # the neighbours' (speed m/s, heading rad)
         in_group = {obs.robot.id for obs in group}
         for obs in group:
             i = self.index[obs.robot.id]
             active[i] = True
-            p = io.perception(obs)
-            self.poses[i] = p.pose
-            self.goals[i] = p.goal
-            self.goal_velocity[i] = p.goal_velocity if p.goal_velocity is not None else (0, 0)
-            self.speed[i] = obs.robot.twist.v
-            velocities = p.neighbor_velocities
-            for k, b in enumerate(obs.neighbors):
+            robot = obs.robot
+            self.poses[i] = (robot.pose.x, robot.pose.y, robot.pose.theta)
+            self.goals[i] = (obs.goal.pose.x, obs.goal.pose.y)
+            self.goal_velocity[i] = goal_velocity_of(obs)
+            self.speed[i] = robot.twist.v
+            for b in obs.neighbors:
                 # The host's robots outside this round (their observation of this tick not in
                 # yet) count as the neighbours the observation lists: at this tick's pose.
                 if b.id not in in_group and b.id not in neighbours:
                     neighbours[b.id] = (b.pose.x, b.pose.y, b.radius)
-                    if velocities is not None:
-                        neighbour_velocity[b.id] = (velocities[k, 0], velocities[k, 1])
+                    motion.append((b.twist.v, b.pose.theta))
             for o in obs.obstacles:
                 obstacles.setdefault(o.id, (o.x, o.y, o.radius))
         # The round's robots, then the others they sense.
@@ -205,12 +206,11 @@ class HostDecider:
         self_index[rows] = np.arange(len(rows))
         own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
         others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
+        sensed = np.array(motion, dtype=float).reshape(-1, 2)
         velocity = np.vstack(
             [
                 velocity_vectors(self.speed[rows], self.poses[rows, 2]),
-                np.array(
-                    [neighbour_velocity.get(k, (0.0, 0.0)) for k in neighbours], dtype=float
-                ).reshape(-1, 2),
+                velocity_vectors(sensed[:, 0], sensed[:, 1]),
             ]
         )
         circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
