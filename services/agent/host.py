@@ -255,7 +255,7 @@ def serve(options: HostOptions) -> int:
         specs, params = resolve_specs(world_map, ids, options.scenario)
         batch = uses_batch(options.guidance, len(world_map.robots))
         decider = HostDecider(specs, params, batch=batch)
-        costs = HostCosts(len(specs))
+        costs = HostCosts(len(specs), "batch" if batch else "scalar")
         with AgentHostIO(
             session,
             world,
@@ -323,8 +323,10 @@ def serve(options: HostOptions) -> int:
 class HostCosts:
     """Wall time of the host's loop per part, and its CPU time, from `start()` on."""
 
-    def __init__(self, robots: int) -> None:
+    def __init__(self, robots: int, engine: str) -> None:
         self.robots = robots
+        self.engine = engine
+        """'scalar' | 'batch' (the run's engine at the start)"""
         self.decisions = 0
         self.decode_s = 0.0
         self.guidance_s = 0.0
@@ -346,6 +348,7 @@ class HostCosts:
         per = 1e6 / max(1, self.decisions)
         return {
             "robots": self.robots,
+            "engine": self.engine,
             "decisions": self.decisions,
             "cost_us_per_robot": {
                 "decode": round(self.decode_s * per, 3),

@@ -467,6 +467,8 @@ def _costs_line(result: LoopResult) -> str:
             for k in keys_
         }
         text += "; hosts per robot (us): " + ", ".join(f"{k} {host[k]:.2f}" for k in keys_)
+        engines = sorted({str(h.get("engine", "?")) for h in result.hosts})
+        text += f" ({'/'.join(engines)} guidance)"
     return text
 
 
