@@ -6,6 +6,7 @@ resets guidance."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -139,7 +140,7 @@ def test_batch_hosts_however_split_have_the_headless_batch_trajectories(
     starts = np.cumsum((0, *split))
     hosts = [
         (a, HostDecider(specs[a:b], params, batch=True))
-        for a, b in zip(starts[:-1], starts[1:], strict=True)
+        for a, b in pairwise(starts.tolist())
     ]
     log = Rejections("test", quiet=True)
     while not world.done:
