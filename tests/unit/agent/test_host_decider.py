@@ -138,10 +138,7 @@ def test_batch_hosts_however_split_have_the_headless_batch_trajectories(
     params = guidance_params(scenario)
     specs = robot_specs(world)
     starts = np.cumsum((0, *split))
-    hosts = [
-        (a, HostDecider(specs[a:b], params, batch=True))
-        for a, b in pairwise(starts.tolist())
-    ]
+    hosts = [(a, HostDecider(specs[a:b], params, batch=True)) for a, b in pairwise(starts.tolist())]
     log = Rejections("test", quiet=True)
     while not world.done:
         np.testing.assert_array_equal(world.robot_poses(), reference.trace.robots[world.tick])
