@@ -166,6 +166,7 @@ def serve(options: AgentOptions) -> int:
                         )
                     try:
                         decider.decide([obs], io, log)
+                        io.send_statuses()
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
             refused = spec.id in io.refused

@@ -258,6 +258,8 @@ class AgentIO(ClosedOnExit):
         """sim s between AgentStatus puts (0: every tick); a mode or detour change is put at
         once"""
         self._last_status: dict[str, tuple[float, str, str | None]] = {}
+        self._due: list[tuple[RobotSpec, int, float, Decision, Callable[[], Decision] | None]] = []
+        """statuses due in this round, put by `send_statuses`"""
         self._stack = ExitStack()
         enter = self._stack.enter_context
         # Commands block rather than drop when the link's queue is full: a host answers a
@@ -435,10 +437,10 @@ class AgentIO(ClosedOnExit):
         decision: Decision,
         full: Callable[[], Decision] | None = None,
     ) -> None:
-        """Put the command of `decision`, and its status when one is due (`status_period`,
-        or a change of mode or detour side), from `full()` if given (the same decision with
-        its blocked sectors and point A, made only then); UnusableDecisionError if not
-        finite."""
+        """Put the command of `decision`; when its status is due (`status_period`, or a
+        change of mode or detour side) note it for `send_statuses`, which makes it from
+        `full()` if given (the same decision with its blocked sectors and point A, made only
+        then); UnusableDecisionError if not finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
         t0 = time.perf_counter()
@@ -455,10 +457,22 @@ class AgentIO(ClosedOnExit):
             or (decision.mode, decision.detour) != last[1:]
             or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
         ):
-            whole = decision if full is None else full()
-            status = decision_to_status(spec, obs.tick, obs.stamp, whole)
-            self._status[spec.id].put(encode(status))
+            self._due.append((spec, obs.tick, obs.stamp, decision, full))
             self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+        self.encode_s += time.perf_counter() - t0
+
+    def send_statuses(self) -> None:
+        """Put the statuses `answer` found due, after every command of the round: a status
+        (a full decision, the polar diagram, for a batch row) is for the record, and the
+        world waits for the commands."""
+        if not self._due:
+            return
+        t0 = time.perf_counter()
+        due, self._due = self._due, []
+        for spec, tick, stamp, decision, full in due:
+            whole = decision if full is None else full()
+            status = decision_to_status(spec, tick, stamp, whole)
+            self._status[spec.id].put(encode(status))
         self.encode_s += time.perf_counter() - t0
 
     def close(self) -> None:

@@ -310,6 +310,10 @@ def serve(options: HostOptions) -> int:
                         decider.decide(fresh, io, log)
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
+                    try:
+                        io.send_statuses()  # after every command of the round
+                    except GuidanceError as exc:
+                        io.reject(log, None, "unusable", str(exc))
                 costs.add(len(fresh), t1 - t0, time.perf_counter() - t1, io.encode_s - encoded)
             refused = bool(io.refused) and io.refused >= set(ids)
     log.say("stopped")
