@@ -42,12 +42,12 @@ from pursuit_msgs.models import Event, WorldMap
 from pursuit_msgs.views import ObservationView, decode_observation
 from services.convert import (
     command_payload,
-    decision_to_status,
     guidance_params,
     params_from_map,
     perception_from_observation,
     robot_info,
     spec_from_info,
+    status_payload,
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
 from services.guidance.engine import BATCH_FROM, CHOICES
@@ -471,8 +471,7 @@ class AgentIO(ClosedOnExit):
         due, self._due = self._due, []
         for spec, tick, stamp, decision, full in due:
             whole = decision if full is None else full()
-            status = decision_to_status(spec, tick, stamp, whole)
-            self._status[spec.id].put(encode(status))
+            self._status[spec.id].put(status_payload(spec, tick, stamp, whole))
         self.encode_s += time.perf_counter() - t0
 
     def close(self) -> None:
