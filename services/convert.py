@@ -74,11 +74,25 @@ def _body(
     }
 
 
-def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
+def _goal_motion(world: World) -> tuple[float, float]:
+    """The goal's (speed m/s, heading rad) as an Observation carries them."""
     vx, vy = (float(c) for c in world.goal_velocity())
     speed = math.hypot(vx, vy)
     heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
+    return speed, heading
+
+
+def _goal_body(world: World, goal_xy: Sequence[float]) -> dict[str, Any]:
+    speed, heading = _goal_motion(world)
     return _body(GOAL_ID, float(goal_xy[0]), float(goal_xy[1]), heading, speed, 0.0, 0.0)
+
+
+def observed_goal_velocity(world: World) -> tuple[float, float]:
+    """The goal's [vx, vy] (m/s) as a robot's guidance gets it from an Observation
+    (`perception_from_observation`): the same floats, so a headless batch step and an agent
+    host's see the same input."""
+    speed, heading = _goal_motion(world)
+    return speed * math.cos(heading), speed * math.sin(heading)
 
 
 class _Bodies:
@@ -324,7 +338,7 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         radii = world.robot_radii()
         neighbors = np.column_stack([poses[neighbor_idx, :2], radii[neighbor_idx]])
         speeds = world.robot_velocities()[neighbor_idx, 0]
-        velocities = _velocities(speeds, poses[neighbor_idx, 2])
+        velocities = velocity_vectors(speeds, poses[neighbor_idx, 2])
     else:
         neighbors = np.zeros((0, 3))
         velocities = np.zeros((0, 2))
@@ -332,7 +346,7 @@ def perception_for(world: World, i: int, goal_xy: Sequence[float]) -> Perception
         stamp=world.time,
         pose=(float(poses[i, 0]), float(poses[i, 1]), float(poses[i, 2])),
         goal=(float(goal_xy[0]), float(goal_xy[1])),
-        goal_velocity=_goal_velocity(world),
+        goal_velocity=observed_goal_velocity(world),
         obstacles=world.obstacle_circles()[obstacle_idx] if len(obstacle_idx) else np.zeros((0, 3)),
         neighbors=neighbors,
         neighbor_velocities=velocities,
@@ -355,7 +369,7 @@ def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Percep
     poses = world.robot_poses()
     pairs = world.sensed_pairs()
     bodies = np.column_stack([poses[:, :2], world.robot_radii()])
-    velocities = _velocities(world.robot_velocities()[:, 0], poses[:, 2])
+    velocities = velocity_vectors(world.robot_velocities()[:, 0], poses[:, 2])
     # Every pair's rows at once, sorted by robot: each robot's are a slice (a read-only view).
     sensed_obstacles = world.obstacle_circles()[pairs.obstacle_cols]
     sensed_bodies = bodies[pairs.robot_cols]
@@ -366,7 +380,7 @@ def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Percep
     o_cut = np.searchsorted(pairs.obstacle_rows, rows).tolist()
     r_cut = np.searchsorted(pairs.robot_rows, rows).tolist()
     stamp = world.time
-    goal_velocity = _goal_velocity(world)
+    goal_velocity = observed_goal_velocity(world)
     out = []
     for i, (pose, goal) in enumerate(zip(poses.tolist(), goals.tolist(), strict=True)):
         a, b = o_cut[i], o_cut[i + 1]
@@ -385,23 +399,15 @@ def perceptions_for(world: World, goals: npt.NDArray[np.float64]) -> list[Percep
     return out
 
 
-def _goal_velocity(world: World) -> tuple[float, float]:
-    """(vx, vy) m/s of the goal as an observation carries it (speed and heading, `_goal_body`)
-    and `perception_from_observation` turns it back."""
-    vx, vy = (float(c) for c in world.goal_velocity())
-    speed = math.hypot(vx, vy)
-    heading = math.atan2(vy, vx) if speed > 0.0 else float(world.goal_pose()[2])
-    return (speed * math.cos(heading), speed * math.sin(heading))
-
-
 def robot_velocity_vectors(world: World) -> np.ndarray:
     """(N, 2) [vx, vy] (m/s) of every robot: its speed over the last step along its heading,
     what an observation's neighbour carries (`perception_from_observation`)."""
-    return _velocities(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
+    return velocity_vectors(world.robot_velocities()[:, 0], world.robot_poses()[:, 2])
 
 
-def _velocities(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad)."""
+def velocity_vectors(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(J, 2) [vx, vy] (m/s) of bodies moving at `speed` (m/s) on `heading` (rad): one rule
+    for the headless run, the observations' neighbours and an agent host's own robots."""
     return np.column_stack([speed * np.cos(heading), speed * np.sin(heading)])
 
 
@@ -420,18 +426,24 @@ def _circles(
     return np.array(rows, dtype=float).reshape(len(rows), 3)
 
 
+def goal_velocity_of(obs: Observation | ObservationView) -> tuple[float, float]:
+    """The goal's [vx, vy] (m/s) as guidance gets it from an Observation."""
+    goal = obs.goal
+    speed = goal.twist.v
+    return speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)
+
+
 def perception_from_observation(obs: Observation | ObservationView) -> Perception:
     """What guidance gets from an Observation (the model or its fast view: same floats)."""
     goal = obs.goal
-    speed = goal.twist.v
     return Perception(
         stamp=obs.stamp,
         pose=(obs.robot.pose.x, obs.robot.pose.y, obs.robot.pose.theta),
         goal=(goal.pose.x, goal.pose.y),
-        goal_velocity=(speed * math.cos(goal.pose.theta), speed * math.sin(goal.pose.theta)),
+        goal_velocity=goal_velocity_of(obs),
         obstacles=_circles(obs.obstacles),
         neighbors=_circles(obs.neighbors),
-        neighbor_velocities=_velocities(
+        neighbor_velocities=velocity_vectors(
             np.array([b.twist.v for b in obs.neighbors], dtype=float),
             np.array([b.pose.theta for b in obs.neighbors], dtype=float),
         ),
