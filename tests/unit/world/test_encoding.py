@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from pursuit_msgs.codec import decode, encode
@@ -108,7 +108,7 @@ def test_sensing_all_robots_at_once_finds_what_each_finds(
 @settings(max_examples=6, deadline=None)
 @given(
     st.integers(DENSE_PAIRS_UP_TO + 1, 320),
-    st.sampled_from([10.0, 40.0, 400.0]),
+    st.sampled_from([10.0, 40.0, 100.0]),
     st.integers(0, 10_000),
 )
 def test_many_robots_sensed_through_the_grid_find_what_each_finds(
@@ -116,9 +116,10 @@ def test_many_robots_sensed_through_the_grid_find_what_each_finds(
 ) -> None:
     world = _random_world(n, spread, seed, False)
     rng = np.random.default_rng(seed)
+    # a swarm too sparse for any robot to sense another would test nothing
+    assume(sum(map(len, world.sense_all()[1])) > 0)
     for _ in range(2):  # each tick measures its own pairs (none are kept from the last)
         obstacles, robots = world.sense_all()
-        assert sum(map(len, robots)) > 0
         for i in range(world.n):
             want_obstacles, want_robots = world.sense(i)
             assert obstacles[i] == want_obstacles.tolist(), i
