@@ -12,6 +12,9 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev]'
+	@# the batch guidance kernel compiled once here (numba caches it in services/guidance/
+	@# __pycache__), not by the first run or test that needs it
+	$(BIN)/python -c "from services.guidance.batch import load_kernel; load_kernel()"
 	touch $(STAMP)
 
 lint: $(STAMP)
