@@ -20,6 +20,7 @@ import contextlib
 import logging
 import multiprocessing
 import signal
+import threading
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -57,18 +58,24 @@ class Executor(Protocol):
 
 # -- local processes --------------------------------------------------------------------------
 
-_worker_stop: Any = None
-"""In a pool process: the pool's stop event (set by `_init_worker`)."""
+_worker_stopped = threading.Event()
+"""In a pool process: set once the pool's stop event is. The run asks it every tick, and the
+shared event itself costs a lock on a semaphore each time (~8 % of a run, measured), so a
+thread of the worker waits on the shared event and sets this plain one."""
 
 
 def _init_worker(stop: Any) -> None:
-    global _worker_stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _worker_stop = stop
+
+    def watch() -> None:
+        stop.wait()
+        _worker_stopped.set()
+
+    threading.Thread(target=watch, name="sweep-stop", daemon=True).start()
 
 
 def _pool_run(case: Case) -> Row | None:
-    return run_case(case, should_stop=_worker_stop.is_set)
+    return run_case(case, should_stop=_worker_stopped.is_set)
 
 
 class LocalPool:
