@@ -53,6 +53,7 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
+from services.guidance.batch import load_kernel
 from services.guidance.engine import uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
@@ -149,6 +150,10 @@ class HostDecider:
         self.index = {s.id: i for i, s in enumerate(specs)}
         self.scalar = [] if batch else [Pursuer(s, params) for s in specs]
         self.batch = BatchPursuer(specs, params) if batch else None
+        if batch:
+            # the compiled kernel loaded (or compiled) now, before the robots are answered,
+            # not inside the first tick's answer (~0.5 s from numba's cache)
+            load_kernel()
         n = len(specs)
         self.poses = np.zeros((n, 3))
         self.goals = np.zeros((n, 2))
