@@ -8,7 +8,8 @@ Baselines, measured first, all over tcp/127.0.0.1:
 - timer: how late a bare Python loop on a 50 Hz and a 20 Hz schedule wakes up (the floor
   under any real-time figure), and the machine's load (other processes included: on a shared
   machine the real-time figures are pessimistic; judge them against these).
-- headless: `pursuit sim` of the dense 100-robot scenario, ticks/s.
+- headless: `pursuit sim` of the dense 100-robot scenario over the ticks the lockstep run made,
+  ticks/s.
 
 Points (a world and agent processes; `--seconds` of stepping each):
 - one agent, lockstep: ticks/s against 1 / the round trip p50;
@@ -392,15 +393,26 @@ def dense_scenario(n: int, scenarios: Path, workdir: Path) -> Path:
     return path
 
 
-def headless_ticks_per_s(scenario: Path, seconds: float) -> float:
-    """`pursuit sim` of `scenario` (guidance auto) for `seconds` of wall time: ticks/s."""
+def headless_ticks_per_s(scenario: Path, ticks: int) -> float:
+    """`pursuit sim` of `scenario` (guidance auto) for its first `ticks` ticks: ticks/s. The
+    same ticks as the networked run it is compared with (a swarm's later ticks, with more
+    robots avoiding each other, cost more than its first), and the batch kernel loaded before
+    the clock starts, as an agent host loads it before its first answer."""
+    from services.guidance.batch import load_kernel
     from services.sim.command import simulate
     from sim_world.scenario import load_scenario
 
     loaded = load_scenario(scenario)
-    end = time.perf_counter() + seconds
+    load_kernel()
+    asked = 0
+
+    def after_ticks() -> bool:
+        nonlocal asked
+        asked += 1
+        return asked > ticks
+
     started = time.perf_counter()
-    result = simulate(loaded, trace_every=10**9, should_stop=lambda: time.perf_counter() > end)
+    result = simulate(loaded, trace_every=10**9, should_stop=after_ticks)
     return float(result.summary["ticks"]) / (time.perf_counter() - started)
 
 
@@ -519,10 +531,13 @@ def run_bench(options: LoopBenchOptions) -> int:
             _out(_realtime_line("10 agent processes", rt))
         dense100 = dense_scenario(100, options.scenarios, work)
         if "dense100" in points:
-            headless = headless_ticks_per_s(dense100, seconds)
-            _out(f"headless, {dense100.stem}: {headless:8.1f} ticks/s (pursuit sim)")
             lock = loop_run(LoopSetup(dense100, "lockstep", seconds, 100 // HOSTS), work)
             rate = lock.ticks_per_s(seconds)
+            headless = headless_ticks_per_s(dense100, int(lock.world["ticks"]))
+            _out(
+                f"headless, {dense100.stem}, its first {lock.world['ticks']} ticks (those of "
+                f"the lockstep run below): {headless:8.1f} ticks/s (pursuit sim)"
+            )
             _out(
                 f"lockstep, 100 dense robots in {HOSTS} hosts: {rate:8.1f} ticks/s = "
                 f"{100 * rate / headless:.1f} % of headless (target >= 15 %); "
