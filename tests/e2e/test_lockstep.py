@@ -6,10 +6,11 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from services.sim.command import simulate
+from services.sim.command import SimResult, simulate
 from sim_world.scenario import load_scenario
 from tests.support.processes import REPO, Procs
 
@@ -103,8 +104,14 @@ def test_a_dense_swarm_in_agent_hosts_has_the_headless_trajectories(
     scenario = REPO / "tests" / "data" / "dense-small.yaml"
     reference = simulate(load_scenario(scenario))
     got = up(procs, free_port, scenario, tmp_path / "dense.json", "--agents-per-process", "15")
-    assert got["ticks"] == reference.summary["ticks"]
     assert got["robots"] == reference.summary["robots"]
+    assert_same_run(got, reference)
+
+
+def assert_same_run(got: dict[str, Any], reference: SimResult) -> None:
+    """`pursuit up`'s summary `got` has the ticks and the exact final poses of `pursuit sim`'s
+    run, with no command refused and no lockstep wait timed out."""
+    assert got["ticks"] == reference.summary["ticks"]
     final = reference.trace.robots[-1]
     for i, rid in enumerate(r["id"] for r in got["robots"]):
         assert got["final_poses"][rid] == pytest.approx(final[i].tolist(), abs=0.0), rid
@@ -121,9 +128,4 @@ def test_a_dense_batch_swarm_split_unevenly_has_the_headless_trajectories(
     scenario = REPO / "tests" / "data" / "dense-batch.yaml"
     reference = simulate(load_scenario(scenario))
     got = up(procs, free_port, scenario, tmp_path / "batch.json", "--agents-per-process", "25")
-    assert got["ticks"] == reference.summary["ticks"]
-    final = reference.trace.robots[-1]
-    for i, rid in enumerate(r["id"] for r in got["robots"]):
-        assert got["final_poses"][rid] == pytest.approx(final[i].tolist(), abs=0.0), rid
-    assert got["network"]["commands_rejected"] == {}
-    assert got["network"]["lockstep_waits_timed_out"] == 0
+    assert_same_run(got, reference)

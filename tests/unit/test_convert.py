@@ -55,15 +55,21 @@ def swarm_world(seed: int) -> World:
     return World(load_scenario(DATA / "convert-swarm.yaml"), seed=seed)
 
 
-@settings(max_examples=25, deadline=None)
-@given(st.integers(0, 10_000), st.integers(0, 60))
-def test_the_wire_path_gives_guidance_the_headless_inputs_exactly(seed: int, ticks: int) -> None:
+def stepped_swarm(seed: int, ticks: int) -> World:
+    """The test swarm after `ticks` ticks of random commands (fewer if it ends first)."""
     world = swarm_world(seed)
     rng = np.random.default_rng(seed)
     for _ in range(ticks):
         if world.done:
             break
         world.step(rng.uniform(0, 1.25, world.n), rng.uniform(-3, 3, world.n))
+    return world
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.integers(0, 60))
+def test_the_wire_path_gives_guidance_the_headless_inputs_exactly(seed: int, ticks: int) -> None:
+    world = stepped_swarm(seed, ticks)
     goals = world.observed_goals()
     for i in range(world.n):
         obs = observation_for(world, i, goals[i], world.tick, world.time)
@@ -77,12 +83,7 @@ def test_the_wire_path_gives_guidance_the_headless_inputs_exactly(seed: int, tic
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.integers(0, 60))
 def test_every_robots_perception_at_once_is_each_robots_own(seed: int, ticks: int) -> None:
-    world = swarm_world(seed)
-    rng = np.random.default_rng(seed)
-    for _ in range(ticks):
-        if world.done:
-            break
-        world.step(rng.uniform(0, 1.25, world.n), rng.uniform(-3, 3, world.n))
+    world = stepped_swarm(seed, ticks)
     goals = world.observed_goals()
     every = perceptions_for(world, goals)
     assert len(every) == world.n
