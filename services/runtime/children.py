@@ -19,8 +19,9 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 from typing import IO
+
+from services.runtime.closing import ClosedOnExit
 
 PR_SET_PDEATHSIG = 1
 
@@ -67,7 +68,7 @@ class Child:
             os.killpg(self.popen.pid, sig)
 
 
-class Children:
+class Children(ClosedOnExit):
     """A set of child processes, each in its own process group; all stopped on exit."""
 
     def __init__(self, grace: float = 5.0) -> None:
@@ -122,13 +123,6 @@ class Children:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 child.popen.wait(timeout=2.0)
 
-    def __enter__(self) -> Children:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
+    def close(self) -> None:
+        """Stop every child (`with Children() as children:` does it on any way out)."""
         self.stop()

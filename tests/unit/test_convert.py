@@ -34,6 +34,7 @@ from services.convert import (
 from services.guidance import Perception, Pursuer
 from sim_world.scenario import load_scenario
 from sim_world.world import World, WorldEvent
+from tests.support.worlds import stepped
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
@@ -56,14 +57,7 @@ def swarm_world(seed: int) -> World:
 
 
 def stepped_swarm(seed: int, ticks: int) -> World:
-    """The test swarm after `ticks` ticks of random commands (fewer if it ends first)."""
-    world = swarm_world(seed)
-    rng = np.random.default_rng(seed)
-    for _ in range(ticks):
-        if world.done:
-            break
-        world.step(rng.uniform(0, 1.25, world.n), rng.uniform(-3, 3, world.n))
-    return world
+    return stepped(load_scenario(DATA / "convert-swarm.yaml"), seed, ticks)
 
 
 @settings(max_examples=25, deadline=None)

@@ -23,19 +23,10 @@ from services.convert import (
 from services.guidance import Decision
 from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import DENSE_PAIRS_UP_TO, World
+from tests.support.worlds import stepped
 
 ROOT = Path(__file__).resolve().parents[3]
 DATA = ROOT / "tests" / "data"
-
-
-def stepped(scenario: Scenario, seed: int, ticks: int) -> World:
-    world = World(scenario, seed=seed)
-    rng = np.random.default_rng(seed)
-    for _ in range(ticks):
-        if world.done:
-            break
-        world.step(rng.uniform(0, 1.25, world.n), rng.uniform(-3, 3, world.n))
-    return world
 
 
 @settings(max_examples=20, deadline=None)
