@@ -12,9 +12,11 @@ from pursuit_msgs import keys
 from pursuit_msgs.errors import DecodeError, NonFiniteError, OversizedError
 from pursuit_msgs.models import (
     AgentStatus,
+    CommandBatch,
     Event,
     Map,
     Observation,
+    ObservationBatch,
     VelocityCommand,
     WorldState,
 )
@@ -40,6 +42,10 @@ MAX_BYTES: dict[type[BaseModel], int] = {
     VelocityCommand: 1024,  # about 110 bytes; 64-character id and long floats: 250
     AgentStatus: 64 * 1024,  # blocked sectors: at most one per obstacle, about 60 bytes each
     Event: 16 * 1024,  # details are cut to a few hundred characters
+    # A host's batches: the world splits a larger one into several (services/convert.py
+    # `batches`); 1000 commands of a host are 110 KB (250 KB at worst).
+    ObservationBatch: MAX_PAYLOAD_BYTES,
+    CommandBatch: MAX_PAYLOAD_BYTES,
 }
 """Byte limit of each message type's payload: a receiver drops a larger one unread."""
 
@@ -52,6 +58,8 @@ MODEL_BY_KIND: dict[str, type[BaseModel]] = {
     "obs": Observation,
     "cmd": VelocityCommand,
     "status": AgentStatus,
+    "host_obs": ObservationBatch,
+    "host_cmd": CommandBatch,
 }
 
 

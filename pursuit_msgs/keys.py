@@ -48,6 +48,32 @@ def status_key(world: str, robot_id: str) -> str:
     return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/status"
 
 
+def host_obs_key(world: str, host: str) -> str:
+    """The ObservationBatch of agent host `host`: its robots' observations of one tick."""
+    return f"{_base(world)}/host/{check_chunk(host, 'host id')}/obs"
+
+
+def host_cmd_key(world: str, host: str) -> str:
+    """The CommandBatch of agent host `host`: its robots' commands of one round."""
+    return f"{_base(world)}/host/{check_chunk(host, 'host id')}/cmd"
+
+
+def all_host_cmd_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/host/*/cmd"
+
+
+def all_host_obs_keys(world: str = DEFAULT_WORLD) -> str:
+    return f"{_base(world)}/host/*/obs"
+
+
+def host_of(key: str) -> str | None:
+    """The host id inside `pursuit/{w}/host/{id}/...`, or None for any other key."""
+    parts = str(key).split("/")
+    if len(parts) == 5 and parts[0] == PREFIX and parts[2] == "host":
+        return parts[3]
+    return None
+
+
 def scene_key(world: str = DEFAULT_WORLD) -> str:
     """Foxglove `foxglove.SceneUpdate` channel (JSON)."""
     return f"{_base(world)}/scene"
@@ -139,13 +165,17 @@ def alive_parts(key: str) -> AliveToken | None:
 
 def topic_kind(key: str) -> str | None:
     """The message kind a key carries: 'map', 'state', 'events', 'scene', 'obs', 'cmd',
-    'status', or None for a key outside docs/INTERFACES.md §1."""
+    'status', 'host_obs', 'host_cmd' (an agent host's batches), or None for a key outside
+    docs/INTERFACES.md §1."""
     parts = str(key).split("/")
     if len(parts) == 3 and parts[0] == PREFIX and parts[2] in ("map", "state", "events", "scene"):
         return parts[2]
-    robot_key = len(parts) == 5 and parts[0] == PREFIX and parts[2] == "robot"
-    if robot_key and parts[4] in ("obs", "cmd", "status"):
+    if len(parts) != 5 or parts[0] != PREFIX:
+        return None
+    if parts[2] == "robot" and parts[4] in ("obs", "cmd", "status"):
         return parts[4]
+    if parts[2] == "host" and parts[4] in ("obs", "cmd"):
+        return f"host_{parts[4]}"
     return None
 
 

@@ -128,6 +128,20 @@ class VelocityCommand(_Message):
     w: Finite = Field(description="turn rate, rad/s")
 
 
+class ObservationBatch(_Message):
+    """The observations an agent host's robots get in one put (`host/{host}/obs`): one tick's,
+    at most one per robot."""
+
+    observations: list[Observation]
+
+
+class CommandBatch(_Message):
+    """The commands of one agent host's round in one put (`host/{host}/cmd`): at most one per
+    robot, each answering the tick it names."""
+
+    commands: list[VelocityCommand]
+
+
 class AgentStatus(_Message):
     robot_id: RobotId
     tick: Tick

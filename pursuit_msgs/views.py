@@ -9,6 +9,10 @@ several times faster. Anything the fast decoder does not take is handed to the p
 model, which has the last word: what it accepts is accepted (converted to the view), and what
 it rejects is rejected with its error. So a view accepts exactly what its model accepts, with
 the same values (tested against the models on hostile and sound payloads).
+
+An agent host's batches (`ObservationBatch`, `CommandBatch`) decode item by item
+(`decode_observation_batch`, `decode_command_batch`): a bad item is rejected alone, with its
+model's reason, and the others are kept.
 """
 
 from __future__ import annotations
@@ -19,7 +23,14 @@ import msgspec
 from pydantic import BaseModel
 
 from pursuit_msgs.codec import decode, max_bytes
-from pursuit_msgs.models import ROBOT_ID_PATTERN, Observation, VelocityCommand
+from pursuit_msgs.errors import DecodeError
+from pursuit_msgs.models import (
+    ROBOT_ID_PATTERN,
+    CommandBatch,
+    Observation,
+    ObservationBatch,
+    VelocityCommand,
+)
 
 NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
 _ROBOT_ID = ROBOT_ID_PATTERN.removesuffix("$") + r"\Z"
@@ -73,10 +84,32 @@ class CommandView(msgspec.Struct, frozen=True, kw_only=True):
     w: float
 
 
+class _ObservationBatchView(msgspec.Struct, frozen=True):
+    observations: list[ObservationView]
+
+
+class _CommandBatchView(msgspec.Struct, frozen=True):
+    commands: list[CommandView]
+
+
+class _ObservationItems(msgspec.Struct, frozen=True):
+    """A batch split into its items, each left undecoded."""
+
+    observations: list[msgspec.Raw]
+
+
+class _CommandItems(msgspec.Struct, frozen=True):
+    commands: list[msgspec.Raw]
+
+
 V = TypeVar("V", bound=msgspec.Struct)
 
 _OBSERVATIONS = msgspec.json.Decoder(ObservationView)
 _COMMANDS = msgspec.json.Decoder(CommandView)
+_OBSERVATION_BATCH = msgspec.json.Decoder(_ObservationBatchView)
+_COMMAND_BATCH = msgspec.json.Decoder(_CommandBatchView)
+_OBSERVATION_ITEMS = msgspec.json.Decoder(_ObservationItems)
+_COMMAND_ITEMS = msgspec.json.Decoder(_CommandItems)
 
 
 def _decode(
@@ -103,3 +136,53 @@ def decode_observation(payload: bytes) -> ObservationView:
     msgspec rejects NaN and infinities (no JSON literal, and a number that overflows a
     double is out of range), so every float of the view is finite."""
     return _decode(_OBSERVATIONS, ObservationView, Observation, payload)
+
+
+def decode_command_batch(payload: bytes) -> list[CommandView | DecodeError]:
+    """The commands of a CommandBatch, each a view or the DecodeError that rejects it alone;
+    raise DecodeError (the model's category) when the batch itself is not one (not JSON, no
+    `commands` list, oversized)."""
+    if len(payload) <= max_bytes(CommandBatch):
+        try:
+            return list(_COMMAND_BATCH.decode(payload).commands)
+        except (msgspec.ValidationError, msgspec.DecodeError):
+            pass
+    items = _items(_COMMAND_ITEMS, CommandBatch, payload)
+    out: list[CommandView | DecodeError] = []
+    for item in items.commands:
+        try:
+            out.append(decode_command(bytes(item)))
+        except DecodeError as exc:
+            out.append(exc)
+    return out
+
+
+def decode_observation_batch(payload: bytes) -> list[ObservationView | DecodeError]:
+    """The observations of an ObservationBatch, as `decode_command_batch` decodes commands."""
+    if len(payload) <= max_bytes(ObservationBatch):
+        try:
+            return list(_OBSERVATION_BATCH.decode(payload).observations)
+        except (msgspec.ValidationError, msgspec.DecodeError):
+            pass
+    items = _items(_OBSERVATION_ITEMS, ObservationBatch, payload)
+    out: list[ObservationView | DecodeError] = []
+    for item in items.observations:
+        try:
+            out.append(decode_observation(bytes(item)))
+        except DecodeError as exc:
+            out.append(exc)
+    return out
+
+
+Items = TypeVar("Items", _ObservationItems, _CommandItems)
+
+
+def _items(decoder: msgspec.json.Decoder[Items], model: type[BaseModel], payload: bytes) -> Items:
+    """The batch's items undecoded; when it does not split, the model rejects it (its reason),
+    or, if the model takes it after all, the model's items re-encoded."""
+    if len(payload) <= max_bytes(model):
+        try:
+            return decoder.decode(payload)
+        except (msgspec.ValidationError, msgspec.DecodeError):
+            pass
+    return decoder.decode(decode(model, payload).model_dump_json().encode())

@@ -30,15 +30,17 @@ import numpy as np
 import numpy.typing as npt
 from pydantic_core import to_json
 
-from pursuit_msgs.codec import encode
+from pursuit_msgs.codec import encode, max_bytes
 from pursuit_msgs.models import (
     ROBOT_ID_PATTERN,
     AgentStatus,
     BodyState,
     CircleObstacle,
+    CommandBatch,
     Event,
     EventKind,
     Observation,
+    ObservationBatch,
     PolygonObstacle,
     RobotInfo,
     VelocityCommand,
@@ -485,6 +487,38 @@ def _number(field: str, value: float | str) -> float:
 
 
 # -- guidance -> wire ------------------------------------------------------------------------
+
+
+# -- an agent host's batches ---------------------------------------------------------------
+
+
+def observation_batches(observations: Sequence[bytes]) -> list[bytes]:
+    """ObservationBatch payloads holding `observations` (Observation payloads), in order, as
+    few as keep each within its byte limit: the bytes of `encode(ObservationBatch(...))`
+    (tested)."""
+    return _batches(b'{"observations":[', observations, max_bytes(ObservationBatch))
+
+
+def command_batches(commands: Sequence[bytes]) -> list[bytes]:
+    """CommandBatch payloads holding `commands` (VelocityCommand payloads), as
+    `observation_batches`."""
+    return _batches(b'{"commands":[', commands, max_bytes(CommandBatch))
+
+
+def _batches(head: bytes, items: Sequence[bytes], limit: int) -> list[bytes]:
+    # An item too large for any batch goes alone: the receiver refuses it as oversized.
+    out: list[bytes] = []
+    chunk: list[bytes] = []
+    size = len(head) + 2  # the head and `]}`
+    for item in items:
+        if chunk and size + len(item) + 1 > limit:
+            out.append(b"".join([head, b",".join(chunk), b"]}"]))
+            chunk, size = [], len(head) + 2
+        chunk.append(item)
+        size += len(item) + 1
+    if chunk:
+        out.append(b"".join([head, b",".join(chunk), b"]}"]))
+    return out
 
 
 def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> VelocityCommand:

@@ -141,6 +141,7 @@ def serve(options: AgentOptions) -> int:
                         continue
                     if io.is_repeat(obs):
                         io.repeat(spec.id)
+                        io.send_commands()
                         continue
                     if io.restarted(obs):
                         # The new run may be another scenario: its map says what to steer.
@@ -166,6 +167,7 @@ def serve(options: AgentOptions) -> int:
                         )
                     try:
                         decider.decide([obs], io, log)
+                        io.send_commands()
                         io.send_statuses()
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))

@@ -39,8 +39,9 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, decode, encode
 from pursuit_msgs.errors import ConfigError, DecodeError
 from pursuit_msgs.models import Event, WorldMap
-from pursuit_msgs.views import ObservationView, decode_observation
+from pursuit_msgs.views import ObservationView, decode_observation, decode_observation_batch
 from services.convert import (
+    command_batches,
     command_payload,
     guidance_params,
     params_from_map,
@@ -264,18 +265,27 @@ class AgentIO(ClosedOnExit):
         enter = self._stack.enter_context
         # Commands block rather than drop when the link's queue is full: a host answers a
         # burst of them, and a lost one would cost the lockstep world a re-send interval. Not
-        # `express`: a host's answers to one tick then leave in a few batches, not one send
-        # each (zenoh sends a batch at once when the link is free).
+        # `express`: the round's puts then leave in a few batches, not one send each (zenoh
+        # sends a batch at once when the link is free). A host puts its round's commands in
+        # one CommandBatch on its host key (docs/INTERFACES.md §1): one put a round, not one
+        # per robot.
+        self.robots = frozenset(s.id for s in specs)
+        cmd_keys = (
+            {s.id: keys.cmd_key(world, s.id) for s in specs}
+            if host is None
+            else {"": keys.host_cmd_key(world, host)}
+        )
         self._cmd = {
-            s.id: enter(
+            rid: enter(
                 session.declare_publisher(
-                    keys.cmd_key(world, s.id),
-                    encoding=ENCODING,
-                    congestion_control=zenoh.CongestionControl.BLOCK,
+                    key, encoding=ENCODING, congestion_control=zenoh.CongestionControl.BLOCK
                 )
             )
-            for s in specs
+            for rid, key in cmd_keys.items()
         }
+        self._batched = host is not None
+        self._round: list[tuple[str, bytes]] = []
+        """(robot, command payload) answered since the last `send_commands`"""
         self._status = {
             s.id: enter(session.declare_publisher(keys.status_key(world, s.id), encoding=ENCODING))
             for s in specs
@@ -309,7 +319,8 @@ class AgentIO(ClosedOnExit):
         }
 
     def accept(self, sample: Received, log: Rejections) -> ObservationView | None:
-        """The observation in `sample` if it is sound, else None (counted and reported)."""
+        """The observation in `sample` (on a robot's obs key) if it is sound, else None
+        (counted and reported)."""
         rid = keys.robot_id_of(sample.key)
         if rid in self.refused:
             return None  # another agent steers it
@@ -321,17 +332,54 @@ class AgentIO(ClosedOnExit):
         except DecodeError as exc:
             self.reject(log, rid, exc.category, exc.reason)
             return None
-        if obs.robot.id != rid or rid not in self._cmd:
+        if obs.robot.id != rid:
             self.reject(log, rid, "wrong_robot", f"observation of {obs.robot.id!r} on {sample.key}")
             return None
+        return obs if self._sound(obs, log) else None
+
+    def accept_batch(self, sample: Received, log: Rejections) -> list[ObservationView]:
+        """The sound observations of the ObservationBatch in `sample` (on the host's obs key);
+        each bad one is dropped alone (counted and reported), and so is a second one of a
+        robot in the batch (`repeated`)."""
+        if sample.oversized:
+            self.reject(log, None, "oversized", f"observation batch of {sample.oversized} bytes")
+            return []
+        try:
+            items = decode_observation_batch(sample.payload)
+        except DecodeError as exc:
+            self.reject(log, None, exc.category, exc.reason)
+            return []
+        out: list[ObservationView] = []
+        named: set[str] = set()
+        for obs in items:
+            if isinstance(obs, DecodeError):
+                self.reject(log, None, obs.category, obs.reason)
+                continue
+            rid = obs.robot.id
+            if rid in self.refused:
+                continue  # another agent steers it
+            if rid in named:
+                self.reject(log, rid, "repeated", f"{rid!r} twice in one batch")
+            elif self._sound(obs, log):
+                named.add(rid)
+                out.append(obs)
+        return out
+
+    def _sound(self, obs: ObservationView, log: Rejections) -> bool:
+        """The checks after decoding: one of this process's robots, magnitudes in range, not
+        older than its last answer unless the world restarted."""
+        rid = obs.robot.id
+        if rid not in self.robots:
+            self.reject(log, rid, "wrong_robot", f"observation of {rid!r}, not one of ours")
+            return False
         if not _observation_in_range(obs):
             self.reject(log, rid, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {obs.tick}")
-            return None
+            return False
         last = self.last_tick.get(rid)
         if last is not None and obs.tick < last and not self._world_restarted_since(rid):
             self.reject(log, rid, "stale", f"tick {obs.tick} < {last}, world not restarted")
-            return None
-        return obs
+            return False
+        return True
 
     def _on_world_token(self, sample: zenoh.Sample) -> None:
         token = keys.alive_parts(str(sample.key_expr))
@@ -417,7 +465,8 @@ class AgentIO(ClosedOnExit):
         return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
 
     def repeat(self, robot_id: str) -> None:
-        self._cmd[robot_id].put(self._last_cmd[robot_id])
+        """Answer again with the last command (put by `send_commands`)."""
+        self._round.append((robot_id, self._last_cmd[robot_id]))
 
     def restarted(self, obs: ObservationView) -> bool:
         """A new run started since the last call (guidance must reset once); `obs` is the
@@ -437,15 +486,15 @@ class AgentIO(ClosedOnExit):
         decision: Decision,
         full: Callable[[], Decision] | None = None,
     ) -> None:
-        """Put the command of `decision`; when its status is due (`status_period`, or a
-        change of mode or detour side) note it for `send_statuses`, which makes it from
-        `full()` if given (the same decision with its blocked sectors and point A, made only
-        then); UnusableDecisionError if not finite."""
+        """Note the command of `decision` for `send_commands`; when its status is due
+        (`status_period`, or a change of mode or detour side) note it for `send_statuses`,
+        which makes it from `full()` if given (the same decision with its blocked sectors and
+        point A, made only then); UnusableDecisionError if not finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
         t0 = time.perf_counter()
         payload = command_payload(spec.id, obs.tick, obs.stamp, decision)
-        self._cmd[spec.id].put(payload)
+        self._round.append((spec.id, payload))
         self._last_cmd[spec.id] = payload
         self.last_tick[spec.id] = obs.tick
         self.last_stamp[spec.id] = obs.stamp
@@ -459,6 +508,22 @@ class AgentIO(ClosedOnExit):
         ):
             self._due.append((spec, obs.tick, obs.stamp, decision, full))
             self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+        self.encode_s += time.perf_counter() - t0
+
+    def send_commands(self) -> None:
+        """Put the commands noted since the last call: a host's in one CommandBatch (a few
+        when one would be over its byte limit), a single agent's on its robot's key."""
+        if not self._round:
+            return
+        t0 = time.perf_counter()
+        answered, self._round = self._round, []
+        if self._batched:
+            publisher = self._cmd[""]
+            for batch in command_batches([payload for _, payload in answered]):
+                publisher.put(batch)
+        else:
+            for rid, payload in answered:
+                self._cmd[rid].put(payload)
         self.encode_s += time.perf_counter() - t0
 
     def send_statuses(self) -> None:

@@ -1,9 +1,14 @@
 """`pursuit agents --robots ID,ID... | --all`: an agent host, many pursuers in one process.
 
-One session, one observation subscription per robot (newest per robot kept). Observations
-that arrive together are decided together: the host waits a moment (`GATHER_S`) after the
-first one of a round for the others. The engine is chosen as `pursuit sim` chooses it, from
-the run's robot count (`services/guidance/engine.py`), never from the host's share: below
+One session, one subscription: the host's ObservationBatches on `host/{host}/obs`, in which
+the world puts the observations of every robot the host drives, one put a tick (a few when one
+would be over its byte limit); the host answers a round with one CommandBatch on
+`host/{host}/cmd` (docs/INTERFACES.md §1). Observations that arrive together are decided
+together: when a round's batches do not cover every robot, the host waits a moment
+(`GATHER_S`) after the first one for the others (the newest of each robot is kept).
+
+The engine is chosen as `pursuit sim` chooses it, from the run's robot count
+(`services/guidance/engine.py`), never from the host's share: below
 `BATCH_FROM` robots each has its scalar `Pursuer`, from it on one `BatchPursuer` (numpy over
 the host's robots) steps once per tick number present, each robot seeing the union of what
 the host's robots sense (obstacles and neighbours): guidance's active-region filter keeps each
@@ -18,6 +23,7 @@ encode and put, in us) and its CPU time.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -284,13 +290,10 @@ def serve(options: HostOptions) -> int:
                     break
                 if not slots.wait_any(0.2):
                     continue
-                slots.wait_for(lambda items: len(items) >= n, GATHER_S)
                 t0 = time.perf_counter()
+                round_, waited = gather(slots, io, log, n)
                 fresh = []
-                for _rid, sample in slots.take_all(0.0).items():
-                    obs = io.accept(sample, log)
-                    if obs is None:
-                        continue
+                for obs in round_.values():
                     if io.is_repeat(obs):
                         io.repeat(obs.robot.id)
                     else:
@@ -315,11 +318,15 @@ def serve(options: HostOptions) -> int:
                         decider.decide(fresh, io, log)
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
+                    io.send_commands()  # the round's answers, repeats included, in one put
                     try:
                         io.send_statuses()  # after every command of the round
                     except GuidanceError as exc:
                         io.reject(log, None, "unusable", str(exc))
-                costs.add(len(fresh), t1 - t0, time.perf_counter() - t1, io.encode_s - encoded)
+                else:
+                    io.send_commands()
+                decided = time.perf_counter() - t1
+                costs.add(len(fresh), t1 - t0 - waited, decided, io.encode_s - encoded)
             refused = bool(io.refused) and io.refused >= set(ids)
     log.say("stopped")
     if log.counts or not options.quiet:
@@ -327,6 +334,30 @@ def serve(options: HostOptions) -> int:
     if options.summary is not None:
         options.summary.write_text(json.dumps(costs.summary(), indent=2) + "\n")
     return 2 if refused else exit_status(stop)
+
+
+def gather(
+    slots: LatestByKey[Received], io: AgentHostIO, log: Rejections, robots: int
+) -> tuple[dict[str, ObservationView], float]:
+    """One round: the sound observations of the batches in `slots`, the newest of each robot
+    (the later batch's), waiting up to `GATHER_S` after the first batch for the batches that
+    bring the rest of the `robots` robots; and the wall s spent waiting."""
+    deadline = time.monotonic() + GATHER_S
+    round_: dict[str, ObservationView] = {}
+    waited = 0.0
+    while True:
+        for sample in slots.take_all(0.0).values():  # in arrival order
+            for obs in io.accept_batch(sample, log):
+                round_.pop(obs.robot.id, None)
+                round_[obs.robot.id] = obs
+        left = deadline - time.monotonic()
+        if len(round_) >= robots or left <= 0:
+            return round_, waited
+        t0 = time.monotonic()
+        more = slots.wait_any(left)
+        waited += time.monotonic() - t0
+        if not more:
+            return round_, waited
 
 
 class HostCosts:
@@ -369,15 +400,24 @@ class HostCosts:
         }
 
 
-def _into(slots: LatestByKey[Received], robot_id: str) -> Callable[[zenoh.Sample], None]:
+BATCH_RING = 64
+"""ObservationBatches held for the host's loop: a ring (the oldest is overwritten, counted)"""
+
+
+def _into(slots: LatestByKey[Received]) -> Callable[[zenoh.Sample], None]:
+    """The callback of the batch subscription: every batch in a slot of its own (several may
+    make one tick), numbered in arrival order."""
+    count = itertools.count()
+
     def push(sample: zenoh.Sample) -> None:
-        slots.push(robot_id, received(sample))
+        slots.push(f"{next(count) % BATCH_RING:02d}", received(sample))
 
     return push
 
 
 class AgentHostIO(AgentIO):
-    """AgentIO plus one observation subscription per robot, declared before the tokens."""
+    """AgentIO plus the subscription to the host's ObservationBatches, declared before the
+    tokens."""
 
     def __init__(
         self,
@@ -390,9 +430,7 @@ class AgentHostIO(AgentIO):
         run_id: str | None = None,
         pinned: bool = False,
     ) -> None:
-        self._subs = [
-            session.declare_subscriber(keys.obs_key(world, s.id), _into(slots, s.id)) for s in specs
-        ]
+        self._subs = [session.declare_subscriber(keys.host_obs_key(world, host), _into(slots))]
         super().__init__(
             session,
             world,

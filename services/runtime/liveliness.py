@@ -26,6 +26,8 @@ from services.runtime.mailbox import Received
 
 AGENT_ROLE = "agent"
 """The role whose token id is a robot id."""
+HOST_ROLE = "agents"
+"""The role of an agent host (`alive/agents/{host}`): the holder id of its robots' claims."""
 
 ChangeKind = Literal["joined", "lost", "duplicate"]
 

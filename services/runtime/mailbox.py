@@ -232,6 +232,14 @@ class FairInbox:
         self.oversized: Counter[str | None] = Counter()
         """samples dropped unread because their payload was over their key's limit"""
 
+    def open_key(self, key: str, capacity: int, max_bytes: int) -> None:
+        """Give `key` a FIFO of its own from now on (`capacity` items, `max_bytes` bytes), if it
+        has none yet: a key known only at run time (an agent host's)."""
+        if capacity < 1 or max_bytes < 1:
+            raise ValueError("capacities must be at least 1")
+        with self._cond:
+            self._fifos.setdefault(key, _KeyFifo(capacity, max_bytes))
+
     def slot_of(self, key: str) -> str | None:
         """The FIFO `key` goes to: its own, or None (the shared one)."""
         return key if key in self._fifos else None

@@ -8,13 +8,20 @@ reported (rate-limited) when it
 - `oversized`: is larger than a command can be (`pursuit_msgs.codec.MAX_BYTES`; dropped by the
   inbox before it is copied, counted here),
 - `unknown_robot`: arrives on the cmd key of a robot the world does not have,
-- `wrong_robot`: names another robot than the one of its key,
+- `wrong_robot`: names another robot than the one of its key, or (in an agent host's
+  CommandBatch) a robot that host does not drive,
+- `repeated`: names a robot a second time in one CommandBatch (the first is taken),
 - `stale`: answers a tick older than the one the world waits for (lockstep), older than the
   newest command already taken for that robot, or older than `command_timeout` (realtime),
 - `future`: answers a tick the world has not published yet,
 - `inbox_full`: came while its robot's FIFO in the inbox was full, which drops that robot's
   oldest (counted by the inbox, reported here; a flood on one robot's key drops only that
   robot's commands).
+
+An agent host's CommandBatch (`host/{host}/cmd`) is checked command by command
+(`offer_batch`): a bad command is rejected alone, under its robot when it names one of the
+world's robots (under no robot when it does not even decode), and the others are taken as if
+each had come on its robot's key.
 
 An accepted command is kept as sent (finite, by the codec); `World.step` is the one place that
 saturates it to the robot's limits (0 <= v <= speed, |w| <= max_turn_rate).
@@ -28,7 +35,7 @@ the transitions (a robot that never had a command is reported stopped once).
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -36,7 +43,7 @@ import numpy as np
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import DecodeError
-from pursuit_msgs.views import decode_command
+from pursuit_msgs.views import CommandView, decode_command, decode_command_batch
 from services.runtime.mailbox import Received
 from services.runtime.rate_limit import RateLimitedCounter, Report
 
@@ -46,6 +53,7 @@ REASONS = (
     "oversized",
     "unknown_robot",
     "wrong_robot",
+    "repeated",
     "stale",
     "future",
     "inbox_full",
@@ -113,9 +121,52 @@ class CommandGate:
             return self._reject(rid, exc.category, exc.reason, sample.wall)
         if cmd.robot_id != rid:
             return self._reject(rid, "wrong_robot", f"names {cmd.robot_id!r}", sample.wall)
-        self.heard[index] = sample.wall
+        return self._take(index, cmd, sample.wall, newest_tick, oldest_tick)
+
+    def offer_batch(
+        self,
+        sample: Received,
+        driver: Callable[[str], str | None],
+        *,
+        newest_tick: int,
+        oldest_tick: int,
+    ) -> list[str]:
+        """Check an agent host's CommandBatch command by command (`offer` for each, plus: its
+        robot is driven by the host of the key, `driver(robot) == host`, and named once);
+        the robots whose command was kept."""
+        host = keys.host_of(sample.key)
+        try:
+            items = decode_command_batch(sample.payload)
+        except DecodeError as exc:
+            self._reject(None, exc.category, f"{sample.key}: {exc.reason}", sample.wall)
+            return []
+        taken: list[str] = []
+        named: set[str] = set()
+        for cmd in items:
+            if isinstance(cmd, DecodeError):
+                self._reject(None, cmd.category, f"{sample.key}: {cmd.reason}", sample.wall)
+                continue
+            rid = cmd.robot_id
+            index = self._index.get(rid)
+            if index is None:
+                self._reject(rid, "unknown_robot", f"{rid!r} in {sample.key}", sample.wall)
+            elif host is None or driver(rid) != host:
+                self._reject(rid, "wrong_robot", f"host {host} does not drive it", sample.wall)
+            elif rid in named:
+                self._reject(rid, "repeated", f"twice in one batch of {host}", sample.wall)
+            else:
+                named.add(rid)
+                if self._take(index, cmd, sample.wall, newest_tick, oldest_tick) is None:
+                    taken.append(rid)
+        return taken
+
+    def _take(
+        self, index: int, cmd: CommandView, wall: float, newest_tick: int, oldest_tick: int
+    ) -> str | None:
+        rid = self.robot_ids[index]
+        self.heard[index] = wall
         if cmd.tick > newest_tick:
-            return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", sample.wall)
+            return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", wall)
         latest = self._latest[index]
         floor = max(oldest_tick, latest.tick if latest is not None else 0)
         if latest is not None and cmd.tick == latest.tick < floor:
@@ -124,8 +175,8 @@ class CommandGate:
             self.duplicates += 1
             return "duplicate"
         if cmd.tick < floor:
-            return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", sample.wall)
-        self._latest[index] = _Latest(cmd.tick, cmd.v, cmd.w, sample.wall)
+            return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", wall)
+        self._latest[index] = _Latest(cmd.tick, cmd.v, cmd.w, wall)
         self.accepted += 1
         self.accepted_by_robot[index] += 1
         return None

@@ -1,9 +1,10 @@
 """The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
-Observation per robot, Events. Takes: every robot's commands (into a FairInbox: a small FIFO
-per robot, bounded in items and bytes, so a flood on one robot's key cannot drop another
-robot's commands, and one shared FIFO for keys of no robot) and the
+Observation per robot of a single agent and one ObservationBatch per agent host, Events.
+Takes: every robot's commands and every agent host's CommandBatches (into a FairInbox: a small
+FIFO per robot and per agent host, bounded in items and bytes, so a flood on one key cannot
+drop another key's commands, and one shared FIFO for keys of no robot or host) and the
 liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
 were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
 answered by the main loop.
@@ -17,7 +18,7 @@ from contextlib import ExitStack
 import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import ENCODING, max_bytes_for_key
+from pursuit_msgs.codec import ENCODING, MAX_PAYLOAD_BYTES, max_bytes_for_key
 from services.runtime.closing import ClosedOnExit
 from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
@@ -30,6 +31,10 @@ BYTES_PER_ROBOT = 64 * 1024
 """payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
 With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
 64 MB; with one agent's login, 64 KiB."""
+BATCHES_PER_HOST = 64
+"""CommandBatches one agent host's FIFO holds between two drains (a host puts one a round)"""
+BYTES_PER_HOST = 2 * MAX_PAYLOAD_BYTES
+"""payload bytes one agent host's FIFO holds: two batches of the largest size"""
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
@@ -74,6 +79,8 @@ class WorldLink(ClosedOnExit):
         # congestion, so that the loop keeps its pace (a slow remote recorder must not slow
         # the robots) and the log loses a sample.
         obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
+        self._obs_congestion = obs_congestion
+        self._hosts: dict[str, zenoh.Publisher] = {}
         self._obs = {
             rid: enter(
                 session.declare_publisher(
@@ -100,12 +107,8 @@ class WorldLink(ClosedOnExit):
             )
         )
         commands = self.commands
-        enter(
-            session.declare_subscriber(
-                keys.all_cmd_keys(world),
-                commands.push_sample,
-            )
-        )
+        for every_cmd_key in (keys.all_cmd_keys(world), keys.all_host_cmd_keys(world)):
+            enter(session.declare_subscriber(every_cmd_key, commands.push_sample))
         alive = self.liveliness
         enter(
             session.liveliness().declare_subscriber(
@@ -135,6 +138,22 @@ class WorldLink(ClosedOnExit):
 
     def put_obs(self, robot_id: str, payload: bytes) -> None:
         self._obs[robot_id].put(payload)
+
+    def add_host(self, host: str) -> None:
+        if host in self._hosts:
+            return
+        cmd_key = keys.host_cmd_key(self.world, host)
+        self.commands.open_key(cmd_key, BATCHES_PER_HOST, BYTES_PER_HOST)
+        self._hosts[host] = self._stack.enter_context(
+            self.session.declare_publisher(
+                keys.host_obs_key(self.world, host),
+                encoding=ENCODING,
+                congestion_control=self._obs_congestion,
+            )
+        )
+
+    def put_host_obs(self, host: str, payload: bytes) -> None:
+        self._hosts[host].put(payload)
 
     def put_state(self, payload: bytes) -> None:
         self._state.put(payload)

@@ -24,17 +24,24 @@ import math
 import sys
 import time
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
-from services.convert import TickPayloads, event_from, obstacle_json
+from services.convert import TickPayloads, event_from, observation_batches, obstacle_json
 from services.runtime.acl_log import DenialWatch
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
-from services.runtime.liveliness import AGENT_ROLE, AliveTracker, Change, refusal_detail
+from services.runtime.liveliness import (
+    AGENT_ROLE,
+    HOST_ROLE,
+    AliveTracker,
+    Change,
+    refusal_detail,
+)
 from services.runtime.progress import RunProgress
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
@@ -74,6 +81,8 @@ class LinkStats:
     """What the loop saw of the network, added to the summary."""
 
     ticks_published: int = 0
+    observation_puts: int = 0
+    """puts of observations: one per robot of a single agent, one per agent host's batch"""
     startup_wait_s: float = 0.0
     """wall s spent waiting for the agents (and expected roles) before the first step"""
     resends: int = 0
@@ -116,6 +125,11 @@ class WorldRunner:
         self.alive = AliveTracker()
         self.stats = LinkStats()
         self.ids = list(world.robot_ids)
+        self._index = {rid: i for i, rid in enumerate(self.ids)}
+        self._routes: tuple[list[int], dict[str, list[int]]] | None = None
+        """(robots put one by one, agent host -> its robots), None: to be worked out again"""
+        self._host_of: list[str | None] = []
+        """per robot, the agent host it is routed to (None: alone), as `_routes`"""
         self.responsive = Responsiveness(options.command_timeout)
         self.denials = denials
         """the router's access-control refusals, when it has access control"""
@@ -154,9 +168,7 @@ class WorldRunner:
             t1 = time.perf_counter()
             self._obs_tick = world.tick
             self._obs_wall = time.monotonic()
-            put = self.link.put_obs
-            for rid, payload in zip(self.ids, self._obs_payloads, strict=True):
-                put(rid, payload)
+            self._put_observations(range(len(self.ids)))
             # After the observations, made and put while the agents decide: the state is for
             # the record, not for the loop.
             t2 = time.perf_counter()
@@ -169,9 +181,54 @@ class WorldRunner:
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:
-        for i in indices:
-            self.link.put_obs(self.ids[i], self._obs_payloads[i])
+        self._put_observations(indices)
         self.stats.resends += len(indices)
+
+    def _put_observations(self, indices: Iterable[int]) -> None:
+        """Put the current observations of robots `indices`: one by one for a single agent's
+        robot (or a robot without an agent), in one ObservationBatch (or a few, when one would
+        be over its byte limit) per agent host for the host's robots."""
+        alone, by_host = self.routes()
+        wanted = set(indices)
+        payloads, ids = self._obs_payloads, self.ids
+        put = self.link.put_obs
+        puts = 0
+        for i in alone:
+            if i in wanted:
+                put(ids[i], payloads[i])
+                puts += 1
+        for host, rows in by_host.items():
+            for batch in observation_batches([payloads[i] for i in rows if i in wanted]):
+                self.link.put_host_obs(host, batch)
+                puts += 1
+        self.stats.observation_puts += puts
+
+    def answers(self, waiting: list[int]) -> int:
+        """How many puts answer the robots `waiting`: one per robot of a single agent, one per
+        agent host (its CommandBatch)."""
+        if not self.routes()[1]:
+            return len(waiting)
+        host_of = self._host_of
+        return len({host_of[i] or i for i in waiting})
+
+    def routes(self) -> tuple[list[int], dict[str, list[int]]]:
+        """(robots whose observation goes alone, agent host -> the robots it drives): a robot
+        goes in its host's batch when the holder of its driving claim is a live agent host."""
+        if self._routes is None:
+            hosts = self.alive.ids(HOST_ROLE)
+            alone: list[int] = []
+            by_host: dict[str, list[int]] = {}
+            self._host_of = []
+            for i, rid in enumerate(self.ids):
+                holder = self.alive.driver(rid)
+                if holder is not None and holder in hosts:
+                    by_host.setdefault(holder, []).append(i)
+                    self._host_of.append(holder)
+                else:
+                    alone.append(i)
+                    self._host_of.append(None)
+            self._routes = (alone, by_host)
+        return self._routes
 
     def event(self, kind: str, robot_id: str | None = None, detail: str = "") -> None:
         message = Event(
@@ -201,14 +258,24 @@ class WorldRunner:
         samples = self.link.commands.drain(timeout, expected)
         t0 = time.perf_counter()
         now = time.monotonic()
+        gate = self.gate
         for sample in samples:
-            taken = self.gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
-            if taken and self._obs_tick == tick and self.gate.last_tick_of(sample.key) == tick:
-                latency = sample.wall - self._obs_wall
-                self.stats.add_latency(latency)
+            if keys.host_of(sample.key) is None:
                 rid = keys.robot_id_of(sample.key)
-                if rid is not None and latency <= self.period:
-                    self._in_time.add(rid)
+                kept = gate.offer(sample, newest_tick=tick, oldest_tick=oldest) is None
+                taken = [rid] if kept and rid is not None else []
+            else:
+                taken = gate.offer_batch(
+                    sample, self.alive.driver, newest_tick=tick, oldest_tick=oldest
+                )
+            if not taken or self._obs_tick != tick:
+                continue
+            latency = sample.wall - self._obs_wall
+            for rid in taken:
+                if gate.last_tick(self._index[rid]) == tick:
+                    self.stats.add_latency(latency)
+                    if latency <= self.period:
+                        self._in_time.add(rid)
         inbox = self.link.commands
         self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
         self.notices(self.gate.reports(now))
@@ -218,6 +285,9 @@ class WorldRunner:
         self.stats.costs["intake"] += time.perf_counter() - t0
 
     def _on_alive(self, change: Change) -> None:
+        self._routes = None  # a claim or a host came or went
+        if change.role == HOST_ROLE and change.kind == "joined":
+            self.link.add_host(change.ident)
         robot = change.ident if change.role == AGENT_ROLE else None
         who = f"{change.role}/{change.ident}" + (f" ({change.holder})" if change.holder else "")
         if change.kind == "joined":
@@ -355,7 +425,7 @@ class WorldRunner:
                 if now >= next_resend:
                     self.resend(waiting)
                     next_resend = now + RESEND_INTERVAL
-                self.take_inputs(min(next_resend, start + timeout) - now, len(waiting))
+                self.take_inputs(min(next_resend, start + timeout) - now, self.answers(waiting))
             v, w, notices = self.gate.velocities(time.monotonic(), require_tick=world.tick)
             self.notices(notices)
             self._step(v, w)
@@ -453,6 +523,7 @@ class WorldRunner:
         out: dict[str, Any] = {
             "mode": self.options.mode,
             "ticks_published": s.ticks_published,
+            "observation_puts": s.observation_puts,
             "startup_wait_s": s.startup_wait_s,
             "commands_accepted": self.gate.accepted,
             "commands_by_robot": dict(zip(self.ids, self.gate.accepted_by_robot, strict=True)),
