@@ -17,7 +17,7 @@ model's reason, and the others are kept.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, TypeVar
+from typing import Annotated, Literal, NamedTuple, TypeVar
 
 import msgspec
 from pydantic import BaseModel
@@ -102,6 +102,26 @@ class _CommandItems(msgspec.Struct, frozen=True):
     commands: list[msgspec.Raw]
 
 
+class _Named(msgspec.Struct, frozen=True):
+    robot_id: str
+
+
+class _Robot(msgspec.Struct, frozen=True):
+    id: str
+
+
+class _Observed(msgspec.Struct, frozen=True):
+    robot: _Robot
+
+
+class BadItem(NamedTuple):
+    """An item of a batch that its model rejects."""
+
+    error: DecodeError
+    robot_id: str | None
+    """the robot it names, when that much of it reads"""
+
+
 V = TypeVar("V", bound=msgspec.Struct)
 
 _OBSERVATIONS = msgspec.json.Decoder(ObservationView)
@@ -110,6 +130,8 @@ _OBSERVATION_BATCH = msgspec.json.Decoder(_ObservationBatchView)
 _COMMAND_BATCH = msgspec.json.Decoder(_CommandBatchView)
 _OBSERVATION_ITEMS = msgspec.json.Decoder(_ObservationItems)
 _COMMAND_ITEMS = msgspec.json.Decoder(_CommandItems)
+_NAMED = msgspec.json.Decoder(_Named)
+_OBSERVED = msgspec.json.Decoder(_Observed)
 
 
 def _decode(
@@ -138,8 +160,8 @@ def decode_observation(payload: bytes) -> ObservationView:
     return _decode(_OBSERVATIONS, ObservationView, Observation, payload)
 
 
-def decode_command_batch(payload: bytes) -> list[CommandView | DecodeError]:
-    """The commands of a CommandBatch, each a view or the DecodeError that rejects it alone;
+def decode_command_batch(payload: bytes) -> list[CommandView | BadItem]:
+    """The commands of a CommandBatch, each a view or the BadItem that rejects it alone;
     raise DecodeError (the model's category) when the batch itself is not one (not JSON, no
     `commands` list, oversized)."""
     if len(payload) <= max_bytes(CommandBatch):
@@ -148,16 +170,20 @@ def decode_command_batch(payload: bytes) -> list[CommandView | DecodeError]:
         except (msgspec.ValidationError, msgspec.DecodeError):
             pass
     items = _items(_COMMAND_ITEMS, CommandBatch, payload)
-    out: list[CommandView | DecodeError] = []
+    out: list[CommandView | BadItem] = []
     for item in items.commands:
         try:
             out.append(decode_command(bytes(item)))
         except DecodeError as exc:
-            out.append(exc)
+            try:
+                named: str | None = _NAMED.decode(item).robot_id
+            except (msgspec.ValidationError, msgspec.DecodeError):
+                named = None
+            out.append(BadItem(exc, named))
     return out
 
 
-def decode_observation_batch(payload: bytes) -> list[ObservationView | DecodeError]:
+def decode_observation_batch(payload: bytes) -> list[ObservationView | BadItem]:
     """The observations of an ObservationBatch, as `decode_command_batch` decodes commands."""
     if len(payload) <= max_bytes(ObservationBatch):
         try:
@@ -165,12 +191,16 @@ def decode_observation_batch(payload: bytes) -> list[ObservationView | DecodeErr
         except (msgspec.ValidationError, msgspec.DecodeError):
             pass
     items = _items(_OBSERVATION_ITEMS, ObservationBatch, payload)
-    out: list[ObservationView | DecodeError] = []
+    out: list[ObservationView | BadItem] = []
     for item in items.observations:
         try:
             out.append(decode_observation(bytes(item)))
         except DecodeError as exc:
-            out.append(exc)
+            try:
+                robot: str | None = _OBSERVED.decode(item).robot.id
+            except (msgspec.ValidationError, msgspec.DecodeError):
+                robot = None
+            out.append(BadItem(exc, robot))
     return out
 
 

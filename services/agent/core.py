@@ -39,7 +39,12 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, decode, encode
 from pursuit_msgs.errors import ConfigError, DecodeError
 from pursuit_msgs.models import Event, WorldMap
-from pursuit_msgs.views import ObservationView, decode_observation, decode_observation_batch
+from pursuit_msgs.views import (
+    BadItem,
+    ObservationView,
+    decode_observation,
+    decode_observation_batch,
+)
 from services.convert import (
     command_batches,
     command_payload,
@@ -352,8 +357,9 @@ class AgentIO(ClosedOnExit):
         out: list[ObservationView] = []
         named: set[str] = set()
         for obs in items:
-            if isinstance(obs, DecodeError):
-                self.reject(log, None, obs.category, obs.reason)
+            if isinstance(obs, BadItem):
+                rid = obs.robot_id if obs.robot_id in self.robots else None
+                self.reject(log, rid, obs.error.category, obs.error.reason)
                 continue
             rid = obs.robot.id
             if rid in self.refused:

@@ -5,10 +5,17 @@ Every process logs in to the router with its own user name and a random password
 access control (`access_control`, default deny) then lets each user do exactly what its role
 needs, on the keys of docs/INTERFACES.md §1:
 
-- `world`: puts the map, the state, the events and every robot's obs, answers map queries,
-  holds its token; hears every robot's cmd and every liveliness token.
-- `agent-{id}` (an agent host: `agents-{n}`): puts its robots' cmd and status and holds their
-  tokens; hears its robots' obs, the map, the events and the world's token; queries the map.
+- `world`: puts the map, the state, the events, every robot's obs and every agent host's
+  ObservationBatch, answers map queries, holds its token; hears every robot's cmd, every agent
+  host's CommandBatch and every liveliness token.
+- `agent-{id}` (a single agent): puts its robot's cmd and status and holds its claim; hears
+  its robot's obs, the map, the events and the world's token; queries the map.
+- `agents-{n}` (an agent host): the same with its host keys: puts `host/{n}/cmd` and its
+  robots' status, holds `alive/agents/{n}` and its robots' claims with itself as the holder
+  (`alive/agent/{robot}/{n}`), so that the world routes only its own robots to it; hears
+  `host/{n}/obs`. It can neither put nor hear another host's keys or any robot's obs and cmd
+  keys; a CommandBatch naming a robot it does not drive is rejected by the world, command by
+  command (services/world/command_gate.py).
 - `recorder`: hears `pursuit/{w}/**`, queries the map, puts events (its drop reports), holds
   its token.
 
@@ -85,14 +92,14 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
     world_token = keys.all_world_tokens(world)
     alive = keys.alive_tree(world)
     if p.role == "world":
-        mine = [map_key, state, events, keys.all_obs_keys(world)]
-        cmds = keys.all_cmd_keys(world)
+        mine = [map_key, state, events, keys.all_obs_keys(world), keys.all_host_obs_keys(world)]
+        cmds = [keys.all_cmd_keys(world), keys.all_host_cmd_keys(world)]
         return [
-            ("ingress", ["put", "declare_subscriber"], [*mine, cmds]),
+            ("ingress", ["put", "declare_subscriber"], [*mine, *cmds]),
             ("ingress", ["declare_queryable", "reply"], [map_key]),
             ("ingress", ["liveliness_token"], [world_token]),
             ("ingress", ["declare_liveliness_subscriber", "liveliness_query"], [alive]),
-            ("egress", ["put"], [cmds]),
+            ("egress", ["put"], cmds),
             ("egress", ["query"], [map_key]),
             ("egress", ["liveliness_token"], [alive]),
         ]
@@ -108,12 +115,15 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
             ("egress", ["reply"], [map_key]),
         ]
     if p.role == "agent":
-        out_keys = [
-            k for r in p.robots for k in (keys.cmd_key(world, r), keys.status_key(world, r))
-        ]
-        in_keys = [keys.obs_key(world, r) for r in p.robots] + [map_key, events]
-        tokens = [keys.all_agent_tokens(world, r) for r in p.robots]
-        if p.host is not None:
+        statuses = [keys.status_key(world, r) for r in p.robots]
+        if p.host is None:
+            out_keys = [keys.cmd_key(world, r) for r in p.robots] + statuses
+            in_keys = [keys.obs_key(world, r) for r in p.robots] + [map_key, events]
+            tokens = [keys.all_agent_tokens(world, r) for r in p.robots]
+        else:
+            out_keys = [keys.host_cmd_key(world, p.host), *statuses]
+            in_keys = [keys.host_obs_key(world, p.host), map_key, events]
+            tokens = [keys.agent_token_key(world, r, p.host) for r in p.robots]
             tokens.append(keys.alive_key(world, "agents", p.host))
         return [
             ("ingress", ["put"], out_keys),

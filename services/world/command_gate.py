@@ -21,7 +21,8 @@ reported (rate-limited) when it
 An agent host's CommandBatch (`host/{host}/cmd`) is checked command by command
 (`offer_batch`): a bad command is rejected alone, under its robot when it names one of the
 world's robots (under no robot when it does not even decode), and the others are taken as if
-each had come on its robot's key.
+each had come on its robot's key. A command that does not decode is counted under the robot it
+names if that is one of the host's, else under no robot.
 
 An accepted command is kept as sent (finite, by the codec); `World.step` is the one place that
 saturates it to the robot's limits (0 <= v <= speed, |w| <= max_turn_rate).
@@ -43,7 +44,7 @@ import numpy as np
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import DecodeError
-from pursuit_msgs.views import CommandView, decode_command, decode_command_batch
+from pursuit_msgs.views import BadItem, CommandView, decode_command, decode_command_batch
 from services.runtime.mailbox import Received
 from services.runtime.rate_limit import RateLimitedCounter, Report
 
@@ -143,8 +144,12 @@ class CommandGate:
         taken: list[str] = []
         named: set[str] = set()
         for cmd in items:
-            if isinstance(cmd, DecodeError):
-                self._reject(None, cmd.category, f"{sample.key}: {cmd.reason}", sample.wall)
+            if isinstance(cmd, BadItem):
+                # under its robot if it names one of the host's, else under no robot
+                who = cmd.robot_id
+                subject = who if who in self._index and driver(who) == host else None
+                error = cmd.error
+                self._reject(subject, error.category, f"{sample.key}: {error.reason}", sample.wall)
                 continue
             rid = cmd.robot_id
             index = self._index.get(rid)

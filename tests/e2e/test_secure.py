@@ -17,7 +17,7 @@ import pytest
 import zenoh
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.models import Observation
+from pursuit_msgs.models import Observation, ObservationBatch
 from services.launch.secure import (
     Profile,
     access_control,
@@ -158,6 +158,9 @@ class Heard:
             self.counts[key] += 1
             if key == keys.obs_key("default", "r2"):
                 self.latest_obs = codec.decode(Observation, sample.payload.to_bytes())
+            elif key == keys.host_obs_key("default", "agents-1"):
+                batch = codec.decode(ObservationBatch, sample.payload.to_bytes())
+                self.latest_obs = batch.observations[-1]
 
 
 @pytest.mark.e2e
@@ -218,6 +221,87 @@ def test_an_agent_cannot_act_for_another_robot(
     assert net["agents_joined"].get("agent") == 1, net  # r2's token only, not the false one
     assert heard.counts[keys.obs_key("default", "r2")] > 10
     assert set(heard.counts) == {keys.obs_key("default", "r2")}, heard.counts
+
+
+@pytest.mark.e2e
+def test_an_agent_host_cannot_act_for_another_robot(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    """Logged in as the host agents-1 (robot r2; agents-0 has r0 and r1), a client puts a
+    CommandBatch naming r2 and r0 on its host key, puts on agents-0's key and on the robots'
+    own cmd keys, listens to agents-0's batches, to the robots' obs keys and to everything,
+    and claims r0, and r2 for agents-0: only its own batches reach it, and of what it puts
+    only r2's command is taken; r0's, in its own batch, is rejected and counted."""
+    people = principals_for(ROBOTS, 2)
+    assert [(p.user, p.robots) for p in people if p.host] == [
+        ("agents-0", ("r0", "r1")),
+        ("agents-1", ("r2",)),
+    ]
+    profile = write_profile(tmp_path / "secure", "default", people, world_is_router=True)
+    endpoint = profile.endpoint("127.0.0.1", free_port)
+    summary = tmp_path / "summary.json"
+    start_world(procs, profile, endpoint, summary)
+    assert wait_until(lambda: opens(login(profile, endpoint, "agents-1")), 30), procs.log("world")
+    heard = Heard()
+    sent = 0
+    mine, theirs = (
+        keys.host_cmd_key("default", "agents-1"),
+        keys.host_cmd_key("default", "agents-0"),
+    )
+    with zenoh.open(login(profile, endpoint, "agents-1")) as session:
+        subs = [
+            session.declare_subscriber(k, heard)
+            for k in (
+                keys.host_obs_key("default", "agents-1"),
+                keys.host_obs_key("default", "agents-0"),
+                keys.obs_key("default", "r2"),
+                keys.obs_key("default", "r0"),
+                keys.everything("default"),
+            )
+        ]
+        liveliness = session.liveliness()
+        tokens = [
+            liveliness.declare_token(keys.alive_key("default", "agents", "agents-1")),
+            liveliness.declare_token(keys.agent_token_key("default", "r2", "agents-1")),
+            # false claims: another host's robot, and its own robot in another host's name
+            liveliness.declare_token(keys.agent_token_key("default", "r0", "agents-1")),
+            liveliness.declare_token(keys.agent_token_key("default", "r2", "agents-0")),
+        ]
+        assert wait_until(lambda: heard.latest_obs is not None, 10)
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            obs = heard.latest_obs
+            assert obs is not None
+            remote = zenoh.Locality.REMOTE  # not to this session's own subscribers
+            batch = {"commands": [command_fields(r, obs.tick, 1.0, 0.5) for r in ("r2", "r0")]}
+            session.put(mine, json.dumps(batch).encode(), allowed_destination=remote)
+            session.put(theirs, json.dumps(batch).encode(), allowed_destination=remote)
+            for rid in ("r0", "r2"):
+                payload = json.dumps(command_fields(rid, obs.tick, 1.0, 0.5)).encode()
+                session.put(keys.cmd_key("default", rid), payload, allowed_destination=remote)
+            sent += 1
+            time.sleep(0.02)
+        for token in tokens:
+            token.undeclare()
+        for sub in subs:
+            sub.undeclare()
+    world = next(c for c in procs.started if c.name == "world")
+    world.signal_group(signal.SIGINT)
+    procs.wait(world, 20)
+    net = json.loads(summary.read_text())["network"]
+    assert net["commands_by_robot"]["r2"] > 0.5 * sent, net
+    assert net["commands_by_robot"]["r0"] == net["commands_by_robot"]["r1"] == 0, net
+    # r0's command in the host's own batch reached the gate: rejected, counted under r0.
+    assert set(net["commands_rejected"]) == {"wrong_robot"}, net
+    assert net["commands_rejected_by_robot"]["r0"]["wrong_robot"] > 0.5 * sent, net
+    assert set(net["commands_rejected_by_robot"]) == {"r0"}, net
+    # The other host's key and the robots' keys never reached the world: the router refused.
+    assert net["access_denied"].get("Put (ingress)", 0) >= 3 * sent, net
+    assert net["agents_joined"].get("agent") == 1, net  # its claim of r2 only
+    assert net["agents_joined"].get("agents") == 1, net
+    own = keys.host_obs_key("default", "agents-1")
+    assert heard.counts[own] > 10
+    assert set(heard.counts) == {own}, heard.counts
 
 
 @pytest.mark.e2e
