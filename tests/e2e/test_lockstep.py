@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from pursuit_msgs import codec, keys
+from pursuit_msgs.models import CommandBatch, ObservationBatch
 from services.sim.command import SimResult, simulate
 from sim_world.scenario import load_scenario
 from tests.support.processes import REPO, Procs
@@ -66,33 +69,71 @@ def test_agent_hosts_give_the_same_run(procs: Procs, free_port: int, tmp_path: P
     assert math.isclose(got["capture_time"], reference["capture_time"])
 
 
+@pytest.mark.parametrize("per_process", [1, 2], ids=["agents", "hosts"])
 def test_the_log_has_every_message_the_world_reports(
-    procs: Procs, free_port: int, tmp_path: Path
+    procs: Procs, free_port: int, tmp_path: Path, per_process: int
 ) -> None:
+    """Single agents: one obs and one cmd channel per robot. Agent hosts (of 2 and 1
+    robots): their batch channels, each with its batch's JSON Schema, hold every robot's
+    observations and commands (but those the world put before it knew of the hosts)."""
     from services.log.reader import LogReader
 
     scenario = REPO / "tests" / "data" / "e2e-small.yaml"
     log = tmp_path / "run.mcap"
-    got = up(procs, free_port, scenario, tmp_path / "s.json", "--record", str(log))
+    got = up(
+        procs, free_port, scenario, tmp_path / "s.json", "--record", str(log),
+        "--agents-per-process", str(per_process),
+    )  # fmt: skip
     net = got["network"]
+    robots = [r["id"] for r in got["robots"]]
+    obs: Counter[str] = Counter()
+    cmds: Counter[str] = Counter()
+    puts = 0
     with LogReader(log) as reader:
         info = reader.info()
         kinds = [m.json()["kind"] for m in reader.messages(["pursuit/default/events"])]
+        for message in reader.messages(lambda t: keys.topic_kind(t) in KINDS):
+            kind = keys.topic_kind(message.topic)
+            data = message.json()
+            puts += kind in ("obs", "host_obs")
+            if kind == "obs":
+                obs[data["robot"]["id"]] += 1
+            elif kind == "cmd":
+                cmds[data["robot_id"]] += 1
+            elif kind == "host_obs":
+                obs.update(o["robot"]["id"] for o in data["observations"])
+            else:
+                cmds.update(c["robot_id"] for c in data["commands"])
+        schemas = reader.schemas()
     assert info.finalized
     counts = {topic: channel.count for topic, channel in info.channels.items()}
-    robots = [r["id"] for r in got["robots"]]
     assert counts["pursuit/default/state"] == net["ticks_published"] == got["ticks"]
-    observations = sum(counts[f"pursuit/default/robot/{rid}/obs"] for rid in robots)
-    assert observations == len(robots) * net["ticks_published"] + net["observation_resends"]
+    assert sum(obs.values()) == len(robots) * net["ticks_published"] + net["observation_resends"]
+    assert puts == net["observation_puts"]
+    batches = [t for t in info.channels if keys.topic_kind(t) in ("host_obs", "host_cmd")]
+    if per_process == 1:
+        assert batches == []
+    else:
+        assert len(batches) == 4  # two hosts, obs and cmd each
+        for topic in batches:
+            model = codec.model_for_key(topic)
+            assert model in (ObservationBatch, CommandBatch)
+            assert schemas[topic] == codec.json_schema(model)
+        # one put per host and tick (and re-send), not one per robot; but tick 0's first
+        # put, before the world knew of the hosts
+        assert puts <= 2 * net["ticks_published"] + net["observation_resends"] + len(robots)
     assert net["commands_rejected"] == {}
     for rid in robots:
         # Every command the world took is in the log; an agent answers a re-sent observation
         # again (with the same command), so the log may hold up to one more per re-send.
-        logged, taken = counts[f"pursuit/default/robot/{rid}/cmd"], net["commands_by_robot"][rid]
-        assert taken <= logged <= taken + net["observation_resends"]
+        taken = net["commands_by_robot"][rid]
+        assert taken <= cmds[rid] <= taken + net["observation_resends"]
         assert counts[f"pursuit/default/robot/{rid}/status"] > 0
     assert counts["pursuit/default/map"] >= 1
     assert "captured" in kinds and kinds[-1] == "end"
+
+
+KINDS = ("obs", "cmd", "host_obs", "host_cmd")
 
 
 @pytest.mark.slow

@@ -10,15 +10,26 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pursuit_msgs import codec
 from pursuit_msgs.codec import decode, encode
-from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldMap, WorldState
+from pursuit_msgs.models import (
+    AgentStatus,
+    CommandBatch,
+    Observation,
+    ObservationBatch,
+    VelocityCommand,
+    WorldMap,
+    WorldState,
+)
 from services.convert import (
+    command_batches,
     command_payload,
     decision_to_command,
     decision_to_status,
     event_from,
     guidance_params,
     map_from,
+    observation_batches,
     observation_for,
     observation_payload,
     params_from_map,
@@ -181,3 +192,28 @@ def test_command_and_status_payloads_are_the_models_bytes() -> None:
         if world.done:
             break
     assert "avoidance" in modes
+
+
+def test_a_hosts_batches_are_the_models_bytes_and_split_below_the_limit() -> None:
+    world = stepped_swarm(3, 20)
+    goals = world.observed_goals()
+    payloads = [
+        observation_payload(world, i, goals[i], world.tick, world.time) for i in range(world.n)
+    ]
+    (batch,) = observation_batches(payloads)
+    models = [codec.decode(Observation, p) for p in payloads]
+    assert batch == encode(ObservationBatch(observations=models))
+    commands = [f'{{"robot_id":"r{i}","tick":1,"stamp":0.01,"v":1.0,"w":0.0}}'.encode()
+                for i in range(3)]  # fmt: skip
+    (joined,) = command_batches(commands)
+    cmds = [codec.decode(VelocityCommand, c) for c in commands]
+    assert joined == encode(CommandBatch(commands=cmds))
+    assert observation_batches([]) == command_batches([]) == []
+    # Over the byte limit: as few batches as keep each within it, every item once, in order.
+    limit = codec.max_bytes(ObservationBatch)
+    big = payloads * (2 * limit // sum(map(len, payloads)) + 1)
+    parts = observation_batches(big)
+    assert len(parts) == 3
+    assert all(len(p) <= limit for p in parts)
+    again = [o for p in parts for o in codec.decode(ObservationBatch, p).observations]
+    assert again == [codec.decode(Observation, p) for p in big]

@@ -1,0 +1,65 @@
+"""An agent host's intake of ObservationBatches (`AgentIO.accept_batch`): each bad observation
+is dropped alone, counted under its reason, and the sound ones of the same batch are kept."""
+
+from __future__ import annotations
+
+import json
+
+from pursuit_msgs import keys
+from pursuit_msgs.codec import decode
+from pursuit_msgs.models import CommandBatch
+from services.agent.core import AgentIO, Rejections
+from services.guidance import Decision, RobotSpec
+from services.runtime.mailbox import BoundedFifo, Received
+from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
+from tests.support.hostile import observation_fields
+
+W = "hostio"
+
+
+def item(robot: str, tick: int, **changes: object) -> bytes:
+    return json.dumps({**observation_fields(robot, tick), **changes}).encode()
+
+
+def test_a_batch_keeps_its_sound_observations_and_counts_each_bad_one(endpoint: str) -> None:
+    specs = [RobotSpec(id=r, law="vpgl", speed=1.25) for r in ("r0", "r1", "r2")]
+    log = Rejections("test", quiet=True)
+    huge = observation_fields("r2", 4)
+    huge["robot"]["twist"]["v"] = 1e9  # m/s: more than any world gives
+    non_finite = json.dumps(dict(observation_fields("r1", 4), stamp="@")).replace('"@"', "1e999")
+    items = [
+        item("r0", 4),
+        item("r1", 4),
+        item("r1", 4),  # twice in one batch: repeated
+        item("r9", 4),  # not one of the host's robots: wrong_robot
+        non_finite.encode(),  # its robot named: non_finite
+        json.dumps(huge).encode(),  # out_of_range
+        b'{"tick": 4}',  # invalid
+    ]
+    payload = b'{"observations":[' + b",".join(items) + b"]}"
+    config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
+    with open_session(config) as session, AgentIO(session, W, specs, host="h0") as io:
+        got = io.accept_batch(Received("k", payload, 0.0), log)
+        assert [o.robot.id for o in got] == ["r0", "r1"]
+        assert dict(log.counts) == {
+            "repeated": 1, "wrong_robot": 1, "non_finite": 1, "out_of_range": 1, "invalid": 1,
+        }  # fmt: skip
+        assert io.accept_batch(Received("k", b"[1, 2]", 0.0), log) == []
+        assert io.accept_batch(Received("k", b"", 0.0, oversized=10**7), log) == []
+        assert log.counts["invalid"] == 2 and log.counts["oversized"] == 1
+        # Its commands of a round leave in one CommandBatch on its host key.
+        heard: BoundedFifo[bytes] = BoundedFifo(10)
+        with session.declare_subscriber(
+            keys.host_cmd_key(W, "h0"), lambda s: heard.push(s.payload.to_bytes())
+        ):
+            for spec, obs in zip(specs, got, strict=False):
+                io.answer(
+                    spec, obs, Decision(1.0, 0.5, "pursuit", 0.0, None, None, 5.0, 0.1, 0.0, ())
+                )
+            io.send_commands()
+            (batch,) = heard.drain(timeout=5.0)
+    commands = decode(CommandBatch, batch).commands
+    assert [(c.robot_id, c.tick, c.v, c.w) for c in commands] == [
+        ("r0", 4, 1.0, 0.5),
+        ("r1", 4, 1.0, 0.5),
+    ]
