@@ -92,3 +92,50 @@ def test_killed_agents_stop_their_robots_and_come_back(
     assert result["captured"], result
     assert result["network"]["agents_lost"]["agent"] == 3
     assert not result["network"]["commands_rejected"].get("invalid")
+
+
+def start_host(procs: Procs, endpoint: str, host: str, robots: list[str], generation: int) -> None:
+    procs.start(f"{host}-{generation}", "agents", "--robots", ",".join(robots), "--id", host,
+                "--connect", endpoint, "--quiet")  # fmt: skip
+
+
+@pytest.mark.e2e
+@pytest.mark.timeout(240)
+def test_a_killed_agent_host_stops_its_robots_and_a_restarted_one_takes_them_back(
+    procs: Procs, endpoint: str, tmp_path: Path
+) -> None:
+    """Two agent hosts of three robots (one batch each way per tick): the killed one's robots
+    stop within the command timeout while the other host's keep going; the host started again
+    under its id gets its batches again and its robots resume."""
+    hosts = {"h0": ROBOTS[:3], "h1": ROBOTS[3:]}
+    summary = tmp_path / "summary.json"
+    start_world(procs, endpoint, summary)
+    with watching(endpoint) as bus:
+        for host, robots in hosts.items():
+            start_host(procs, endpoint, host, robots, 0)
+        assert wait_until(lambda: bus.running(), 60.0), procs.log("world")
+        time.sleep(0.5)
+        child = next(c for c in procs.started if c.name == "h0-0")
+        killed = time.monotonic()
+        child.signal_group(signal.SIGKILL)
+        child.popen.wait(timeout=5)
+        for robot in hosts["h0"]:
+            assert bus.wait_event("agent_lost", robot, since=killed, timeout=3.0), robot
+            heard = bus.wait_event("robot_stopped", robot, since=killed, timeout=3.0)
+            assert heard is not None, f"{robot} never stopped"
+            assert heard.wall - killed <= COMMAND_TIMEOUT + SLACK, robot
+        time.sleep(0.6)
+        last = bus.states_since(time.monotonic() - 0.3)[-1]
+        moving = {r.id for r in last.robots if r.twist.v > 0.0}
+        assert not moving & set(hosts["h0"]), moving
+        assert moving & (set(hosts["h1"]) - set(last.captured_by)), "h1's robots stopped too"
+        restarted = time.monotonic()
+        start_host(procs, endpoint, "h0", hosts["h0"], 1)
+        for robot in hosts["h0"]:
+            assert bus.wait_event("robot_resumed", robot, since=restarted, timeout=45.0), robot
+        world = next(c for c in procs.started if c.name == "world")
+        assert procs.wait(world, 90.0) == 0, procs.log("world")
+    net = json.loads(summary.read_text())["network"]
+    assert net["agents_lost"] == {"agent": 3, "agents": 1}, net
+    assert net["commands_rejected"] == {}, net
+    assert all(n > 0 for n in net["commands_by_robot"].values()), net
