@@ -56,8 +56,9 @@ def world_argv(endpoint: str, summary: Path) -> list[str]:
 
 @pytest.mark.e2e
 @pytest.mark.timeout(120)
+@pytest.mark.parametrize("host", [False, True], ids=["agents", "host"])
 def test_agents_and_recorder_survive_a_world_restart(
-    procs: Procs, endpoint: str, tmp_path: Path
+    procs: Procs, endpoint: str, tmp_path: Path, host: bool
 ) -> None:
     expected = headless_capture_time(tmp_path)
     first = procs.start("world-1", *world_argv(endpoint, tmp_path / "w1.json"))
@@ -66,8 +67,12 @@ def test_agents_and_recorder_survive_a_world_restart(
         "recorder", "record", "--out", str(mcap), "--connect", endpoint, "--world", "default",
         stop_signal=signal.SIGINT,
     )  # fmt: skip
-    for robot in ROBOTS:
-        procs.start(f"agent-{robot}", "agent", "--robot", robot, "--connect", endpoint)
+    if host:  # one agent host steers them all: the new world sends its batches to it again
+        procs.start("agent-host", "agents", "--robots", ",".join(ROBOTS), "--id", "h0",
+                    "--connect", endpoint)  # fmt: skip
+    else:
+        for robot in ROBOTS:
+            procs.start(f"agent-{robot}", "agent", "--robot", robot, "--connect", endpoint)
     with watching(endpoint) as bus:
         assert bus.wait_state(min_tick=300, timeout=60), procs.log("world-1")
         first.signal_group(signal.SIGKILL)
@@ -87,8 +92,8 @@ def test_agents_and_recorder_survive_a_world_restart(
         procs.stop(recorder)
     result = json.loads((tmp_path / "w2.json").read_text())
     assert result["captured"] and result["capture_time"] == pytest.approx(expected, abs=1e-9)
-    for robot in ROBOTS:
-        log = procs.log(f"agent-{robot}")
+    for name in ["host"] if host else ROBOTS:
+        log = procs.log(f"agent-{name}")
         assert log.count("a new run") == 1 and log.count("guidance reset") == 1, log
         assert "Traceback" not in log
     # The recorder kept going (the world waited for it: `--expect recorder`): one file per
