@@ -83,14 +83,24 @@ class UnusableDecisionError(GuidanceError):
 
 
 def _observation_in_range(obs: ObservationView) -> bool:
-    """Every magnitude within `OBS_LIMIT` (the view's floats are all finite)."""
-    values = [obs.stamp / 1e3]
+    """Every magnitude within `OBS_LIMIT` (the view's floats are all finite, its radii and
+    stamp >= 0). Chained comparisons, not a list of every value: a host checks each of its
+    robots' observations every tick."""
+    lim = OBS_LIMIT
+    if obs.stamp > lim * 1e3:
+        return False
     for b in (obs.robot, obs.goal, *obs.neighbors):
-        pose, twist = b.pose, b.twist
-        values += (pose.x, pose.y, pose.theta, twist.v, twist.w, b.radius)
-    for o in obs.obstacles:
-        values += (o.x, o.y, o.radius)
-    return max(map(abs, values)) <= OBS_LIMIT
+        p, t = b.pose, b.twist
+        if not (
+            -lim <= p.x <= lim
+            and -lim <= p.y <= lim
+            and -lim <= p.theta <= lim
+            and -lim <= t.v <= lim
+            and -lim <= t.w <= lim
+            and b.radius <= lim
+        ):
+            return False
+    return all(-lim <= o.x <= lim and -lim <= o.y <= lim and o.radius <= lim for o in obs.obstacles)
 
 
 def _decision_finite(d: Decision) -> bool:
