@@ -220,6 +220,10 @@ class FairInbox:
         self._fifos: dict[str | None, _KeyFifo] = {
             key: _KeyFifo(per_key, per_key_bytes) for key in known_keys
         }
+        self._known = frozenset(self._fifos)
+        """the keys given at construction (`close_key` leaves them)"""
+        self._closing: dict[str | None, _KeyFifo] = {}
+        """closed keys' FIFOs that still hold samples, until the next drain"""
         self._fifos[None] = _KeyFifo(other_capacity, per_key_bytes)
         self._max_payload = max_payload
         self._cond = threading.Condition()
@@ -238,7 +242,19 @@ class FairInbox:
         if capacity < 1 or max_bytes < 1:
             raise ValueError("capacities must be at least 1")
         with self._cond:
-            self._fifos.setdefault(key, _KeyFifo(capacity, max_bytes))
+            if key not in self._fifos:
+                closing = self._closing.pop(key, None)
+                self._fifos[key] = _KeyFifo(capacity, max_bytes) if closing is None else closing
+
+    def close_key(self, key: str) -> None:
+        """Take back the FIFO `open_key` gave `key`: what it holds is still drained, what comes
+        later goes to the shared FIFO."""
+        with self._cond:
+            fifo = self._fifos.get(key)
+            if fifo is not None and key not in self._known:
+                if fifo.items:
+                    self._closing[key] = fifo
+                del self._fifos[key]
 
     def slot_of(self, key: str) -> str | None:
         """The FIFO `key` goes to: its own, or None (the shared one)."""
@@ -277,7 +293,7 @@ class FairInbox:
 
     def queued_bytes(self) -> int:
         with self._cond:
-            return sum(f.bytes for f in self._fifos.values())
+            return sum(f.bytes for f in (*self._fifos.values(), *self._closing.values()))
 
     def drain(self, timeout: float = 0.0, at_least: int = 1) -> list[Received]:
         with self._cond:
@@ -289,10 +305,11 @@ class FairInbox:
                     self._wanted = 1
             out: list[Received] = []
             for slot in self._ready:
-                fifo = self._fifos[slot]
+                fifo = self._fifos[slot] if slot in self._fifos else self._closing[slot]
                 out.extend(fifo.items)
                 fifo.items.clear()
                 fifo.bytes = 0
             self._ready.clear()
+            self._closing.clear()
             self._queued = 0
             return out

@@ -34,7 +34,9 @@ With every robot's key flooded (no access control) the inbox holds at most 1000 
 BATCHES_PER_HOST = 64
 """CommandBatches one agent host's FIFO holds between two drains (a host puts one a round)"""
 BYTES_PER_HOST = 2 * MAX_PAYLOAD_BYTES
-"""payload bytes one agent host's FIFO holds: two batches of the largest size"""
+"""payload bytes one agent host's FIFO holds: two batches of the largest size. Only a host
+that drives robots has one (the runner adds and drops them), so with every key flooded the
+hosts' FIFOs hold at most one per robot."""
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
@@ -144,13 +146,17 @@ class WorldLink(ClosedOnExit):
             return
         cmd_key = keys.host_cmd_key(self.world, host)
         self.commands.open_key(cmd_key, BATCHES_PER_HOST, BYTES_PER_HOST)
-        self._hosts[host] = self._stack.enter_context(
-            self.session.declare_publisher(
-                keys.host_obs_key(self.world, host),
-                encoding=ENCODING,
-                congestion_control=self._obs_congestion,
-            )
+        self._hosts[host] = self.session.declare_publisher(
+            keys.host_obs_key(self.world, host),
+            encoding=ENCODING,
+            congestion_control=self._obs_congestion,
         )
+
+    def drop_host(self, host: str) -> None:
+        publisher = self._hosts.pop(host, None)
+        if publisher is not None:
+            publisher.undeclare()
+            self.commands.close_key(keys.host_cmd_key(self.world, host))
 
     def put_host_obs(self, host: str, payload: bytes) -> None:
         self._hosts[host].put(payload)
@@ -162,6 +168,8 @@ class WorldLink(ClosedOnExit):
         self._events.put(payload)
 
     def close(self) -> None:
+        for host in list(self._hosts):
+            self.drop_host(host)
         self._stack.close()
         for query in self.queries.drain():
             query.drop()

@@ -73,8 +73,13 @@ class WorldPort(Protocol):
         ...
 
     def add_host(self, host: str) -> None:
-        """Agent host `host` is up: its CommandBatches get a FIFO of their own in `commands`
-        and its ObservationBatches a publisher."""
+        """Agent host `host` drives robots: its CommandBatches get a FIFO of their own in
+        `commands` and its ObservationBatches a publisher."""
+        ...
+
+    def drop_host(self, host: str) -> None:
+        """Agent host `host` drives no robot any more: its FIFO (once drained) and publisher
+        go, so that the hosts' FIFOs are never more than the robots."""
         ...
 
     def put_host_obs(self, host: str, payload: bytes) -> None:

@@ -128,6 +128,8 @@ class WorldRunner:
         self._index = {rid: i for i, rid in enumerate(self.ids)}
         self._routes: tuple[list[int], dict[str, list[int]]] | None = None
         """(robots put one by one, agent host -> its robots), None: to be worked out again"""
+        self._hosts: set[str] = set()
+        """the agent hosts the port was told of (`add_host`): those that drive robots"""
         self._host_of: list[str | None] = []
         """per robot, the agent host it is routed to (None: alone), as `_routes`"""
         self.responsive = Responsiveness(options.command_timeout)
@@ -228,6 +230,11 @@ class WorldRunner:
                     alone.append(i)
                     self._host_of.append(None)
             self._routes = (alone, by_host)
+            for host in set(by_host) - self._hosts:
+                self.link.add_host(host)
+            for host in self._hosts - set(by_host):
+                self.link.drop_host(host)
+            self._hosts = set(by_host)
         return self._routes
 
     def event(self, kind: str, robot_id: str | None = None, detail: str = "") -> None:
@@ -286,8 +293,6 @@ class WorldRunner:
 
     def _on_alive(self, change: Change) -> None:
         self._routes = None  # a claim or a host came or went
-        if change.role == HOST_ROLE and change.kind == "joined":
-            self.link.add_host(change.ident)
         robot = change.ident if change.role == AGENT_ROLE else None
         who = f"{change.role}/{change.ident}" + (f" ({change.holder})" if change.holder else "")
         if change.kind == "joined":

@@ -82,6 +82,9 @@ class FakePort:
     def add_host(self, host: str) -> None:
         raise AssertionError(f"no agent host here, but {host} was added")
 
+    def drop_host(self, host: str) -> None:
+        raise AssertionError(f"no agent host here, but {host} was dropped")
+
     def put_host_obs(self, host: str, payload: bytes) -> None:
         raise AssertionError(f"no agent host here, but {host} got a batch")
 
@@ -180,6 +183,9 @@ class HostPort(FakePort):
     def add_host(self, host: str) -> None:
         self.added.append(host)
         self.commands.open_key(keys.host_cmd_key(W, host), 100, 1 << 24)
+
+    def drop_host(self, host: str) -> None:
+        raise AssertionError(f"{host} still drives its robots")
 
     def put_obs(self, robot_id: str, payload: bytes) -> None:
         # Before the world has heard of the hosts (tick 0's first put): unheard, unanswered.
