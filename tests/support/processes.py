@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -68,7 +69,7 @@ class Procs:
                 stdout=log,
                 stderr=log,
                 cwd=REPO,
-                **({} if stop_signal is None else {"stop_signal": stop_signal}),
+                stop_signal=signal.SIGTERM if stop_signal is None else stop_signal,
             )
         finally:
             log.close()
