@@ -4,13 +4,15 @@ is dropped alone, counted under its reason, and the sound ones of the same batch
 from __future__ import annotations
 
 import json
+import time
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import decode
 from pursuit_msgs.models import CommandBatch
 from services.agent.core import AgentIO, Rejections
+from services.agent.host import GATHER_S, AgentHostIO, gather
 from services.guidance import Decision, RobotSpec
-from services.runtime.mailbox import BoundedFifo, Received
+from services.runtime.mailbox import BoundedFifo, LatestByKey, Received
 from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
 from tests.support.hostile import observation_fields
 
@@ -63,3 +65,34 @@ def test_a_batch_keeps_its_sound_observations_and_counts_each_bad_one(endpoint: 
         ("r0", 4, 1.0, 0.5),
         ("r1", 4, 1.0, 0.5),
     ]
+
+
+def test_a_round_gathers_the_batches_of_a_tick_and_keeps_each_robots_newest(
+    endpoint: str,
+) -> None:
+    specs = [RobotSpec(id=r, law="vpgl") for r in ("r0", "r1", "r2")]
+    log = Rejections("test", quiet=True)
+
+    def batch(*items: bytes) -> Received:
+        return Received("k", b'{"observations":[' + b",".join(items) + b"]}", 0.0)
+
+    config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
+    with (
+        open_session(config) as session,
+        AgentHostIO(session, W, specs, "h0", LatestByKey(), 0.1) as io,
+    ):
+        slots: LatestByKey[Received] = LatestByKey()
+        # Two batches make the tick (a host's batch split at the byte limit): no wait.
+        slots.push("00", batch(item("r0", 4), item("r1", 4)))
+        slots.push("01", batch(item("r2", 4)))
+        t0 = time.monotonic()
+        got, waited = gather(slots, io, log, 3)
+        assert sorted(got) == ["r0", "r1", "r2"] and waited == 0.0
+        # A robot in two batches: the later one's observation.
+        slots.push("02", batch(item("r0", 5), item("r1", 5)))
+        slots.push("03", batch(item("r0", 6)))
+        got, waited = gather(slots, io, log, 3)
+        assert {r: o.tick for r, o in got.items()} == {"r0": 6, "r1": 5}
+        assert GATHER_S * 0.9 <= waited < 1.0  # r2's did not come: the round waited for it
+        assert time.monotonic() - t0 < 1.0
+    assert dict(log.counts) == {}
