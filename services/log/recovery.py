@@ -64,7 +64,7 @@ def recover(
                     schemas[record.id] = record
                 elif isinstance(record, Channel):
                     topics[record.id] = record.topic
-                    if record.topic not in writer.channel_counts:
+                    if not writer.has_topic(record.topic):
                         schema = schemas.get(record.schema_id)
                         writer.register_topic(
                             record.topic,

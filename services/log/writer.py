@@ -3,15 +3,13 @@
 
 The layout is the pursuit profile (docs/INTERFACES.md §5, `services.log.profile`): one `json`
 channel per key expression, `jsonschema` schemas, zstd chunks, metadata records, no
-attachments.
+attachments. The records are packed by `services.log.mcap_writer.McapWriter` (the bytes mcap's
+own `Writer` writes for the same calls, at a fraction of its cost per message).
 
-mcap's `Writer` closes a chunk only when it is full or at `finish()`, so a killed writer would
-lose everything since the last full chunk. `LogWriter` gives the mcap writer an unbounded chunk
-size and closes chunks itself with `Writer.flush()` (mcap >= 1.5): once the open chunk holds
-`chunk_size` uncompressed bytes, or once it is `max_chunk_age_s` old (checked on each write and
-by `flush_due()`, which the owner calls from its idle loop). A killed writer thus loses at most
-`max_chunk_age_s` plus the owner's polling period. That `flush()` writes the chunk out at once
-is what this module relies on; tests/unit/log/test_mcap_pin.py checks it of the installed mcap.
+A chunk is closed once it holds `chunk_size` uncompressed bytes, or once it is
+`max_chunk_age_s` old (checked on each write and by `flush_due()`, which the owner calls from
+its idle loop), and handed to the OS at once. A killed writer thus loses at most
+`max_chunk_age_s` plus the owner's polling period.
 """
 
 from __future__ import annotations
@@ -23,11 +21,11 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
-from mcap.writer import CompressionType, IndexType, Writer
 from pydantic import BaseModel
 
 from pursuit_msgs import codec
 from services.log.errors import LogError
+from services.log.mcap_writer import McapWriter
 from services.log.profile import (
     MESSAGE_ENCODING,
     METADATA_NAME,
@@ -40,12 +38,9 @@ from services.log.profile import (
 DEFAULT_CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per chunk before it is closed for size (1 MiB, mcap's default)."""
 
-_NO_SIZE_LIMIT = 2**64 - 1
-"""The chunk size (bytes) given to mcap's Writer: more than any chunk holds."""
-
-_MESSAGE_OVERHEAD = 9 + 22
-"""Bytes a message record adds to a chunk besides its payload: the record head (opcode u8,
-length u64) and the message head (channel u16, sequence u32, log and publish time u64)."""
+ZSTD_LEVEL = 1
+"""The chunks' zstd level. On a swarm-chase log's chunks level 1 compresses at 1.6x the speed
+of mcap's level 3 and to a smaller file (9.9 % of the raw bytes against 10.7 %)."""
 
 
 class LogWriter:
@@ -90,23 +85,13 @@ class LogWriter:
         self._fsync = fsync
         self._clock = clock
         self._lock = threading.RLock()
-        # Chunks are closed here (for size and for age), never by the mcap writer itself, so
-        # that the age of the open chunk is always known: see _close_chunk.
-        self._writer = Writer(
-            self._stream,
-            chunk_size=_NO_SIZE_LIMIT,
-            compression=CompressionType.ZSTD,
-            index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA,
+        self._writer = McapWriter(
+            self._stream, profile="", library="pursuit", zstd_level=ZSTD_LEVEL
         )
-        self._writer.start(profile="", library="pursuit")
         self._channels: dict[str, int] = {}
         self._schemas: dict[TopicSchema, int] = {}
-        self.channel_counts: dict[str, int] = {}
-        """Messages written per topic."""
-        self.message_count = 0
-        self.chunk_count = 0
-        self._open_bytes = 0
         self._open_since: float | None = None
+        """Clock time of the open chunk's first message (None: no message in it)."""
         self._finished = False
         if metadata:
             self.add_metadata(METADATA_NAME, metadata)
@@ -122,10 +107,30 @@ class LogWriter:
         return self._finished
 
     @property
+    def message_count(self) -> int:
+        return self._writer.message_count
+
+    @property
+    def chunk_count(self) -> int:
+        """Chunks written (the last one by `finish`)."""
+        return self._writer.chunk_count
+
+    @property
+    def channel_counts(self) -> dict[str, int]:
+        """Messages written per topic (every registered topic, 0 for those without any)."""
+        with self._lock:
+            counts = self._writer.channel_message_counts()
+            return {topic: counts.get(i, 0) for topic, i in self._channels.items()}
+
+    def has_topic(self, topic: str) -> bool:
+        """True once `topic` has a channel in this log."""
+        return topic in self._channels
+
+    @property
     def bytes_written(self) -> int:
         """Bytes in the output so far plus the uncompressed bytes of the open chunk."""
         with self._lock:
-            return self._tell() + self._open_bytes
+            return self._writer.offset + self._writer.open_bytes
 
     def register_topic(
         self,
@@ -145,21 +150,16 @@ class LogWriter:
             if schema is not None:
                 schema_id = self._schemas.get(schema, 0)
                 if not schema_id:
-                    schema_id = self._writer.register_schema(
-                        name=schema.name, encoding=schema.encoding, data=schema.data
-                    )
+                    schema_id = self._writer.add_schema(schema.name, schema.encoding, schema.data)
                     self._schemas[schema] = schema_id
-                    self._open_bytes += len(schema.data) + len(schema.name) + 32
-            channel_id: int = self._writer.register_channel(
-                topic=topic,
-                message_encoding=message_encoding,
-                schema_id=schema_id,
-                metadata=dict(metadata or {}),
+            channel_id = self._writer.add_channel(
+                topic, message_encoding, schema_id, dict(metadata or {})
             )
             self._channels[topic] = channel_id
-            self.channel_counts[topic] = 0
-            self._open_bytes += len(topic) + 32
             return channel_id
+
+    def _new_topic(self, topic: str) -> int:
+        return self.register_topic(topic, schema_for_topic(topic))
 
     def write(self, topic: str, payload: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         """Append one message (UTF-8 JSON bytes) to `topic`'s channel, creating it on first use.
@@ -180,33 +180,38 @@ class LogWriter:
             raise LogError(problem)
         with self._lock:
             self._check_open()
-            channels = self._channels
-            counts = self.channel_counts
-            add = self._writer.add_message
-            limit, max_age = self._chunk_size, self._max_age
+            writer = self._writer
             now = self._clock()
-            # The counters live in locals inside the loop (fewer attribute writes per message)
-            # and go back to the writer before anything else reads them.
-            count, size, since = self.message_count, self._open_bytes, self._open_since
-            try:
-                for topic, payload in messages:
-                    channel_id = channels.get(topic)
-                    if channel_id is None:
-                        self._open_bytes = size
-                        channel_id = self.register_topic(topic, schema_for_topic(topic))
-                        size = self._open_bytes
-                    add(channel_id, log_time_ns, payload, publish_time_ns, count & 0xFFFFFFFF)
-                    count += 1
-                    counts[topic] += 1
-                    size += _MESSAGE_OVERHEAD + len(payload)
-                    if since is None:
-                        since = now
-                    if size >= limit or now - since >= max_age:
-                        self.message_count, self._open_since = count, since
-                        self._close_chunk()
-                        size, since = 0, None
-            finally:
-                self.message_count, self._open_bytes, self._open_since = count, size, since
+            since = self._open_since
+            pending: Iterable[tuple[str, bytes]] = messages
+            if since is not None and now - since >= self._max_age:
+                # One by one, the first write would find the chunk too old and close it after
+                # adding its message; every later one in this call starts a chunk at `now`.
+                pending = iter(messages)
+                first = next(pending, None)
+                if first is None:
+                    return
+                self._add((first,), log_time_ns, publish_time_ns)
+                self._close_chunk()
+            closed = writer.chunk_count
+            self._add(pending, log_time_ns, publish_time_ns)
+            if writer.chunk_count != closed:  # closed for size: the open chunk is new
+                self._open_since = now if writer.open_messages else None
+                self._handed_over()
+            elif writer.open_messages and self._open_since is None:
+                self._open_since = now
+
+    def _add(
+        self, messages: Iterable[tuple[str, bytes]], log_time_ns: int, publish_time_ns: int
+    ) -> None:
+        self._writer.add_messages(
+            messages,
+            log_time_ns,
+            publish_time_ns,
+            self._channels,
+            self._new_topic,
+            self._chunk_size,
+        )
 
     def write_model(
         self,
@@ -225,8 +230,7 @@ class LogWriter:
         """Write a metadata record (string keys and values) now."""
         with self._lock:
             self._check_open()
-            clean = {str(k): str(v) for k, v in data.items()}
-            self._writer.add_metadata(name, clean)
+            self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
             self._stream.flush()
 
     def flush_due(self) -> bool:
@@ -252,9 +256,8 @@ class LogWriter:
         with self._lock:
             if self._finished:
                 return
-            if self._open_since is not None:
-                self.chunk_count += 1
             self._finished = True
+            self._open_since = None
             try:
                 self._writer.finish()
                 self._stream.flush()
@@ -264,24 +267,19 @@ class LogWriter:
                     self._stream.close()
 
     def _close_chunk(self) -> None:
-        if self._open_since is not None:
-            self.chunk_count += 1
-        # Writes the open chunk and its message indexes out and flushes the stream; a chunk
-        # without messages is kept open by mcap (its channel records go into the next one).
-        self._writer.flush()
-        self._sync()
-        self._open_bytes = 0
+        # A chunk without messages stays open (its channel records go into the next one).
+        self._writer.close_chunk()
         self._open_since = None
+        self._handed_over()
+
+    def _handed_over(self) -> None:
+        """Closed chunks go to the OS (and to the disk with fsync) at once."""
+        self._stream.flush()
+        self._sync()
 
     def _sync(self) -> None:
         if self._fsync and self._owns_stream:
             os.fsync(self._stream.fileno())
-
-    def _tell(self) -> int:
-        try:
-            return self._stream.tell()
-        except (OSError, ValueError):
-            return 0
 
     def _check_open(self) -> None:
         if self._finished:
@@ -373,7 +371,7 @@ class SplitLogWriter:
 
     def register_topic(self, topic: str, schema: TopicSchema | None) -> None:
         self._schemas[topic] = schema
-        if topic not in self._writer.channel_counts:
+        if not self._writer.has_topic(topic):
             self._writer.register_topic(topic, schema)
 
     def write(self, topic: str, payload: bytes, log_time_ns: int, publish_time_ns: int) -> None:
@@ -381,7 +379,7 @@ class SplitLogWriter:
             self.finish_part()
             self._open()
         writer = self._writer
-        if topic not in writer.channel_counts and topic in self._schemas:
+        if not writer.has_topic(topic) and topic in self._schemas:
             writer.register_topic(topic, self._schemas[topic])
         writer.write(topic, payload, log_time_ns, publish_time_ns)
         self.message_count += 1

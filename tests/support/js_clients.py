@@ -20,14 +20,27 @@ JS_DIR = REPO / "tests" / "js"
 CHROMIUM = Path("/usr/bin/chromium")
 
 
-def node_missing() -> str | None:
-    """Why the node clients cannot run, or None when they can."""
+def node_missing(
+    packages: tuple[str, ...] = (
+        "@foxglove/ws-protocol",
+        "@foxglove/schemas",
+        "ajv",
+        "ws",
+        "playwright-core",
+    ),
+) -> str | None:
+    """Why the node clients (of `packages`) cannot run, or None when they can."""
     if shutil.which("node") is None:
         return "node is not installed"
-    for package in ("@foxglove/ws-protocol", "@foxglove/schemas", "ajv", "ws", "playwright-core"):
+    for package in packages:
         if not (JS_DIR / "node_modules" / package / "package.json").is_file():
             return f"tests/js/node_modules has no {package}: run `make test-deps`"
     return None
+
+
+MCAP_READER = ("@mcap/core", "@foxglove/wasm-zstd")
+"""What tests/js/mcap_read.mjs needs: the MCAP library Foxglove reads logs with, and the zstd
+decoder Foxglove gives it."""
 
 
 def chromium_missing() -> str | None:
@@ -42,6 +55,12 @@ def chromium_missing() -> str | None:
 
 def require_node() -> None:
     reason = node_missing()
+    if reason is not None:
+        pytest.skip(reason)
+
+
+def require_mcap_reader() -> None:
+    reason = node_missing(MCAP_READER)
     if reason is not None:
         pytest.skip(reason)
 
