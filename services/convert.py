@@ -23,11 +23,13 @@ from __future__ import annotations
 import functools
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, get_args
 
+import msgspec
 import numpy as np
 import numpy.typing as npt
+from pydantic import BaseModel
 from pydantic_core import to_json
 
 from pursuit_msgs.codec import encode
@@ -57,6 +59,38 @@ if TYPE_CHECKING:
 
 GOAL_ID = "goal"
 EVENT_KINDS: frozenset[str] = frozenset(get_args(EventKind))
+
+
+# -- JSON of plain data ----------------------------------------------------------------------
+
+
+def _float_subclass(value: Any) -> float:
+    # numpy's float64 is a float, and pydantic writes it as one; anything else goes to pydantic.
+    if isinstance(value, float):
+        return float(value)
+    raise TypeError(type(value).__name__)
+
+
+_MSGSPEC_JSON = msgspec.json.Encoder(enc_hook=_float_subclass).encode
+
+SAME_JSON_BELOW = 1e16
+"""Magnitude below which msgspec writes a float as pydantic does. At and above it (and for
+non-finite floats) they differ: 5.6e19 against 5.6e+19, null against NaN."""
+
+
+def _plain_json(data: Any) -> bytes:
+    """`to_json(data)` of plain data whose every float is below `SAME_JSON_BELOW` in magnitude
+    (the caller checks), by msgspec: the same bytes (tested, and for every string: each code
+    point is escaped alike) in about half the time."""
+    try:
+        return _MSGSPEC_JSON(data)
+    except TypeError:
+        return to_json(data)
+
+
+def _same_json(*arrays: npt.NDArray[np.float64]) -> bool:
+    """True when every number of `arrays` is below `SAME_JSON_BELOW` in magnitude (finite)."""
+    return all(bool((np.abs(a) < SAME_JSON_BELOW).all()) for a in arrays)
 
 
 # -- world -> wire -------------------------------------------------------------------------
@@ -100,9 +134,12 @@ class _Bodies:
 
     def __init__(self, world: World) -> None:
         self.ids = world.robot_ids
-        self.poses: list[list[float]] = world.robot_poses().tolist()
-        self.twists: list[list[float]] = world.robot_velocities().tolist()
-        self.radii: list[float] = world.robot_radii().tolist()
+        poses, twists, radii = world.robot_poses(), world.robot_velocities(), world.robot_radii()
+        self.numbers = (poses, twists, radii)
+        """The arrays the rows come from."""
+        self.poses: list[list[float]] = poses.tolist()
+        self.twists: list[list[float]] = twists.tolist()
+        self.radii: list[float] = radii.tolist()
 
     def body(self, j: int) -> dict[str, Any]:
         x, y, theta = self.poses[j]
@@ -188,7 +225,9 @@ class TickPayloads:
     observed goal) is made once per tick and the messages are joined from those pieces, the
     obstacles' JSON once per world (`obstacle_json`), and what each robot senses comes from
     `World.sense_all` (one pass for all robots). JSON objects are joined in the field order
-    of the plain data above, so that one definition of each message's layout holds.
+    of the plain data above, so that one definition of each message's layout holds. With
+    every number of the tick below `SAME_JSON_BELOW` (as a running world's are) the pieces are
+    encoded by `_plain_json`.
     """
 
     def __init__(
@@ -200,8 +239,12 @@ class TickPayloads:
         self.world = world
         bodies = _Bodies(world)
         self.n = len(bodies.ids)
-        self._bodies = [to_json(bodies.body(j)) for j in range(self.n)]
+        speed, heading = _goal_motion(world)
+        plain = abs(speed) + abs(heading) < SAME_JSON_BELOW and _same_json(goals, *bodies.numbers)
+        self._json = _plain_json if plain else to_json
+        self._bodies = [self._json(bodies.body(j)) for j in range(self.n)]
         self._goals = goals.tolist()
+        self._goal_motion = speed, heading
         self._obstacles = obstacle_json
         self._goal_json: dict[tuple[float, float], bytes] = {}
         self._head = _open({"tick": int(world.tick), "stamp": float(world.time)})
@@ -211,22 +254,27 @@ class TickPayloads:
         sensed_obstacles, sensed_robots = self.world.sense_all()
         bodies, obstacles = self._bodies, self._obstacles
         head = self._head
-        out = []
-        for i in range(self.n):
-            parts = [head, b',"robot":', bodies[i], b',"goal":', self._goal(i), b',"obstacles":[']
-            parts.append(b",".join([obstacles[k] for k in sensed_obstacles[i]]))
-            parts.append(b'],"neighbors":[')
-            parts.append(b",".join([bodies[j] for j in sensed_robots[i]]))
-            parts.append(b"]}")
-            out.append(b"".join(parts))
-        return out
+        join = b",".join
+        return [
+            _OBSERVATION_TAIL
+            % (
+                head,
+                bodies[i],
+                self._goal(i),
+                join([obstacles[k] for k in sensed_obstacles[i]]),
+                join([bodies[j] for j in sensed_robots[i]]),
+            )
+            for i in range(self.n)
+        ]
 
     def _goal(self, i: int) -> bytes:
         gx, gy = self._goals[i]
         key = (gx, gy)
         found = self._goal_json.get(key)
         if found is None:
-            found = self._goal_json[key] = to_json(_goal_body(self.world, (gx, gy)))
+            speed, heading = self._goal_motion
+            body = _body(GOAL_ID, gx, gy, heading, speed, 0.0, 0.0)
+            found = self._goal_json[key] = self._json(body)
         return found
 
     def state(self) -> bytes:
@@ -242,6 +290,10 @@ class TickPayloads:
                 b"}",
             ]
         )
+
+
+_OBSERVATION_TAIL = b'%b,"robot":%b,"goal":%b,"obstacles":[%b],"neighbors":[%b]}'
+"""An Observation after its tick and stamp: robot, goal, obstacles, neighbours (JSON)."""
 
 
 def obstacle_json(world: World) -> list[bytes]:
@@ -495,40 +547,53 @@ def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> 
 def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_command(...))` without building the model when the numbers are
     finite (guidance's always are): the headless log's hot path. Same bytes (tested)."""
-    if not (math.isfinite(stamp) and math.isfinite(d.v) and math.isfinite(d.w)):
-        return encode(decision_to_command(robot_id, tick, stamp, d))
-    return to_json({"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w})
+    data = {"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w}
+    return _fast_or_model(
+        data,
+        abs(stamp) + abs(d.v) + abs(d.w),
+        lambda: decision_to_command(robot_id, tick, stamp, d),
+    )
 
 
 def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_status(...))` without building the model when the numbers are
     finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
-    # One sum is finite only if every term is (a sum that overflows takes the model's path,
-    # which gives the same bytes).
-    total = stamp + spec.alpha + d.range + d.los + d.los_rate + d.theta_star
+    size = abs(stamp) + abs(spec.alpha) + abs(d.range) + abs(d.los) + abs(d.los_rate)
+    size += abs(d.theta_star)
     if d.waypoint is not None:
-        total += d.waypoint[0] + d.waypoint[1]
+        size += abs(d.waypoint[0]) + abs(d.waypoint[1])
     for start, end in d.blocked:
-        total += start + end
-    if not math.isfinite(total) or not _valid_id(spec.id):
+        size += abs(start) + abs(end)
+    if not _valid_id(spec.id):
         return encode(decision_to_status(spec, tick, stamp, d))
-    return to_json(
-        {
-            "robot_id": spec.id,
-            "tick": tick,
-            "stamp": stamp,
-            "mode": d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting",
-            "law": spec.law,
-            "alpha": spec.alpha,
-            "detour": d.detour if d.detour in ("left", "right") else None,
-            "waypoint": d.waypoint,
-            "range": max(0.0, d.range),
-            "los": d.los,
-            "los_rate": d.los_rate,
-            "theta_star": d.theta_star,
-            "blocked": d.blocked,
-        }
-    )
+    data = {
+        "robot_id": spec.id,
+        "tick": tick,
+        "stamp": stamp,
+        "mode": d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting",
+        "law": spec.law,
+        "alpha": spec.alpha,
+        "detour": d.detour if d.detour in ("left", "right") else None,
+        "waypoint": d.waypoint,
+        "range": max(0.0, d.range),
+        "los": d.los,
+        "los_rate": d.los_rate,
+        "theta_star": d.theta_star,
+        "blocked": d.blocked,
+    }
+    return _fast_or_model(data, size, lambda: decision_to_status(spec, tick, stamp, d))
+
+
+def _fast_or_model(data: dict[str, Any], size: float, model: Callable[[], BaseModel]) -> bytes:
+    """The JSON of a model's plain `data`, given `size`, the sum of its floats' magnitudes:
+    below `SAME_JSON_BELOW` every float is, and msgspec writes it; a finite larger one goes
+    to pydantic; a non-finite one (the sum is too) to the model, which says what is wrong
+    (one that only overflows the sum gives the same bytes there)."""
+    if size < SAME_JSON_BELOW:
+        return _plain_json(data)
+    if math.isfinite(size):
+        return to_json(data)
+    return encode(model())
 
 
 @functools.lru_cache(maxsize=4096)

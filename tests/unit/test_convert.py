@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic_core import to_json
 
 from pursuit_msgs.codec import decode, encode
 from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldMap, WorldState
 from services.convert import (
+    SAME_JSON_BELOW,
+    _plain_json,
+    _same_json,
     command_payload,
     decision_to_command,
     decision_to_status,
@@ -181,3 +185,42 @@ def test_command_and_status_payloads_are_the_models_bytes() -> None:
         if world.done:
             break
     assert "avoidance" in modes
+
+
+_plain_floats = st.floats(
+    -SAME_JSON_BELOW, SAME_JSON_BELOW, exclude_min=True, exclude_max=True, allow_nan=False
+)
+
+
+@settings(max_examples=300)
+@given(
+    st.lists(_plain_floats, max_size=12),
+    st.text(),
+    st.dictionaries(st.text(max_size=4), st.one_of(_plain_floats, st.integers(), st.none())),
+)
+def test_plain_json_is_pydantics_json(
+    numbers: list[float], text: str, data: dict[str, object]
+) -> None:
+    value = {"numbers": numbers, "text": text, "nested": [data, (1.5, -0.0)], "flag": True}
+    assert _plain_json(value) == to_json(value)
+
+
+def test_plain_json_writes_every_code_point_as_pydantic_does() -> None:
+    text = "".join(chr(c) for c in range(0x110000) if not 0xD800 <= c < 0xE000)
+    assert _plain_json(text) == to_json(text)
+    assert _plain_json([np.float64(0.1), 2.5e-7]) == to_json([0.1, 2.5e-7])
+
+
+def test_payloads_of_huge_numbers_are_the_models_bytes() -> None:
+    # msgspec would write 1e+20 as 1e20: such numbers take pydantic's path.
+    world = swarm_world(1)
+    spec = robot_specs(world)[0]
+    d = Pursuer(spec, guidance_params(world.scenario)).step(perception_for(world, 0, (0.0, 0.0)))
+    huge = d._replace(v=1e20, los=-5.6e19, blocked=((1e17, 2.0),), waypoint=(3e16, 0.5))
+    assert b"e+" in command_payload(spec.id, 7, 0.07, huge)
+    assert command_payload(spec.id, 7, 0.07, huge) == encode(
+        decision_to_command(spec.id, 7, 0.07, huge)
+    )
+    assert status_payload(spec, 7, 0.07, huge) == encode(decision_to_status(spec, 7, 0.07, huge))
+    assert not _same_json(np.array([1.0, 1e16])) and not _same_json(np.array([np.nan]))
+    assert _same_json(np.zeros((0, 3)), np.array([[-9.9e15, 0.0]]))
