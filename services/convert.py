@@ -90,7 +90,8 @@ def _plain_json(data: Any) -> bytes:
 
 def _same_json(*arrays: npt.NDArray[np.float64]) -> bool:
     """True when every number of `arrays` is below `SAME_JSON_BELOW` in magnitude (finite)."""
-    return all(bool((np.abs(a) < SAME_JSON_BELOW).all()) for a in arrays)
+    flat = np.concatenate([a.ravel() for a in arrays])
+    return bool(np.abs(flat).max(initial=0.0) < SAME_JSON_BELOW)  # NaN: False
 
 
 # -- world -> wire -------------------------------------------------------------------------

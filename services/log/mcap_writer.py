@@ -24,11 +24,11 @@ Times are int ns (u64), sequence numbers u32, schema and channel ids u16 from 1.
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Callable, Iterable, Mapping
 from typing import IO
 
 import zstandard
+from isal.isal_zlib import crc32
 
 from services.log.errors import LogError
 
@@ -277,7 +277,7 @@ class McapWriter:
             self._chunk_start_ns,
             self._chunk_end_ns,
             len(records),
-            zlib.crc32(records),
+            crc32(records),
         )
         chunk_offset = self._offset
         chunk_record = b"".join([head, compression, struct.pack("<Q", len(compressed)), compressed])
@@ -345,7 +345,7 @@ class McapWriter:
             at += len(group)
         summary = b"".join(group for _, group in groups) + b"".join(offsets)
         footer_head = _FOOTER_FIELDS.pack(_FOOTER, 8 + 8 + 4, summary_start, at)
-        summary_crc = zlib.crc32(footer_head, zlib.crc32(summary))
+        summary_crc = crc32(footer_head, crc32(summary))
         self._put(summary + footer_head + struct.pack("<I", summary_crc) + MAGIC)
 
     def _statistics(self) -> bytes:
@@ -371,4 +371,4 @@ class McapWriter:
         self._stream.write(data)
         self._offset += len(data)
         if not self.finished:
-            self._data_crc = zlib.crc32(data, self._data_crc)
+            self._data_crc = crc32(data, self._data_crc)

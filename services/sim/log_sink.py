@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from pursuit_msgs import keys
+from pursuit_msgs.models import WorldState
 from services.convert import (
     TickPayloads,
     command_payload,
@@ -25,7 +26,6 @@ from services.convert import (
     obstacle_json,
     robot_specs,
     status_payload,
-    world_state_from,
 )
 from services.guidance import Decision, RobotSpec
 from services.log import scene
@@ -100,7 +100,8 @@ class SimLogSink:
         self._sim_time = stamp
         t_ns = stamp_ns(stamp)
         payloads = TickPayloads(world, goals, self._obstacle_json)
-        messages = [(self._state_topic, payloads.state())]
+        state = payloads.state()
+        messages = [(self._state_topic, state)]
         observations = payloads.observations()
         if decisions is None:
             messages += zip(self._obs_topics, observations, strict=True)
@@ -113,7 +114,10 @@ class SimLogSink:
                 messages.append((status_topic, status_payload(spec, tick, stamp, d)))
         if self._cadence.due(t_ns):
             with_map = self._cadence.map_due(t_ns)
-            update = scene.scene_update(world_state_from(world), self._map, include_map=with_map)
+            # The state just encoded, parsed back (floats survive JSON exactly): cheaper than
+            # validating it from the world's numbers again.
+            world_state = WorldState.model_validate_json(state)
+            update = scene.scene_update(world_state, self._map, include_map=with_map)
             messages.append((self._scene_topic, scene.encode(update)))
             self._cadence.sent(t_ns, with_map=with_map)
         self.writer.write_many(messages, t_ns, t_ns)
