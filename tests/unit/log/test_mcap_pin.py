@@ -1,6 +1,8 @@
 """What services/log relies on in the installed mcap beyond its documented API, and the version
-range pyproject.toml pins for it. A failure here means that mcap release changed something the
-log room depends on: re-check writer.py and reader.py against it before widening the pin."""
+range pyproject.toml pins for it: reader.py reads through StreamReader, and test_mcap_writer.py
+holds McapWriter to the bytes of mcap's Writer closing chunks with flush(). A failure here
+means that mcap release changed something the log room depends on: re-check reader.py and
+mcap_writer.py against it before widening the pin."""
 
 from __future__ import annotations
 
