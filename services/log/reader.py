@@ -31,10 +31,8 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from pursuit_msgs.errors import DecodeError
 from services.log.errors import LogError, NotALog
+from services.log.mcap_writer import MAGIC
 from services.log.profile import MAX_TIME_NS, decode_payload, schema_of
-
-MAGIC = b"\x89MCAP0\r\n"
-"""The 8 bytes at both ends of an MCAP file."""
 
 RECORD_SIZE_LIMIT = 1 << 31
 """A record longer than this (bytes) is taken as corruption, not allocated."""
