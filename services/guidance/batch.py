@@ -23,8 +23,8 @@ import numpy.typing as npt
 
 from services.guidance.avoidance import Assessment, Circle, assess, plan_turn_rate, turn_room
 from services.guidance.errors import InvalidPerceptionError
-from services.guidance.geometry import FloatArray, wrap_angle
-from services.guidance.laws import LawClass, law_class, make_law
+from services.guidance.geometry import FloatArray
+from services.guidance.laws import law_class, make_law
 from services.guidance.polar_diagram import escape_sector
 from services.guidance.types import (
     LEFT,
@@ -66,9 +66,7 @@ def _circles_array(a: npt.ArrayLike, what: str) -> FloatArray:
         return np.zeros((0, 3), dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InvalidPerceptionError(what, f"expected shape (K, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidPerceptionError(what, "non-finite circle")
-    return arr
+    return arr  # `batch_kernel.step` checks that it is finite
 
 
 class BatchDecision:
@@ -267,19 +265,35 @@ class BatchPursuer:
         self.turn_room = np.array(
             [turn_room(s.speed, s.max_turn_rate) for s in specs], dtype=np.float64
         )
-        self._alpha = np.array(
-            [s.alpha if law_class(s.law).name == "dpgl" else 0.0 for s in specs],
+        alpha = [s.alpha if law_class(s.law).name == "dpgl" else 0.0 for s in specs]
+        #: The kernel's per-row constants (6, N): speed, enlarge, max turn rate, turn room,
+        #: α₀ (0 but for DPGL: VPGL is DPGL's expression with α₀ = 0, which rounds alike),
+        #: PN gain; and the law code (1: PN).
+        self._rows = np.ascontiguousarray(
+            [self.speed, self.enlarge, self.max_rate, self.turn_room, alpha, [params.pn_gain] * n],
+            dtype=np.float64,
+        ).reshape(6, n)
+        self._law = np.array([law_class(s.law).name == "pn" for s in specs], dtype=np.int8)
+        self._moving = params.robot_avoidance == "velocity"
+        self._all_active = np.ones(n, dtype=np.bool_)
+        self._no_goal_velocity = np.zeros((n, 2))
+        #: `batch_kernel.step`'s params; [8:11] are set per step.
+        self._kernel_params = np.array(
+            [
+                params.capture_radius,
+                params.sensing_range,
+                params.detour_margin,
+                params.heading_gain,
+                0.5 * params.safety_margin,
+                params.brake_horizon,
+                _NeighbourLists.SKIN_SHARE * params.sensing_range,
+                1.0 if self._moving else 0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
             dtype=np.float64,
         )
-        self._pn_gain = np.full(n, params.pn_gain, dtype=np.float64)
-        self._moving = params.robot_avoidance == "velocity"
-        groups: dict[str, list[int]] = {}
-        for i, s in enumerate(specs):
-            groups.setdefault(s.law, []).append(i)
-        self._groups: list[tuple[LawClass, IntArray | None]] = [
-            (law_class(name), None if len(idx) == n else np.asarray(idx, dtype=np.int64))
-            for name, idx in groups.items()
-        ]
         self.reset()
 
     def reset(self) -> None:
@@ -287,8 +301,6 @@ class BatchPursuer:
         self._prev_los = np.zeros(self.n, dtype=np.float64)
         self._prev_stamp = np.full(self.n, np.nan, dtype=np.float64)
         self._side = np.zeros(self.n, dtype=np.int8)
-        #: Room for (row, circle) pairs in `batch_kernel.step_rows`, grown when a step needs more.
-        self._pair_room = 64 * max(1, self.n)
         self._lists = _NeighbourLists(self.params, self.enlarge)
 
     def step(
@@ -313,165 +325,95 @@ class BatchPursuer:
         keep their state.
         """
         n = self.n
-        params = self.params
-        pose = np.asarray(poses, dtype=np.float64)
-        goal = np.asarray(goals, dtype=np.float64)
+        # C-ordered float64 (int64, bool) arrays only: numba compiles (for ~10 s) a version
+        # of the kernel per argument type.
+        pose = np.ascontiguousarray(poses, dtype=np.float64)
+        goal = np.ascontiguousarray(goals, dtype=np.float64)
         if pose.shape != (n, 3) or goal.shape != (n, 2):
             raise InvalidPerceptionError(
                 "poses/goals", f"expected ({n}, 3) and ({n}, 2), got {pose.shape}, {goal.shape}"
             )
         obs = _circles_array(obstacles, "obstacles")
         oth = _circles_array(others, "others")
-        oth_v: FloatArray | None = None
         if other_velocity is not None and self._moving and len(oth):
-            oth_v = np.asarray(other_velocity, dtype=np.float64)
-            if oth_v.shape != (len(oth), 2):
+            velocity = np.ascontiguousarray(other_velocity, dtype=np.float64)
+            if velocity.shape != (len(oth), 2):
                 raise InvalidPerceptionError(
-                    "other_velocity", f"expected ({len(oth)}, 2), got {oth_v.shape}"
+                    "other_velocity", f"expected ({len(oth)}, 2), got {velocity.shape}"
                 )
-            if not np.isfinite(oth_v).all():
-                raise InvalidPerceptionError("other_velocity", "non-finite velocity")
-        # Contiguous: numba compiles (and caches) one version per array layout.
+            has_velocity = True
+        else:
+            velocity = np.zeros((len(oth), 2))
+            has_velocity = False
         own = np.ascontiguousarray(np.asarray(self_index, dtype=np.int64).reshape(-1))
         if own.shape != (n,):
             raise InvalidPerceptionError("self_index", f"expected ({n},), got {own.shape}")
-        act = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-        if act.shape != (n,):
-            raise InvalidPerceptionError("active", f"expected ({n},), got {act.shape}")
-        x = pose[:, 0].copy()
-        y = pose[:, 1].copy()
-        heading = pose[:, 2].copy()
-        finite = np.isfinite(x + y + heading + goal[:, 0] + goal[:, 1])
-        if not np.all(finite | ~act) or not math.isfinite(stamp):
-            raise InvalidPerceptionError("pose/goal/stamp", "non-finite value")
-        if not finite.all():
-            # Inactive rows may carry anything; keep it out of the arithmetic (and the grid).
-            goal = goal.copy()
-            for a in (x, y, heading, goal[:, 0], goal[:, 1]):
-                a[~finite] = 0.0
-
-        dx = goal[:, 0] - x
-        dy = goal[:, 1] - y
-        rng = np.hypot(dx, dy)
-        los = np.arctan2(dy, dx)
-
-        # λ̇ by differencing; eq. 11 (or 0) on a row's first step or when stamps do not advance.
-        dt = stamp - self._prev_stamp
-        fresh = dt > 0.0  # NaN (no previous sample) compares False
-        los_rate = np.zeros(n, dtype=np.float64)
-        if fresh.any():
-            los_rate[fresh] = wrap_angle(los[fresh] - self._prev_los[fresh]) / dt[fresh]
-        if goal_velocity is not None:
-            gv = np.asarray(goal_velocity, dtype=np.float64)
+        if active is None:
+            act = self._all_active
+        else:
+            act = np.ascontiguousarray(active, dtype=np.bool_)
+            if act.shape != (n,):
+                raise InvalidPerceptionError("active", f"expected ({n},), got {act.shape}")
+        params = self._kernel_params
+        if goal_velocity is None:
+            gv = self._no_goal_velocity
+            params[8] = 0.0
+        else:
+            gv = np.ascontiguousarray(goal_velocity, dtype=np.float64)
             if gv.shape != (n, 2):
                 raise InvalidPerceptionError("goal_velocity", f"expected ({n}, 2), got {gv.shape}")
-            late = ~fresh & act
-            if late.any():
-                los_rate[late] = self._eq11_rate(
-                    gv[late], rng[late], los[late], heading[late], late
-                )
-        los_rate[~act] = 0.0
-        self._prev_los[act] = los[act]
-        self._prev_stamp[act] = stamp
-
-        theta_star = np.empty(n, dtype=np.float64)
-        w = np.empty(n, dtype=np.float64)
-        k = params.heading_gain
-        for cls, idx in self._groups:
-            if idx is None:
-                theta_star[:], w[:] = cls.compute_array(
-                    los, los_rate, heading, k, self._alpha, self._pn_gain
-                )
-            else:
-                theta_star[idx], w[idx] = cls.compute_array(
-                    los[idx], los_rate[idx], heading[idx], k, self._alpha[idx], self._pn_gain[idx]
-                )
-
-        captured = act & (rng <= params.capture_radius)
-        live = act & ~captured
-        mode = np.full(n, CODE_PURSUIT, dtype=np.int8)
-        mode[captured] = CODE_CAPTURED
-        mode[~act] = CODE_INACTIVE
-        self._side[captured] = 0
-        look_ahead = np.minimum(rng, params.sensing_range)
-
-        has_velocity = oth_v is not None
-        velocity = np.ascontiguousarray(oth_v) if oth_v is not None else np.zeros((len(oth), 2))
-        committed = self._side.copy()
+            params[8] = 1.0
         kernel = _kernel()
+        lists = self._lists
         while True:
-            pairs, code, plan_heading, plan_rate, side, factor, prow, pcol, pfam = kernel.step_rows(
-                x,
-                y,
-                heading,
-                theta_star,
-                look_ahead,
-                los,
-                live,
-                committed,
-                self.speed,
-                self.enlarge,
-                self.max_rate,
-                self.turn_room,
+            params[9:11] = lists.built
+            status, scalar, out, codes, pairs = kernel.step(
+                float(stamp),
+                pose,
+                goal,
+                gv,
+                act,
                 obs,
                 oth,
                 velocity,
-                *self._lists.get(kernel, x, y, obs, oth, own),
-                self._moving,
-                # Floats and C-ordered arrays only: numba compiles (for ~10 s) a version of
-                # the kernel per argument type, an int from a scenario file included.
-                float(params.detour_margin),
-                float(params.heading_gain),
-                0.5 * float(params.safety_margin),
-                float(params.brake_horizon),
-                self._pair_room,
+                own,
+                self._rows,
+                self._law,
+                self._prev_los,
+                self._prev_stamp,
+                self._side,
+                params,
+                *lists.arrays,
             )
-            if pairs <= self._pair_room:
+            if status < kernel.REBUILD:
                 break
-            self._pair_room = 2 * pairs  # the rows see more circles than last time
+            if status < kernel.BAD_OBSTACLES:
+                lists.build(kernel, status - kernel.REBUILD, out[6], out[7], obs, oth, own)
+                continue
+            raise InvalidPerceptionError(*kernel.BAD[status])
         context = _StepContext(
-            x,
-            y,
-            heading,
-            los,
-            los_rate,
-            theta_star.copy(),
-            look_ahead,
-            committed,
+            out[6],
+            out[7],
+            out[8],
+            out[4],
+            out[5],
+            out[9],
+            out[10],
+            codes[2],
             self,
             (obs, oth, velocity if has_velocity else None),
-            (prow[:pairs], pcol[:pairs], pfam[:pairs]),
+            (pairs[0], pairs[1], pairs[2]),
         )
-        self._side[:] = side
-        avoid = code == kernel.AVOID
-        mode[avoid] = CODE_AVOIDANCE
-        theta_star[avoid] = plan_heading[avoid]
-        w[avoid] = plan_rate[avoid]
-        scalar = np.flatnonzero(code == kernel.SCALAR).tolist()
+        v, w, theta_star, mode, detour = out[0], out[1], out[2], codes[0], codes[1]
         if scalar:
-            self._assess_rows(scalar, context, w, theta_star, mode)
-
-        np.clip(w, -self.max_rate, self.max_rate, out=w)
-        v = np.where(live, self.speed, 0.0)
-        if self._moving:
-            v *= factor
-        w[~live] = 0.0
-        detour = np.where(act, self._side, 0).astype(np.int8)
+            rows = np.flatnonzero(codes[3] == kernel.SCALAR).tolist()
+            self._assess_rows(rows, context, w, theta_star, mode)
+            for i in rows:
+                w[i] = max(-self.max_rate[i], min(self.max_rate[i], w[i]))
+                detour[i] = self._side[i]
         return BatchDecision(
-            v, w, mode, theta_star, rng, los, los_rate, detour, context, len(scalar)
+            v, w, mode, theta_star, out[3], out[4], out[5], detour, context, scalar
         )
-
-    def _eq11_rate(
-        self, gv: FloatArray, r: FloatArray, los: FloatArray, heading: FloatArray, rows: BoolArray
-    ) -> FloatArray:
-        """Eq. 11's λ̇ for the given rows (the scalar `first_los_rate`, elementwise)."""
-        goal_speed = np.hypot(gv[:, 0], gv[:, 1])
-        goal_heading = np.arctan2(gv[:, 1], gv[:, 0])
-        a_g = goal_heading - los
-        a_r = heading - los
-        num = goal_speed * np.sin(a_g) - self.speed[rows] * np.sin(a_r)
-        safe = np.where(r > 0.0, r, 1.0)
-        return np.where(r > 0.0, num / safe, 0.0)
 
     def _assess_rows(
         self,
@@ -499,8 +441,9 @@ class _NeighbourLists:
     """Each row's candidate circles of both families (`batch_kernel.neighbour_lists`), built
     with a margin (`skin`, m) beyond the largest distance that can matter (sensing range +
     enlarged radius) and kept while the rows and the circles have moved less than the
-    margin between them since: robots move a few cm per tick, so a list serves tens of
-    ticks. A change of the circles' count, radii or the rows' own indices rebuilds."""
+    margin between them since (`batch_kernel.step` checks that first): robots move a few
+    cm per tick, so a list serves tens of ticks. A change of the circles' count, radii or
+    the rows' own indices rebuilds."""
 
     SKIN_SHARE = 0.08
     """The margin as a share of the sensing range: 1.2 m at 15 m, about 50 ticks of two
@@ -509,53 +452,53 @@ class _NeighbourLists:
     def __init__(self, params: GuidanceParams, enlarge: FloatArray) -> None:
         self.skin = self.SKIN_SHARE * params.sensing_range
         self.reach = params.sensing_range + enlarge + self.skin + _SLACK
+        n = len(enlarge)
+        empty = np.zeros(0)
+        nowhere = np.zeros((0, 3))
+        starts = np.zeros(n + 1, dtype=np.int64)
+        cols = np.zeros(0, dtype=np.int64)
+        #: Per family (static obstacles, robots): (x, y of the rows, circles, own indices
+        #: (robots only), start, cols) of the last build, or None.
         self._built: list[tuple[Any, ...] | None] = [None, None]
+        #: A family's arguments before its first build.
+        self._empty = (empty, empty, nowhere, np.zeros(n, dtype=np.int64), starts, cols)
+        #: `batch_kernel.step`'s list arguments, and whether each family's were built.
+        self.arrays: tuple[Any, ...] = (*self._empty[:3], *self._empty[4:], *self._empty)
+        self.built = (0.0, 0.0)
 
-    def get(
+    def build(
         self,
         kernel: ModuleType,
+        families: int,
         x: FloatArray,
         y: FloatArray,
         obs: FloatArray,
         oth: FloatArray,
         own: IntArray,
-    ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
-        """(obstacle starts, obstacle columns, robot starts, robot columns) for this step."""
-        out: list[IntArray] = []
+    ) -> None:
+        """Build the lists of the families in the bits of `families` (1: static obstacles,
+        2: robots) for rows at (x, y) m."""
         for family, (circles, skip) in enumerate(((obs, None), (oth, own))):
-            built = self._built[family]
-            if built is None or not self._valid(kernel, built, x, y, circles, skip):
-                mine = np.full(len(x), -1, dtype=np.int64) if skip is None else skip
-                cell = float(self.reach.max() + (circles[:, 2].max() if len(circles) else 0.0))
-                start, cols = kernel.neighbour_lists(x, y, self.reach, circles, mine, cell)
-                built = (
-                    x.copy(),
-                    y.copy(),
-                    circles.copy(),
-                    None if skip is None else skip.copy(),
-                    start,
-                    cols,
-                )
-                self._built[family] = built
-            out += [built[4], built[5]]
-        return out[0], out[1], out[2], out[3]
-
-    def _valid(
-        self,
-        kernel: ModuleType,
-        built: tuple[Any, ...],
-        x: FloatArray,
-        y: FloatArray,
-        circles: FloatArray,
-        skip: IntArray | None,
-    ) -> bool:
-        """Whether the lists `built` from earlier positions still hold every candidate."""
-        x0, y0, c0, skip0 = built[:4]
-        if len(x0) != len(x) or c0.shape != circles.shape:
-            return False
-        if skip is not None and not np.array_equal(skip0, skip):
-            return False
-        return bool(kernel.moved_within(x, y, x0, y0, circles, c0, self.skin))
+            if not families & (1 << family):
+                continue
+            mine = np.full(len(x), -1, dtype=np.int64) if skip is None else skip
+            cell = float(self.reach.max() + (circles[:, 2].max() if len(circles) else 0.0))
+            start, cols = kernel.neighbour_lists(x, y, self.reach, circles, mine, cell)
+            self._built[family] = (
+                x.copy(),
+                y.copy(),
+                circles.copy(),
+                None if skip is None else skip.copy(),
+                start,
+                cols,
+            )
+        o, r = self._built
+        e = self._empty
+        self.arrays = (
+            *(e[:3] + e[4:] if o is None else (*o[:3], *o[4:])),
+            *(e if r is None else r),
+        )
+        self.built = (0.0 if o is None else 1.0, 0.0 if r is None else 1.0)
 
 
 def load_kernel() -> None:

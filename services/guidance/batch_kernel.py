@@ -34,6 +34,18 @@ TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
 #: Codes of a row's outcome: pursue (θ* free), avoid (plan below), or left to `assess`.
 PURSUE, AVOID, SCALAR = 0, 1, 2
+#: `step`'s status: done; the neighbour lists of the families in the low bits to rebuild
+#: first; or a non-finite input, nothing done.
+OK, REBUILD, BAD_OBSTACLES, BAD_OTHERS, BAD_VELOCITY, BAD_POSE = 0, 4, 8, 9, 10, 11
+#: What each `BAD_` status says (`InvalidPerceptionError`'s field and reason).
+BAD = {
+    BAD_OBSTACLES: ("obstacles", "non-finite circle"),
+    BAD_OTHERS: ("others", "non-finite circle"),
+    BAD_VELOCITY: ("other_velocity", "non-finite velocity"),
+    BAD_POSE: ("pose/goal/stamp", "non-finite value"),
+}
+#: Mode codes, indices into `types.MODES` (as `batch.CODE_*`).
+CODE_PURSUIT, CODE_AVOIDANCE, CODE_CAPTURED, CODE_INACTIVE = range(4)
 # Slack of the pre-filter (m), as `batch`: it must keep every circle the exact test finds.
 SLACK = 1e-6
 _ROOM = 1e-9  # `velocity_obstacle._ROOM`
@@ -461,11 +473,226 @@ def _contact_time(dx, dy, rho, ux, uy):
 
 
 @njit(cache=True)
-def step_rows(
+def _lists_valid(x, y, x0, y0, circles, circles0, own, skip0, have, skin):
+    """Whether one family's lists, built with the rows at (x0, y0), the circles `circles0`
+    and the rows' own indices `skip0` (all empty and `have` False before the first build),
+    still hold every candidate (`moved_within`)."""
+    if not have or len(x0) != len(x) or len(circles0) != len(circles):
+        return False
+    for i in range(len(own)):
+        if own[i] != skip0[i]:
+            return False
+    return moved_within(x, y, x0, y0, circles, circles0, skin)
+
+
+@njit(cache=True)
+def _finite_rows(a):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[i, j]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def step(
+    stamp,
+    pose,
+    goal,
+    goal_velocity,
+    active,
+    obstacles,
+    others,
+    velocity,
+    own,
+    rows,
+    law,
+    prev_los,
+    prev_stamp,
+    side,
+    params,
+    obs_x0,
+    obs_y0,
+    obs_circles0,
+    obs_start,
+    obs_cols,
+    oth_x0,
+    oth_y0,
+    oth_circles0,
+    oth_skip0,
+    oth_start,
+    oth_cols,
+):
+    """One `BatchPursuer.step` of every row: the inputs checked, range, LOS and λ̇, the
+    law, capture, then each live row's avoidance and braking (module docstring), and the
+    commands.
+
+    stamp (sim s); rows (N,): pose (N, 3) [x, y, θ], goal (N, 2), goal_velocity (N, 2)
+    (used when params[8] is 1), active (bool), own (each row's index in `others` or −1),
+    law (0: θ* = wrap(λ + α), w = λ̇ + k wrap(θ* − θ), as VPGL (α = 0) and DPGL; 1: PN);
+    rows (6, N): speed m/s, enlarge (d_R + margin, m), max turn rate rad/s, turn room m, α
+    rad, PN gain. obstacles (M, 3), others (P, 3) circles [x, y, radius]; velocity (P, 2)
+    the others' velocities (m/s), zero for fixed circles. The state, updated in place:
+    prev_los (rad), prev_stamp (s, NaN: none), side (int8: the committed side, +1 left, −1
+    right, 0). params: capture radius m, sensing range m, `detour_margin` rad,
+    `heading_gain` 1/s, braking shrink m, braking horizon s, the lists' margin m, moving
+    (1: velocity obstacles and braking), goal velocity given (1), whether each family's
+    lists were built (1). Each family's neighbour lists (`neighbour_lists`) with the rows'
+    positions, the circles and (robots) the own indices they were built from.
+
+    Returns (status, scalar, out, codes, pairs). status: `OK`; `REBUILD` | family bits
+    (1 obstacles, 2 robots) when those lists no longer hold, nothing else done, out[6],
+    out[7] the rows' positions to build them at; or one of the `BAD_` codes, nothing done.
+    out (11, N): v m/s, w rad/s, θ* (final) rad, range m, LOS rad, λ̇ rad/s, x, y, heading,
+    the law's θ*, look-ahead m. codes int8 (4, N): mode (index into `MODES`), detour side,
+    the side before the step, the avoidance outcome (`PURSUE`, `AVOID`, `SCALAR`: rows left
+    to the scalar `assess`, `scalar` of them, whose w is unsaturated). pairs (3, K): each
+    row's circles (row, index, family 0 obstacles / 1 robots), sorted by row, family, index.
+    """
+    n = len(active)
+    out = np.empty((11, n))
+    codes = np.zeros((4, n), dtype=np.int8)
+    none = np.zeros((3, 0), dtype=np.int64)
+    if not _finite_rows(obstacles):
+        return BAD_OBSTACLES, 0, out, codes, none
+    if not _finite_rows(others):
+        return BAD_OTHERS, 0, out, codes, none
+    if not _finite_rows(velocity):
+        return BAD_VELOCITY, 0, out, codes, none
+    if not math.isfinite(stamp):
+        return BAD_POSE, 0, out, codes, none
+    x = out[6]
+    y = out[7]
+    heading = out[8]
+    gx = np.empty(n)
+    gy = np.empty(n)
+    for i in range(n):
+        a = pose[i, 0]
+        b = pose[i, 1]
+        c = pose[i, 2]
+        p = goal[i, 0]
+        q = goal[i, 1]
+        if not math.isfinite(a + b + c + p + q):
+            if active[i]:
+                return BAD_POSE, 0, out, codes, none
+            # Inactive rows may carry anything; keep it out of the arithmetic (and the grid).
+            a = b = c = p = q = 0.0
+        x[i] = a
+        y[i] = b
+        heading[i] = c
+        gx[i] = p
+        gy[i] = q
+    skin = params[6]
+    rebuild = 0
+    if not _lists_valid(
+        x, y, obs_x0, obs_y0, obstacles, obs_circles0, own, own, params[9] != 0.0, skin
+    ):
+        rebuild |= 1
+    if not _lists_valid(
+        x, y, oth_x0, oth_y0, others, oth_circles0, own, oth_skip0, params[10] != 0.0, skin
+    ):
+        rebuild |= 2
+    if rebuild:
+        return REBUILD | rebuild, 0, out, codes, none
+
+    capture = params[0]
+    sensing = params[1]
+    gain = params[3]
+    moving = params[7] != 0.0
+    has_goal_velocity = params[8] != 0.0
+    v_out = out[0]
+    w_out = out[1]
+    theta_star = out[2]
+    range_ = out[3]
+    los = out[4]
+    los_rate = out[5]
+    law_theta = out[9]
+    look_ahead = out[10]
+    mode = codes[0]
+    committed = codes[2]
+    speed = rows[0]
+    alpha = rows[4]
+    pn_gain = rows[5]
+    live = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        dx = gx[i] - x[i]
+        dy = gy[i] - y[i]
+        r = math.hypot(dx, dy)
+        lam = math.atan2(dy, dx)
+        range_[i] = r
+        los[i] = lam
+        # λ̇ by differencing; eq. 11 (or 0) on a row's first step or when stamps do not
+        # advance (NaN, no previous sample, compares False).
+        dt = stamp - prev_stamp[i]
+        rate = 0.0
+        if not active[i]:
+            pass
+        elif dt > 0.0:
+            rate = _wrap(lam - prev_los[i]) / dt
+        elif has_goal_velocity and r > 0.0:
+            # `first_los_rate`
+            gvx = goal_velocity[i, 0]
+            gvy = goal_velocity[i, 1]
+            goal_speed = math.hypot(gvx, gvy)
+            goal_heading = math.atan2(gvy, gvx)
+            num = goal_speed * math.sin(goal_heading - lam) - speed[i] * math.sin(heading[i] - lam)
+            rate = num / r
+        los_rate[i] = rate
+        if active[i]:
+            prev_los[i] = lam
+            prev_stamp[i] = stamp
+        if law[i] == 1:
+            ts = heading[i]
+            w = pn_gain[i] * rate
+        else:
+            ts = _wrap(lam + alpha[i])
+            w = rate + gain * _wrap(ts - heading[i])
+        theta_star[i] = ts
+        law_theta[i] = ts
+        w_out[i] = w
+        if not active[i]:
+            mode[i] = CODE_INACTIVE
+        elif r <= capture:
+            mode[i] = CODE_CAPTURED
+            side[i] = 0
+        else:
+            live[i] = True
+        look_ahead[i] = min(r, sensing)
+        committed[i] = side[i]
+
+    code = codes[3]
+    factor = np.ones(n)
+    pairs = _rows(
+        x, y, heading, theta_star, w_out, look_ahead, los, live, committed, speed, rows[1],
+        rows[2], rows[3], obstacles, others, velocity, obs_start, obs_cols, oth_start,
+        oth_cols, moving, params[2], gain, params[4], params[5], code, side, factor,
+    )  # fmt: skip
+    scalar = 0
+    detour = codes[1]
+    max_rate = rows[2]
+    for i in range(n):
+        if code[i] == AVOID:
+            mode[i] = CODE_AVOIDANCE
+        elif code[i] == SCALAR:
+            scalar += 1
+        if live[i]:
+            v_out[i] = speed[i] * factor[i] if moving else speed[i]
+            if code[i] != SCALAR:
+                w_out[i] = max(-max_rate[i], min(max_rate[i], w_out[i]))
+        else:
+            v_out[i] = 0.0
+            w_out[i] = 0.0
+        detour[i] = side[i] if active[i] else 0
+    return OK, scalar, out, codes, pairs
+
+
+@njit(cache=True)
+def _rows(
     x,
     y,
     heading,
     theta_star,
+    w,
     look_ahead,
     los,
     live,
@@ -486,42 +713,29 @@ def step_rows(
     gain,
     shrink,
     horizon,
-    cap,
+    code,
+    side,
+    factor,
 ):
-    """Every live row's avoidance and braking (module docstring).
-
-    Rows (N,): x, y (m), heading, theta_star (the law's θ*), los (rad), look_ahead (m),
-    live (bool), committed side (int8: +1 left, −1 right, 0), speed (m/s), enlarge
-    (d_R + margin, m), max_rate (rad/s), turn_room (m). obstacles (M, 3), others (P, 3)
-    circles [x, y, radius]; velocity (P, 2) the others' velocities (m/s), all zero for fixed
-    circles; each family's candidates per row (`neighbour_lists`: a superset of the circles
-    within the look-ahead plus the enlarged radius, the row's own robot left out); moving:
-    velocity obstacles and braking on; margin `detour_margin`
-    (rad), gain `heading_gain` (1/s), shrink (m) and horizon (s) of the braking; cap: room
-    for pairs.
-
-    Returns (pairs, code, heading, rate, side, factor, pair_row, pair_col, pair_family):
-    per row the outcome code (`PURSUE`, `AVOID`, `SCALAR`), for `AVOID` the plan's θ* and
-    its saturated turn rate (rad/s), the side after the step (int8), and the braking factor
-    in [0, 1]; and the rows' circles (pair arrays sorted by row, family, index), valid only
-    when `pairs` <= `cap` (else call again with more room).
-    """
+    """Every live row's avoidance and braking: for a row that avoids (code `AVOID`) its
+    θ* and turn rate written over the law's in `theta_star` and `w`; `side` the side after
+    the step (left for `SCALAR` rows), `factor` the braking factor in [0, 1]. Returns the
+    rows' circles (as `step`)."""
     n = len(x)
-    code = np.zeros(n, dtype=np.int8)
-    plan_heading = theta_star.copy()
-    rate = np.zeros(n)
-    side = committed.copy()
-    factor = np.ones(n)
+    cap = len(obs_cols) + len(oth_cols)  # every pair is a candidate
+    widest = 0
+    for i in range(n):
+        widest = max(widest, obs_start[i + 1] - obs_start[i] + oth_start[i + 1] - oth_start[i])
     prow = np.empty(cap, dtype=np.int64)
     pcol = np.empty(cap, dtype=np.int64)
-    pfam = np.empty(cap, dtype=np.int8)
+    pfam = np.empty(cap, dtype=np.int64)
     pdx = np.empty(cap)
     pdy = np.empty(cap)
     pd = np.empty(cap)
     # Scratch of `_plan`, one row at a time.
-    f1 = np.empty((11, cap))
-    mv = np.empty(cap, dtype=np.bool_)
-    i1 = np.empty((4, cap), dtype=np.int64)
+    f1 = np.empty((11, widest))
+    mv = np.empty(widest, dtype=np.bool_)
+    i1 = np.empty((4, widest), dtype=np.int64)
     total = 0
     for i in range(n):
         if not live[i]:
@@ -536,7 +750,7 @@ def step_rows(
             i, x[i], y[i], look_ahead[i], enlarge[i], others, oth_start, oth_cols, pcol, pdx,
             pdy, pd, total, cap,
         )  # fmt: skip
-        if total > cap or total == s:
+        if total == s:
             continue
         ch = math.cos(heading[i])
         sh = math.sin(heading[i])
@@ -635,12 +849,16 @@ def step_rows(
         code[i] = got
         side[i] = sd
         if got == AVOID:
-            plan_heading[i] = h
+            theta_star[i] = h
             # `avoidance.plan_turn_rate`: the long way round where the plan says so.
             error = _wrap(h - heading[i])
             if turn > 0 and error < 0.0:
                 error += TWO_PI
             elif turn < 0 and error > 0.0:
                 error -= TWO_PI
-            rate[i] = max(-max_rate[i], min(max_rate[i], ff + gain * error))
-    return total, code, plan_heading, rate, side, factor, prow, pcol, pfam
+            w[i] = max(-max_rate[i], min(max_rate[i], ff + gain * error))
+    pairs = np.empty((3, total), dtype=np.int64)
+    pairs[0] = prow[:total]
+    pairs[1] = pcol[:total]
+    pairs[2] = pfam[:total]
+    return pairs
