@@ -1,14 +1,13 @@
 """Guidance of N robots at once; decides as N scalar `Pursuer`s would.
 
-The common path (range, LOS, λ̇, the law) runs on numpy arrays. Everything that depends on
-the circles near a row runs row by row in the compiled `batch_kernel`: its candidate circles
-from neighbour lists (built through a uniform grid and kept over the ticks in which nothing
-moved farther than their margin, so the cost grows with the neighbours in range rather than
-with N × P), the conservative test whether θ* may be blocked, the velocity obstacles, the
-braking, and `avoidance.assess` for the rows that may be blocked or are committed to a
-detour. The few rows it leaves (rare geometric cases) go through `assess` itself. A row's
-full `Decision` (polar diagram, point A) is built on request by the scalar code from what
-the step saw.
+A step is one call of the compiled `batch_kernel.step`, row by row: the inputs checked, range,
+LOS, λ̇ and the law; then each row's candidate circles from neighbour lists (built through a
+uniform grid and kept over the ticks in which nothing moved farther than their margin, so the
+cost grows with the neighbours in range rather than with N × P), the conservative test whether
+θ* may be blocked, the velocity obstacles, the braking, and `avoidance.assess` for the rows
+that may be blocked. Here only the arguments are shaped and the lists rebuilt when the kernel
+asks. A row's full `Decision` (polar diagram, point A) is built on request by the scalar code
+from what the step saw.
 """
 
 from __future__ import annotations
@@ -21,7 +20,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from services.guidance.avoidance import Assessment, Circle, assess, plan_turn_rate, turn_room
+from services.guidance.avoidance import Assessment, Circle, assess, turn_room
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray
 from services.guidance.laws import law_class, make_law
@@ -43,7 +42,6 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: `BatchDecision.mode_code` values index `MODES`.
 CODE_PURSUIT, CODE_AVOIDANCE, CODE_CAPTURED, CODE_INACTIVE = range(4)
-_SIDE_CODE = {None: 0, LEFT: 1, RIGHT: -1}
 _SIDE_NAME: dict[int, str | None] = {0: None, 1: LEFT, -1: RIGHT}
 _MODE_NAMES = np.asarray(MODES)
 
@@ -75,7 +73,7 @@ class BatchDecision:
 
     Arrays (N,): v m/s, w rad/s, mode_code (index into `MODES`), theta_star rad, range m,
     los rad, los_rate rad/s, detour_code (+1 left, −1 right, 0 none). Inactive rows: v = w = 0,
-    mode 'inactive', los_rate 0. scalar_rows: how many rows the scalar `assess` decided.
+    mode 'inactive', los_rate 0.
     """
 
     def __init__(
@@ -89,7 +87,6 @@ class BatchDecision:
         los_rate: FloatArray,
         detour_code: npt.NDArray[np.int8],
         context: _StepContext,
-        scalar_rows: int = 0,
     ) -> None:
         self.v = v
         self.w = w
@@ -99,7 +96,6 @@ class BatchDecision:
         self.los = los
         self.los_rate = los_rate
         self.detour_code = detour_code
-        self.scalar_rows = scalar_rows
         self._context = context
 
     @property
@@ -152,8 +148,9 @@ class _CircleSet:
 
 
 class _StepContext:
-    """What one step saw, kept so that rows' circles and scalar assessments can be made
-    after the step. `side` is the committed side before the step; `theta_star` the law's."""
+    """What one step saw, kept so that rows' circles and scalar assessments (for
+    `BatchDecision.decision`) can be made after the step. `side` is the committed side
+    before the step; `theta_star` the law's."""
 
     def __init__(
         self,
@@ -367,7 +364,7 @@ class BatchPursuer:
         lists = self._lists
         while True:
             params[9:11] = lists.built
-            status, scalar, out, codes, pairs = kernel.step(
+            status, out, codes, pairs = kernel.step(
                 float(stamp),
                 pose,
                 goal,
@@ -404,37 +401,9 @@ class BatchPursuer:
             (obs, oth, velocity if has_velocity else None),
             (pairs[0], pairs[1], pairs[2]),
         )
-        v, w, theta_star, mode, detour = out[0], out[1], out[2], codes[0], codes[1]
-        if scalar:
-            rows = np.flatnonzero(codes[3] == kernel.SCALAR).tolist()
-            self._assess_rows(rows, context, w, theta_star, mode)
-            for i in rows:
-                w[i] = max(-self.max_rate[i], min(self.max_rate[i], w[i]))
-                detour[i] = self._side[i]
         return BatchDecision(
-            v, w, mode, theta_star, out[3], out[4], out[5], detour, context, scalar
+            out[0], out[1], codes[0], out[2], out[3], out[4], out[5], codes[1], context
         )
-
-    def _assess_rows(
-        self,
-        rows: list[int],
-        context: _StepContext,
-        w: FloatArray,
-        theta_star: FloatArray,
-        mode: npt.NDArray[np.int8],
-    ) -> None:
-        """The scalar avoidance decision for each row in `rows`, written into the arrays."""
-        k = self.params.heading_gain
-        circles = context.circles(rows)
-        for i in rows:
-            plan = context.assess(i, circles.get(i, [])).plan
-            if plan is None:
-                self._side[i] = 0
-                continue
-            self._side[i] = _SIDE_CODE[plan.side]
-            mode[i] = CODE_AVOIDANCE
-            theta_star[i] = plan.heading
-            w[i] = plan_turn_rate(plan, float(context.heading[i]), k, float(self.max_rate[i]))
 
 
 class _NeighbourLists:

@@ -1,19 +1,21 @@
-"""The compiled per-row part of `BatchPursuer.step` (numba): neighbours, pre-filter, avoidance
-plan and braking of every row in one pass, with the arithmetic of the scalar `Pursuer`.
+"""`BatchPursuer.step` compiled (numba): one call per step checks the inputs, computes every
+row's range, LOS, λ̇ and law, and runs the neighbours, pre-filter, avoidance plan and braking
+of every row in one pass, with the arithmetic of the scalar `Pursuer`.
 
-numpy pays a fixed cost per call, and the avoidance needs some hundred calls per step on
-arrays of pairs; at 1000 robots that alone was several µs per robot. Here each row walks
-its candidate circles once (`neighbour_lists`, from a grid, kept over the ticks in which
-nothing moved farther than their margin allows): the circles of both families (static
-obstacles, then robots, each in its array's order, as `Pursuer` lists them) that may be
-nearer than the look-ahead,
-the conservative test whether θ* may be blocked, the moving neighbours' velocity-obstacle
-beams (`velocity_obstacle`), the time-to-contact braking (`braking`), and, for a row that
-may be blocked or is committed to a detour, `avoidance.assess`: the diagram, the blocking
-beam, the merge of beams into sectors, eq. 45 with the committed side, point A's direction,
-the feed-forward rate, the turning sense and the turn rate. Two rare cases are left to the
-scalar `assess` (code `SCALAR`): blocked sectors covering the whole circle, and a committed
-edge that itself lies in the escape half.
+numpy pays a fixed cost per call (about a µs), and a step needed some hundred calls: at 20
+robots they were most of a step, at 1000 robots the avoidance's calls on arrays of pairs
+alone cost several µs per robot. Here each row walks its candidate circles once
+(`neighbour_lists`, from a grid, kept over the ticks in which nothing moved farther than
+their margin allows): the circles of both families (static obstacles, then robots, each in
+its array's order, as `Pursuer` lists them) that may be nearer than the look-ahead, the
+conservative test whether θ* may be blocked, the moving neighbours' velocity-obstacle beams
+(`velocity_obstacle`), the time-to-contact braking (`braking`), and, for a row that may be
+blocked, `avoidance.assess`: the diagram, the blocking beam, the merge of beams into
+sectors, eq. 45 with the committed side, point A's direction, the feed-forward rate, the
+turning sense and the turn rate, with its two rare cases (blocked sectors covering the whole
+circle: back away from the nearest obstacle; a committed edge that itself lies in the escape
+half: the free direction of H closest to λ). A row that no beam may block pursues, and its
+committed detour ends, as in `assess`.
 
 The code runs one row after another in a fixed order and never uses fast-math, so a step
 gives the same floats on every run. numba's `math` functions may differ from numpy's and the
@@ -33,7 +35,7 @@ PI = math.pi
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
 #: Codes of a row's outcome: pursue (θ* free), avoid (plan below), or left to `assess`.
-PURSUE, AVOID, SCALAR = 0, 1, 2
+PURSUE, AVOID = 0, 1
 #: `step`'s status: done; the neighbour lists of the families in the low bits to rebuild
 #: first; or a non-finite input, nothing done.
 OK, REBUILD, BAD_OBSTACLES, BAD_OTHERS, BAD_VELOCITY, BAD_POSE = 0, 4, 8, 9, 10, 11
@@ -237,6 +239,105 @@ def _swept(heading, turn, nb, lam, beta, free, near):
 
 
 @njit(cache=True)
+def _turn_crosses(heading, target, start, width):
+    """`avoidance._turn_crosses`: whether turning the shorter way from `heading` to `target`
+    sweeps across the sector from `start` spanning `width` (rad)."""
+    e = _wrap(target - heading)
+    if e >= 0.0:
+        a, span = heading, e
+    else:
+        a, span = target, -e
+    return _in_arc(a, start, width) or _in_arc(start, a, span)
+
+
+@njit(cache=True)
+def _free_closest(los, margin, lead, tail, gstart, gcw, gfirst, glast):
+    """`PolarDiagram.free_direction_closest(λ, margin)` from H1's sectors lead..tail (start,
+    width, first and last beam): H is merged from them and the escape half as `merge_arcs`
+    does. Returns (found, direction, edge, sign): edge a beam index, −1 for the escape
+    half, −2 when λ itself is free (sign 0); found False when H is full."""
+    m = tail - lead + 2
+    a_start = np.empty(m)
+    a_width = np.empty(m)
+    a_first = np.empty(m, dtype=np.int64)
+    a_last = np.empty(m, dtype=np.int64)
+    for g in range(lead, tail + 1):
+        a_start[g - lead] = gstart[g]
+        a_width[g - lead] = gcw[g]
+        a_first[g - lead] = gfirst[g]
+        a_last[g - lead] = glast[g]
+    a_start[m - 1] = _wrap(los + HALF_PI)  # `escape_arc`
+    a_width[m - 1] = PI
+    a_first[m - 1] = -1
+    a_last[m - 1] = -1
+    # merge_arcs: starts unrolled to [0, 2π), sorted (stably), swept; then the wrap-around.
+    key = np.empty(m)
+    order = np.empty(m, dtype=np.int64)
+    for j in range(m):
+        key[j] = _mod(a_start[j])
+        k = j
+        while k > 0 and key[order[k - 1]] > key[j]:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = j
+    cs = np.empty(m)
+    ce = np.empty(m)
+    cw = np.empty(m)
+    cf = np.empty(m, dtype=np.int64)
+    cl = np.empty(m, dtype=np.int64)
+    c0 = np.empty(m)
+    ng = -1
+    for k in range(m):
+        j = order[k]
+        if ng >= 0 and key[j] <= ce[ng]:
+            end = key[j] + a_width[j]
+            if end > ce[ng]:
+                ce[ng] = end
+                cw[ng] = end - cs[ng]
+                cl[ng] = a_last[j]
+        else:
+            ng += 1
+            cs[ng] = key[j]
+            ce[ng] = key[j] + a_width[j]
+            cw[ng] = a_width[j]
+            cf[ng] = a_first[j]
+            cl[ng] = a_last[j]
+            c0[ng] = a_start[j]
+    last = ng
+    first = 0
+    while last > first and ce[last] >= cs[first] + TWO_PI:
+        if ce[first] + TWO_PI > ce[last]:
+            end = ce[first] + TWO_PI
+            ce[last] = end
+            cw[last] = end - cs[last]
+            cl[last] = cl[first]
+        first += 1
+    if cw[last] >= TWO_PI:  # H is full: no free direction
+        return False, 0.0, -2, 0
+    holder = -1
+    for g in range(first, last + 1):
+        if _in_arc(los, c0[g], cw[g]):
+            holder = g
+            break
+    if holder < 0:
+        return True, los, -2, 0
+    start = c0[holder]
+    width = cw[holder]
+    if last > first:
+        prev = holder - 1 if holder > first else last
+        nxt = holder + 1 if holder < last else first
+        before = _mod(start - (c0[prev] + cw[prev]))
+        after = _mod(c0[nxt] - (start + width))
+    else:
+        before = TWO_PI - width
+        after = before
+    to_start = _mod(los - start)
+    if width - to_start < to_start:
+        return True, _wrap(start + width + min(margin, 0.5 * after)), cl[holder], 1
+    return True, _wrap(start - min(margin, 0.5 * before)), cf[holder], -1
+
+
+@njit(cache=True)
 def _plan(
     s,
     e,
@@ -252,6 +353,7 @@ def _plan(
     sh,
     speed,
     los,
+    los_rate,
     theta_star,
     look_ahead,
     committed,
@@ -365,8 +467,17 @@ def _plan(
             gcw[tail] = end - gcs[tail]
             glast[tail] = glast[lead]
         lead += 1
-    if gcw[tail] >= TWO_PI:  # H1 covers every direction: boxed in
-        return SCALAR, theta_star, 0.0, 0, 0
+    if gcw[tail] >= TWO_PI:
+        # H1 covers every direction (`avoidance.boxed_plan`): back away from the nearest
+        # obstacle, on the side of eq. 45 for the full sector [−π, π].
+        side = committed
+        if side == 0:
+            side = 1 if abs(_wrap(los - PI)) < abs(_wrap(los + PI)) else -1
+        nearest = 0
+        for j in range(1, nb):
+            if free[j] < free[nearest]:
+                nearest = j
+        return AVOID, _wrap(lam[nearest] + PI), 0.0, side, 0
 
     # The sector holding the blocking beam and the free gaps on either side of it.
     sg = grp[hit]
@@ -398,16 +509,27 @@ def _plan(
         edge = gfirst[sg]
     if abs(_wrap(direction - los)) >= HALF_PI:
         rho = sec_start + sec_width if side > 0 else sec_start
-        if abs(_wrap(rho - los)) >= HALF_PI:  # the edge itself points away from the goal
-            return SCALAR, theta_star, 0.0, 0, 0
-        room = _mod(sign * (los + sign * HALF_PI - rho))
-        gap = after if side > 0 else before
-        direction = _wrap(rho + sign * min(min(margin, 0.5 * gap), 0.5 * room))
+        if abs(_wrap(rho - los)) >= HALF_PI:
+            # The edge itself points away from the goal: the free direction of H closest to
+            # λ, unless turning to it sweeps the heading across the sector.
+            got, to, bound, turn_sign = _free_closest(
+                los, margin, lead, tail, gstart, gcw, gfirst, glast
+            )
+            if got and not _turn_crosses(heading, to, sec_start, sec_width):
+                direction = to
+                edge = bound
+                sign = float(turn_sign)
+        else:
+            room = _mod(sign * (los + sign * HALF_PI - rho))
+            gap = after if side > 0 else before
+            direction = _wrap(rho + sign * min(min(margin, 0.5 * gap), 0.5 * room))
 
     # Feed-forward: the rate of the edge beam's tangent direction (`avoidance.edge_rate`);
     # a velocity obstacle's edge has none.
     rate = 0.0
-    if not mv[edge]:
+    if edge < 0:  # bounded by the escape half, or λ itself free: it turns with the LOS
+        rate = los_rate
+    elif not mv[edge]:
         e_lam = lam[edge]
         e_r = rr[edge]
         e_d = dd[edge]
@@ -540,27 +662,26 @@ def step(
     lists were built (1). Each family's neighbour lists (`neighbour_lists`) with the rows'
     positions, the circles and (robots) the own indices they were built from.
 
-    Returns (status, scalar, out, codes, pairs). status: `OK`; `REBUILD` | family bits
+    Returns (status, out, codes, pairs). status: `OK`; `REBUILD` | family bits
     (1 obstacles, 2 robots) when those lists no longer hold, nothing else done, out[6],
     out[7] the rows' positions to build them at; or one of the `BAD_` codes, nothing done.
     out (11, N): v m/s, w rad/s, θ* (final) rad, range m, LOS rad, λ̇ rad/s, x, y, heading,
     the law's θ*, look-ahead m. codes int8 (4, N): mode (index into `MODES`), detour side,
-    the side before the step, the avoidance outcome (`PURSUE`, `AVOID`, `SCALAR`: rows left
-    to the scalar `assess`, `scalar` of them, whose w is unsaturated). pairs (3, K): each
+    the side before the step. pairs (3, K): each
     row's circles (row, index, family 0 obstacles / 1 robots), sorted by row, family, index.
     """
     n = len(active)
     out = np.empty((11, n))
-    codes = np.zeros((4, n), dtype=np.int8)
+    codes = np.zeros((3, n), dtype=np.int8)
     none = np.zeros((3, 0), dtype=np.int64)
     if not _finite_rows(obstacles):
-        return BAD_OBSTACLES, 0, out, codes, none
+        return BAD_OBSTACLES, out, codes, none
     if not _finite_rows(others):
-        return BAD_OTHERS, 0, out, codes, none
+        return BAD_OTHERS, out, codes, none
     if not _finite_rows(velocity):
-        return BAD_VELOCITY, 0, out, codes, none
+        return BAD_VELOCITY, out, codes, none
     if not math.isfinite(stamp):
-        return BAD_POSE, 0, out, codes, none
+        return BAD_POSE, out, codes, none
     x = out[6]
     y = out[7]
     heading = out[8]
@@ -574,7 +695,7 @@ def step(
         q = goal[i, 1]
         if not math.isfinite(a + b + c + p + q):
             if active[i]:
-                return BAD_POSE, 0, out, codes, none
+                return BAD_POSE, out, codes, none
             # Inactive rows may carry anything; keep it out of the arithmetic (and the grid).
             a = b = c = p = q = 0.0
         x[i] = a
@@ -593,7 +714,7 @@ def step(
     ):
         rebuild |= 2
     if rebuild:
-        return REBUILD | rebuild, 0, out, codes, none
+        return REBUILD | rebuild, out, codes, none
 
     capture = params[0]
     sensing = params[1]
@@ -660,30 +781,27 @@ def step(
         look_ahead[i] = min(r, sensing)
         committed[i] = side[i]
 
-    code = codes[3]
+    code = np.zeros(n, dtype=np.int8)
     factor = np.ones(n)
     pairs = _rows(
-        x, y, heading, theta_star, w_out, look_ahead, los, live, committed, speed, rows[1],
-        rows[2], rows[3], obstacles, others, velocity, obs_start, obs_cols, oth_start,
-        oth_cols, moving, params[2], gain, params[4], params[5], code, side, factor,
+        x, y, heading, theta_star, w_out, look_ahead, los, los_rate, live, committed, speed,
+        rows[1], rows[2], rows[3], obstacles, others, velocity, obs_start, obs_cols,
+        oth_start, oth_cols, moving, params[2], gain, params[4], params[5], code, side,
+        factor,
     )  # fmt: skip
-    scalar = 0
     detour = codes[1]
     max_rate = rows[2]
     for i in range(n):
         if code[i] == AVOID:
             mode[i] = CODE_AVOIDANCE
-        elif code[i] == SCALAR:
-            scalar += 1
         if live[i]:
             v_out[i] = speed[i] * factor[i] if moving else speed[i]
-            if code[i] != SCALAR:
-                w_out[i] = max(-max_rate[i], min(max_rate[i], w_out[i]))
+            w_out[i] = max(-max_rate[i], min(max_rate[i], w_out[i]))
         else:
             v_out[i] = 0.0
             w_out[i] = 0.0
         detour[i] = side[i] if active[i] else 0
-    return OK, scalar, out, codes, pairs
+    return OK, out, codes, pairs
 
 
 @njit(cache=True)
@@ -695,6 +813,7 @@ def _rows(
     w,
     look_ahead,
     los,
+    los_rate,
     live,
     committed,
     speed,
@@ -719,7 +838,7 @@ def _rows(
 ):
     """Every live row's avoidance and braking: for a row that avoids (code `AVOID`) its
     θ* and turn rate written over the law's in `theta_star` and `w`; `side` the side after
-    the step (left for `SCALAR` rows), `factor` the braking factor in [0, 1]. Returns the
+    the step, `factor` the braking factor in [0, 1]. Returns the
     rows' circles (as `step`)."""
     n = len(x)
     cap = len(obs_cols) + len(oth_cols)  # every pair is a candidate
@@ -807,7 +926,10 @@ def _rows(
                 if tc < horizon:
                     brake = min(brake, tc / horizon)
         factor[i] = brake
-        if not (flagged or committed[i] != 0):
+        if not flagged:
+            # No beam can hold θ* (the test is conservative) and the row is inside no
+            # circle: `assess` would pursue, and a committed detour ends.
+            side[i] = 0
             continue
         got, h, ff, sd, turn = _plan(
             s,
@@ -824,6 +946,7 @@ def _rows(
             sh,
             v,
             los[i],
+            los_rate[i],
             theta_star[i],
             look_ahead[i],
             committed[i],

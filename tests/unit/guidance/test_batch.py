@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,8 +15,10 @@ from services.guidance import (
     Perception,
     Pursuer,
     RobotSpec,
+    avoidance,
 )
 from services.guidance.geometry import wrap_angle
+from services.guidance.polar_diagram import PolarDiagram
 from tests.support.guidance import DT
 
 
@@ -38,7 +41,7 @@ def _run_both(
     seed: int, n: int, steps: int, with_velocity: bool, robot_avoidance: str = "static"
 ) -> int:
     """Closed loop driven by the batch; every row also through its own Pursuer. Returns the
-    number of avoidance decisions seen; checks that the array path decided most of them.
+    number of avoidance decisions seen.
     With robot_avoidance 'velocity' the robots' velocities are observed (one parked robot
     moves too), so neighbours are velocity obstacles and the robots brake."""
     rng = np.random.default_rng(seed)
@@ -57,7 +60,6 @@ def _run_both(
     parked = np.array([[3.0, 3.0, 0.3], [-4.0, 1.0, 0.3]])
     self_index = np.arange(n) + len(parked)
     avoidance = 0
-    by_scalar = 0
     braked = 0
     v_prev = np.zeros(n)
     for k in range(steps):
@@ -77,7 +79,6 @@ def _run_both(
         out = batch.step(
             t, poses, goals, obstacles, others, self_index, gv, active, other_velocity=velocity
         )
-        by_scalar += out.scalar_rows
         for i in range(n):
             if not active[i]:
                 assert (out.v[i], out.w[i], out.mode[i]) == (0.0, 0.0, "inactive")
@@ -120,7 +121,6 @@ def _run_both(
             straight, v * np.sin(th) * DT, -v / ws * (np.cos(th + w * DT) - np.cos(th))
         )
         poses[:, 2] = wrap_angle(th + w * DT)
-    assert by_scalar < 0.2 * avoidance
     if robot_avoidance == "static":
         assert braked == 0
     else:
@@ -173,3 +173,46 @@ def test_inactive_rows_may_carry_nan() -> None:
     assert (out.v[1], out.w[1]) == (0.0, 0.0)
     with pytest.raises(InvalidPerceptionError, match="non-finite circle"):
         b.step(0.1, poses, goals, np.array([[np.inf, 0.0, 1.0]]), others, [0, 1], active=[1, 0])
+
+
+def test_batch_equals_scalar_in_the_rare_cases_of_assess(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A committed robot among random circles: the compiled plan equals `assess` also when
+    the blocked sectors cover every direction (it backs away) and when the committed edge
+    lies in the escape half (the free direction of H closest to λ); both cases occur."""
+    seen = {"boxed": 0, "free": 0}
+    boxed, free = avoidance.boxed_plan, PolarDiagram.free_direction_closest
+
+    def counted_boxed(*a: Any) -> Any:
+        seen["boxed"] += 1
+        return boxed(*a)
+
+    def counted_free(*a: Any) -> Any:
+        seen["free"] += 1
+        return free(*a)
+
+    monkeypatch.setattr(avoidance, "boxed_plan", counted_boxed)
+    monkeypatch.setattr(PolarDiagram, "free_direction_closest", counted_free)
+    rng = np.random.default_rng(0)
+    params = GuidanceParams(robot_avoidance="static")
+    spec = RobotSpec("a", "vpgl")
+    for _ in range(800):
+        k = int(rng.integers(1, 9))
+        bearing, distance = rng.uniform(-math.pi, math.pi, k), rng.uniform(1.0, 4.0, k)
+        circles = np.column_stack(
+            [distance * np.cos(bearing), distance * np.sin(bearing), rng.uniform(0.3, 1.5, k)]
+        )
+        heading, g = rng.uniform(-math.pi, math.pi, 2).tolist()
+        goal = (20.0 * math.cos(g), 20.0 * math.sin(g))
+        left = bool(rng.integers(2))
+        scalar = Pursuer(spec, params)
+        scalar._side = "left" if left else "right"
+        batch = BatchPursuer([spec], params)
+        batch._side[:] = 1 if left else -1
+        p = Perception(0.0, (0.0, 0.0, heading), goal, None, circles, np.zeros((0, 3)))
+        want = scalar.step(p)
+        out = batch.step(0.0, [[0.0, 0.0, heading]], [goal], circles, np.zeros((0, 3)), [-1])
+        got = out.decision(0)
+        assert (got.mode, got.detour) == (want.mode, want.detour)
+        assert got.w == pytest.approx(want.w, abs=1e-9)
+        assert got.theta_star == pytest.approx(want.theta_star, abs=1e-9)
+    assert seen["boxed"] > 0 and seen["free"] > 0

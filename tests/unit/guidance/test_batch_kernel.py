@@ -1,4 +1,5 @@
-"""The compiled batch kernel's own parts: its grid pairing and its modulo."""
+"""The compiled batch kernel's own parts: its grid pairing, its modulo, its one compiled
+version, its neighbour lists and its determinism."""
 
 from __future__ import annotations
 
@@ -27,34 +28,16 @@ def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: 
     rng = np.random.default_rng(seed)
     n, m, k = 40, 30, 60
     x, y = rng.uniform(-50, 50, (2, n)) * spread
-    # C order, as `BatchPursuer` passes them (one compiled version of the kernel).
-    obstacles = np.ascontiguousarray(
-        np.column_stack([rng.uniform(-50, 50, (m, 2)) * spread, rng.uniform(0, 2, m)])
-    )
-    others = np.ascontiguousarray(
-        np.column_stack([rng.uniform(-50, 50, (k, 2)) * spread, np.full(k, 0.3)])
-    )
+    obstacles = np.column_stack([rng.uniform(-50, 50, (m, 2)) * spread, rng.uniform(0, 2, m)])
+    others = np.column_stack([rng.uniform(-50, 50, (k, 2)) * spread, np.full(k, 0.3)])
     others[:n, :2] = np.column_stack([x, y])  # the rows' own robots come first
-    own = np.arange(n)
-    enlarge = np.full(n, 0.5)
-    look_ahead = np.full(n, look)
-    # Candidate lists with a margin of 1 m, through a grid of the largest reach.
-    reach = np.full(n, look + 0.5 + 1.0 + 1e-6)
-    cell = float(reach.max()) + 2.0
-    lists = []
-    for circles, skip in ((obstacles, np.full(n, -1)), (others, own)):
-        lists += batch_kernel.neighbour_lists(x, y, reach, circles, skip, cell)
-    zeros = np.zeros(n)
-    room = 16
-    while True:
-        pairs, *_, prow, pcol, pfam = batch_kernel.step_rows(
-            x, y, zeros, zeros, look_ahead, zeros, np.ones(n, dtype=bool),
-            np.zeros(n, dtype=np.int8), np.ones(n), enlarge, np.ones(n), np.ones(n), obstacles,
-            others, np.zeros((k, 2)), *lists, True, 0.3, 1.5, 0.1, 0.6, room,
-        )  # fmt: skip
-        if pairs <= room:
-            break
-        room = pairs  # the room was too small: the caller asks again with more
+    # Enlarged radius 0.5 m; the look-ahead is the sensing range (the goals are far away).
+    params = GuidanceParams(sensing_range=look, safety_margin=0.3, robot_avoidance="static")
+    batch = BatchPursuer([RobotSpec(f"r{i}", "vpgl", radius=0.2) for i in range(n)], params)
+    poses = np.column_stack([x, y, np.zeros(n)])
+    goals = np.column_stack([x + 1e9, y])
+    out = batch.step(0.0, poses, goals, obstacles, others, np.arange(n))
+    prow, pcol, pfam = out._context._pairs
     want = []
     for i in range(n):
         for family, circles in enumerate((obstacles, others)):
@@ -65,9 +48,7 @@ def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: 
                     want.append((i, family, j))
                 elif (family, j) != (1, i) and gap <= 1e-6:  # at the slack: either way
                     want.append(None)
-    got = list(
-        zip(prow[:pairs].tolist(), pfam[:pairs].tolist(), pcol[:pairs].tolist(), strict=True)
-    )
+    got = list(zip(prow.tolist(), pfam.tolist(), pcol.tolist(), strict=True))
     assert got == sorted(got)
     assert set(w for w in want if w is not None) <= set(got)
     assert len(got) <= len(want)
@@ -102,7 +83,7 @@ def test_one_compiled_version_whatever_the_callers_types() -> None:
             np.arange(2, dtype=np.int32),
             other_velocity=velocity,
         )
-    assert len(batch_kernel.step_rows.signatures) == 1
+    assert len(batch_kernel.step.signatures) == 1
 
 
 def test_batch_runs_are_bit_identical_across_runs_and_processes() -> None:
