@@ -153,7 +153,7 @@ def moved_within(x, y, x0, y0, circles, circles0, skin):
 
 
 @njit(cache=True, inline="always")
-def _take(i, x, y, la, enlarge, circles, start, cols, pcol, pdx, pdy, pd, n, cap):
+def _take(i, x, y, la, enlarge, circles, start, cols, pf, pi, n, cap):
     """Append row i's circles of one family (its `neighbour_lists` candidates, in index
     order) that may be nearer than its look-ahead `la` (m) to the pair arrays from index n
     on; returns the new count (which may exceed `cap`: then nothing past it was written)."""
@@ -165,10 +165,10 @@ def _take(i, x, y, la, enlarge, circles, start, cols, pcol, pdx, pdy, pd, n, cap
         near = la + d + SLACK
         if dx * dx + dy * dy <= near * near:
             if n < cap:
-                pcol[n] = q
-                pdx[n] = dx
-                pdy[n] = dy
-                pd[n] = d
+                pi[0, n] = q
+                pf[0, n] = dx
+                pf[1, n] = dy
+                pf[2, n] = d
             n += 1
     return n
 
@@ -218,7 +218,7 @@ def neighbour_lists(x, y, reach, circles, own, cell):
 
 
 @njit(cache=True)
-def _swept(heading, turn, nb, lam, beta, free, near):
+def _swept(heading, turn, nb, f1, near):
     """`avoidance._nearest_swept`: the free distance of the nearest beam within `near` that
     turning by `turn` from `heading` sweeps (inf when none)."""
     if turn >= 0.0:
@@ -230,11 +230,11 @@ def _swept(heading, turn, nb, lam, beta, free, near):
     start = _wrap(start)
     nearest = math.inf
     for j in range(nb):
-        if free[j] >= min(near, nearest):
+        if f1[2, j] >= min(near, nearest):
             continue
-        lo = _wrap(lam[j] - beta[j])
-        if _in_arc(lo, start, width) or _in_arc(start, lo, 2.0 * beta[j]):
-            nearest = free[j]
+        lo = _wrap(f1[0, j] - f1[1, j])
+        if _in_arc(lo, start, width) or _in_arc(start, lo, 2.0 * f1[1, j]):
+            nearest = f1[2, j]
     return nearest
 
 
@@ -251,7 +251,7 @@ def _turn_crosses(heading, target, start, width):
 
 
 @njit(cache=True)
-def _free_closest(los, margin, lead, tail, gstart, gcw, gfirst, glast):
+def _free_closest(los, margin, lead, tail, f1, i1):
     """`PolarDiagram.free_direction_closest(λ, margin)` from H1's sectors lead..tail (start,
     width, first and last beam): H is merged from them and the escape half as `merge_arcs`
     does. Returns (found, direction, edge, sign): edge a beam index, −1 for the escape
@@ -262,10 +262,10 @@ def _free_closest(los, margin, lead, tail, gstart, gcw, gfirst, glast):
     a_first = np.empty(m, dtype=np.int64)
     a_last = np.empty(m, dtype=np.int64)
     for g in range(lead, tail + 1):
-        a_start[g - lead] = gstart[g]
-        a_width[g - lead] = gcw[g]
-        a_first[g - lead] = gfirst[g]
-        a_last[g - lead] = glast[g]
+        a_start[g - lead] = f1[10, g]
+        a_width[g - lead] = f1[9, g]
+        a_first[g - lead] = i1[2, g]
+        a_last[g - lead] = i1[3, g]
     a_start[m - 1] = _wrap(los + HALF_PI)  # `escape_arc`
     a_width[m - 1] = PI
     a_first[m - 1] = -1
@@ -341,11 +341,8 @@ def _free_closest(los, margin, lead, tail, gstart, gcw, gfirst, glast):
 def _plan(
     s,
     e,
-    pdx,
-    pdy,
-    pd,
-    pcol,
-    pfam,
+    pf,
+    pi,
     velocity,
     moving,
     heading,
@@ -359,35 +356,24 @@ def _plan(
     committed,
     margin,
     turn_room,
-    lam,
-    beta,
-    free,
-    rr,
-    dd,
+    f1,
+    i1,
     mv,
-    key,
-    start,
-    order,
-    grp,
-    gcs,
-    gce,
-    gcw,
-    gfirst,
-    glast,
-    gstart,
 ):
-    """`avoidance.assess` of one row from its pairs s..e−1 (circle centre minus robot pdx,
-    pdy and enlarged radius pd, m; the circle's index pcol and family pfam, 1 for robots,
+    """`avoidance.assess` of one row from its pairs s..e−1 (pf: circle centre minus robot
+    and enlarged radius, m; pi: the circle's index, the row, the family, 1 for robots,
     whose `velocity` (m/s) makes a velocity obstacle when `moving`): (code, θ*, feed-forward
-    rate, side, turn). The arrays after `turn_room` are scratch of at least e − s entries."""
+    rate, side, turn). f1 (11, ·), i1 (4, ·) and mv are scratch of at least e − s columns:
+    few array arguments, because each costs reference counting on every call (with one
+    array per quantity, the call cost more than the plan)."""
     # diagram_at: beams nearer than the look-ahead; inside a circle, steer straight away
     # from the centre of the deepest (the first on a tie) and keep the side.
     nb = 0
     deepest = -1
     depth = -1.0
     for k in range(s, e):
-        r = math.sqrt(pdx[k] * pdx[k] + pdy[k] * pdy[k])  # hypot's value to an ulp, faster
-        d = pd[k]
+        r = math.sqrt(pf[0, k] * pf[0, k] + pf[1, k] * pf[1, k])  # hypot's value to an ulp, faster
+        d = pf[2, k]
         if not r - d < look_ahead:
             continue
         if r <= d:
@@ -396,78 +382,78 @@ def _plan(
                 deepest = k
             continue
         used = False
-        if moving and pfam[k] == 1:
-            vx = velocity[pcol[k], 0]
-            vy = velocity[pcol[k], 1]
+        if moving and pi[2, k] == 1:
+            vx = velocity[pi[0, k], 0]
+            vy = velocity[pi[0, k], 1]
             if vx != 0.0 or vy != 0.0:
                 vlam, vbeta, used = _velocity_beam(
-                    pdx[k], pdy[k], r, d, vx, vy, speed * ch, speed * sh, speed
+                    pf[0, k], pf[1, k], r, d, vx, vy, speed * ch, speed * sh, speed
                 )
         if used:
-            lam[nb] = vlam
-            beta[nb] = vbeta
+            f1[0, nb] = vlam
+            f1[1, nb] = vbeta
         else:
-            lam[nb] = math.atan2(pdy[k], pdx[k])
-            beta[nb] = math.asin(d / r)
+            f1[0, nb] = math.atan2(pf[1, k], pf[0, k])
+            f1[1, nb] = math.asin(d / r)
         mv[nb] = used
-        free[nb] = r - d
-        rr[nb] = r
-        dd[nb] = d
+        f1[2, nb] = r - d
+        f1[3, nb] = r
+        f1[4, nb] = d
         nb += 1
     if deepest >= 0:
-        r = math.sqrt(pdx[deepest] * pdx[deepest] + pdy[deepest] * pdy[deepest])
-        away = math.atan2(-pdy[deepest], -pdx[deepest]) if r > 0.0 else heading
+        r = math.sqrt(pf[0, deepest] * pf[0, deepest] + pf[1, deepest] * pf[1, deepest])
+        away = math.atan2(-pf[1, deepest], -pf[0, deepest]) if r > 0.0 else heading
         return AVOID, away, 0.0, committed, 0
 
     # blocking_beam: the nearest beam containing θ*, the first one on a tie.
     hit = -1
     best = math.inf
     for j in range(nb):
-        if abs(_wrap(theta_star - lam[j])) <= beta[j] and free[j] < best:
-            best = free[j]
+        if abs(_wrap(theta_star - f1[0, j])) <= f1[1, j] and f1[2, j] < best:
+            best = f1[2, j]
             hit = j
     if hit < 0:
         return PURSUE, theta_star, 0.0, 0, 0
 
     # merge_arcs: starts unrolled to [0, 2π), sorted (stably), swept; then the wrap-around.
     for j in range(nb):
-        a = lam[j] - beta[j]
-        start[j] = a + TWO_PI if a <= -PI else a
-        key[j] = _mod(start[j])
+        a = f1[0, j] - f1[1, j]
+        f1[6, j] = a + TWO_PI if a <= -PI else a
+        f1[5, j] = _mod(f1[6, j])
         m = j
-        while m > 0 and key[order[m - 1]] > key[j]:
-            order[m] = order[m - 1]
+        while m > 0 and f1[5, i1[0, m - 1]] > f1[5, j]:
+            i1[0, m] = i1[0, m - 1]
             m -= 1
-        order[m] = j
+        i1[0, m] = j
     ng = -1
     for m in range(nb):
-        j = order[m]
-        w = 2.0 * beta[j]
-        if ng >= 0 and key[j] <= gce[ng]:
-            end = key[j] + w
-            if end > gce[ng]:
-                gce[ng] = end
-                gcw[ng] = end - gcs[ng]
-                glast[ng] = j
+        j = i1[0, m]
+        w = 2.0 * f1[1, j]
+        if ng >= 0 and f1[5, j] <= f1[8, ng]:
+            end = f1[5, j] + w
+            if end > f1[8, ng]:
+                f1[8, ng] = end
+                f1[9, ng] = end - f1[7, ng]
+                i1[3, ng] = j
         else:
             ng += 1
-            gcs[ng] = key[j]
-            gce[ng] = key[j] + w
-            gcw[ng] = w
-            gfirst[ng] = j
-            glast[ng] = j
-            gstart[ng] = start[j]
-        grp[j] = ng
+            f1[7, ng] = f1[5, j]
+            f1[8, ng] = f1[5, j] + w
+            f1[9, ng] = w
+            i1[2, ng] = j
+            i1[3, ng] = j
+            f1[10, ng] = f1[6, j]
+        i1[1, j] = ng
     tail = ng
     lead = 0
-    while tail > lead and gce[tail] >= gcs[lead] + TWO_PI:
-        if gce[lead] + TWO_PI > gce[tail]:
-            end = gce[lead] + TWO_PI
-            gce[tail] = end
-            gcw[tail] = end - gcs[tail]
-            glast[tail] = glast[lead]
+    while tail > lead and f1[8, tail] >= f1[7, lead] + TWO_PI:
+        if f1[8, lead] + TWO_PI > f1[8, tail]:
+            end = f1[8, lead] + TWO_PI
+            f1[8, tail] = end
+            f1[9, tail] = end - f1[7, tail]
+            i1[3, tail] = i1[3, lead]
         lead += 1
-    if gcw[tail] >= TWO_PI:
+    if f1[9, tail] >= TWO_PI:
         # H1 covers every direction (`avoidance.boxed_plan`): back away from the nearest
         # obstacle, on the side of eq. 45 for the full sector [−π, π].
         side = committed
@@ -475,21 +461,21 @@ def _plan(
             side = 1 if abs(_wrap(los - PI)) < abs(_wrap(los + PI)) else -1
         nearest = 0
         for j in range(1, nb):
-            if free[j] < free[nearest]:
+            if f1[2, j] < f1[2, nearest]:
                 nearest = j
-        return AVOID, _wrap(lam[nearest] + PI), 0.0, side, 0
+        return AVOID, _wrap(f1[0, nearest] + PI), 0.0, side, 0
 
     # The sector holding the blocking beam and the free gaps on either side of it.
-    sg = grp[hit]
+    sg = i1[1, hit]
     if sg < lead:  # absorbed by the wrapping last sector
         sg = tail
-    sec_start = gstart[sg]
-    sec_width = gcw[sg]
+    sec_start = f1[10, sg]
+    sec_width = f1[9, sg]
     if tail > lead:
         prev = sg - 1 if sg > lead else tail
         nxt = sg + 1 if sg < tail else lead
-        before = _mod(sec_start - (gstart[prev] + gcw[prev]))
-        after = _mod(gstart[nxt] - (sec_start + sec_width))
+        before = _mod(sec_start - (f1[10, prev] + f1[9, prev]))
+        after = _mod(f1[10, nxt] - (sec_start + sec_width))
     else:
         before = TWO_PI - sec_width
         after = before
@@ -503,18 +489,16 @@ def _plan(
     sign = float(side)
     if side > 0:
         direction = _wrap(sec_start + sec_width + min(margin, 0.5 * after))
-        edge = glast[sg]
+        edge = i1[3, sg]
     else:
         direction = _wrap(sec_start - min(margin, 0.5 * before))
-        edge = gfirst[sg]
+        edge = i1[2, sg]
     if abs(_wrap(direction - los)) >= HALF_PI:
         rho = sec_start + sec_width if side > 0 else sec_start
         if abs(_wrap(rho - los)) >= HALF_PI:
             # The edge itself points away from the goal: the free direction of H closest to
             # λ, unless turning to it sweeps the heading across the sector.
-            got, to, bound, turn_sign = _free_closest(
-                los, margin, lead, tail, gstart, gcw, gfirst, glast
-            )
+            got, to, bound, turn_sign = _free_closest(los, margin, lead, tail, f1, i1)
             if got and not _turn_crosses(heading, to, sec_start, sec_width):
                 direction = to
                 edge = bound
@@ -530,9 +514,9 @@ def _plan(
     if edge < 0:  # bounded by the escape half, or λ itself free: it turns with the LOS
         rate = los_rate
     elif not mv[edge]:
-        e_lam = lam[edge]
-        e_r = rr[edge]
-        e_d = dd[edge]
+        e_lam = f1[0, edge]
+        e_r = f1[3, edge]
+        e_d = f1[4, edge]
         lam_rate = -speed * math.sin(heading - e_lam) / e_r
         tangent = math.sqrt(max(e_r * e_r - e_d * e_d, 0.0))
         t = max(max(tangent, 0.05 * e_d), 1e-6)
@@ -541,10 +525,10 @@ def _plan(
     # turn_sense: the longer way round when the shorter sweeps a nearer obstacle.
     turn = 0
     err = _wrap(direction - heading)
-    short = _swept(heading, err, nb, lam, beta, free, turn_room)
+    short = _swept(heading, err, nb, f1, turn_room)
     if short < turn_room:
         longer = err - math.copysign(TWO_PI, err)
-        if _swept(heading, longer, nb, lam, beta, free, turn_room) > short:
+        if _swept(heading, longer, nb, f1, turn_room) > short:
             turn = 1 if longer > 0.0 else -1
     return AVOID, direction, rate, side, turn
 
@@ -845,13 +829,11 @@ def _rows(
     widest = 0
     for i in range(n):
         widest = max(widest, obs_start[i + 1] - obs_start[i] + oth_start[i + 1] - oth_start[i])
-    prow = np.empty(cap, dtype=np.int64)
-    pcol = np.empty(cap, dtype=np.int64)
-    pfam = np.empty(cap, dtype=np.int64)
-    pdx = np.empty(cap)
-    pdy = np.empty(cap)
-    pd = np.empty(cap)
-    # Scratch of `_plan`, one row at a time.
+    # The pairs: circle centre minus robot (x, y) and enlarged radius (m); circle index,
+    # row, family (0 obstacles, 1 robots).
+    pf = np.empty((3, cap))
+    pi = np.empty((3, cap), dtype=np.int64)
+    # Scratch of `_plan`, one row at a time (rows: `_plan`'s beams, sectors and sort).
     f1 = np.empty((11, widest))
     mv = np.empty(widest, dtype=np.bool_)
     i1 = np.empty((4, widest), dtype=np.int64)
@@ -861,13 +843,13 @@ def _rows(
             continue
         s = total
         total = _take(
-            i, x[i], y[i], look_ahead[i], enlarge[i], obstacles, obs_start, obs_cols, pcol, pdx,
-            pdy, pd, total, cap,
+            i, x[i], y[i], look_ahead[i], enlarge[i], obstacles, obs_start, obs_cols, pf, pi, total,
+            cap,
         )  # fmt: skip
         split = total
         total = _take(
-            i, x[i], y[i], look_ahead[i], enlarge[i], others, oth_start, oth_cols, pcol, pdx,
-            pdy, pd, total, cap,
+            i, x[i], y[i], look_ahead[i], enlarge[i], others, oth_start, oth_cols, pf, pi, total,
+            cap,
         )  # fmt: skip
         if total == s:
             continue
@@ -880,18 +862,18 @@ def _rows(
         brake = 1.0
         for k in range(s, total):
             robot = k >= split
-            prow[k] = i
-            pfam[k] = 1 if robot else 0
-            dx = pdx[k]
-            dy = pdy[k]
-            d = pd[k]
+            pi[1, k] = i
+            pi[2, k] = 1 if robot else 0
+            dx = pf[0, k]
+            dy = pf[1, k]
+            d = pf[2, k]
             r2 = dx * dx + dy * dy
             ux = v * ch
             uy = v * sh
             cone = False
             if robot and moving:
-                vx = velocity[pcol[k], 0]
-                vy = velocity[pcol[k], 1]
+                vx = velocity[pi[0, k], 0]
+                vy = velocity[pi[0, k], 1]
                 ux -= vx
                 uy -= vy
                 if vx != 0.0 or vy != 0.0:
@@ -932,43 +914,9 @@ def _rows(
             side[i] = 0
             continue
         got, h, ff, sd, turn = _plan(
-            s,
-            total,
-            pdx,
-            pdy,
-            pd,
-            pcol,
-            pfam,
-            velocity,
-            moving,
-            heading[i],
-            ch,
-            sh,
-            v,
-            los[i],
-            los_rate[i],
-            theta_star[i],
-            look_ahead[i],
-            committed[i],
-            margin,
-            turn_room[i],
-            f1[0],
-            f1[1],
-            f1[2],
-            f1[3],
-            f1[4],
-            mv,
-            f1[5],
-            f1[6],
-            i1[0],
-            i1[1],
-            f1[7],
-            f1[8],
-            f1[9],
-            i1[2],
-            i1[3],
-            f1[10],
-        )
+            s, total, pf, pi, velocity, moving, heading[i], ch, sh, v, los[i], los_rate[i],
+            theta_star[i], look_ahead[i], committed[i], margin, turn_room[i], f1, i1, mv,
+        )  # fmt: skip
         code[i] = got
         side[i] = sd
         if got == AVOID:
@@ -981,7 +929,7 @@ def _rows(
                 error -= TWO_PI
             w[i] = max(-max_rate[i], min(max_rate[i], ff + gain * error))
     pairs = np.empty((3, total), dtype=np.int64)
-    pairs[0] = prow[:total]
-    pairs[1] = pcol[:total]
-    pairs[2] = pfam[:total]
+    pairs[0] = pi[1, :total]
+    pairs[1] = pi[0, :total]
+    pairs[2] = pi[2, :total]
     return pairs
