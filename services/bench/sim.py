@@ -8,7 +8,8 @@ on an idle machine the two agree.
   spread over the larger arena): robot-steps/s with the avoidance of moving neighbours and,
   as the baseline, with every robot a fixed circle; guidance and physics µs per robot; the
   growth of the per-robot cost from 1000 to 5000 robots.
-- `swarm-chase` (20 robots) headless: ticks/s, against the one-robot figure.
+- `swarm-chase` (20 robots) headless: ticks/s, against the one-robot figure; and with
+  `--guidance batch`, against the scalar run.
 - `swarm-chase` with its MCAP log (`pursuit sim --out`): messages/s of the log alone (the
   run with the log minus the run without it).
 - guidance per robot on the same perceptions: scalar `Pursuer` against `BatchPursuer`.
@@ -207,6 +208,13 @@ def bench(args: argparse.Namespace) -> int:
     print(
         f"swarm-chase ({len(chase.robots)} robots) headless: {summary['ticks']} ticks in "
         f"{wall:.2f} s = {rate:,.0f} ticks/s (target 5,000; x{rate / one_rate:.3f} of one robot)"
+    )
+    batch_wall, batch_summary = _timed(chase, guidance="batch")
+    batch_rate = batch_summary["ticks"] / batch_wall
+    print(
+        f"swarm-chase headless, --guidance batch: {batch_summary['ticks']} ticks in "
+        f"{batch_wall:.2f} s = {batch_rate:,.0f} ticks/s (target 5,000; x{batch_rate / rate:.2f} "
+        "of the scalar run)"
     )
     from services.sim.log_sink import SimLogSink
 
