@@ -176,7 +176,7 @@ class _StepContext:
         self.side = side
         self.pursuer = pursuer
         #: (static obstacles, robots, the robots' velocities or None) and the (row, column,
-        #: family) pairs of `batch_kernel.step_rows`, split into `_CircleSet`s on first use.
+        #: family) pairs of `batch_kernel.step`, split into `_CircleSet`s on first use.
         self._families = families
         self._pairs = pairs
         self._sets: tuple[_CircleSet, _CircleSet] | None = None

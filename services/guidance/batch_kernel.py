@@ -545,7 +545,7 @@ def _velocity_beam(dx, dy, r, d, vx, vy, ux, uy, speed):
     ay = vy + _SHARE * (uy - vy)
     v2 = speed * speed
     room = v2 - (ax * ax + ay * ay)
-    if not room > _ROOM * v2:  # the same test as `step_rows`' pre-filter
+    if not room > _ROOM * v2:  # the same test as the pre-filter of `_rows`
         return 0.0, 0.0, False
     tangent = math.sqrt(max(r * r - d * d, 0.0))
     r2 = r * r
