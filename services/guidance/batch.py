@@ -451,8 +451,11 @@ class _NeighbourLists:
             if not families & (1 << family):
                 continue
             mine = np.full(len(x), -1, dtype=np.int64) if skip is None else skip
-            cell = float(self.reach.max() + (circles[:, 2].max() if len(circles) else 0.0))
-            start, cols = kernel.neighbour_lists(x, y, self.reach, circles, mine, cell)
+            if len(x):
+                cell = float(self.reach.max() + (circles[:, 2].max() if len(circles) else 0.0))
+                start, cols = kernel.neighbour_lists(x, y, self.reach, circles, mine, cell)
+            else:  # no rows: nothing to list (and no reach to size a grid by)
+                start, cols = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
             self._built[family] = (
                 x.copy(),
                 y.copy(),

@@ -216,3 +216,10 @@ def test_batch_equals_scalar_in_the_rare_cases_of_assess(monkeypatch: pytest.Mon
         assert got.w == pytest.approx(want.w, abs=1e-9)
         assert got.theta_star == pytest.approx(want.theta_star, abs=1e-9)
     assert seen["boxed"] > 0 and seen["free"] > 0
+
+
+def test_a_batch_of_no_rows_steps() -> None:
+    b = BatchPursuer([], GuidanceParams())
+    for k, obstacles in enumerate((np.zeros((0, 3)), np.array([[1.0, 1.0, 1.0]]))):
+        out = b.step(0.1 * k, np.zeros((0, 3)), np.zeros((0, 2)), obstacles, np.zeros((0, 3)), [])
+        assert len(out) == 0
