@@ -540,7 +540,7 @@ def _velocity_beam(dx, dy, r, d, vx, vy, ux, uy, speed):
     m/s with `speed`, with the apex of `velocity_obstacle.apex`: (direction, half-width,
     True), or (0, 0, False) when the apex is not inside the speed circle. The cone's edge
     directions λ ∓ β are the centre's direction turned by ∓β, cos β = sqrt(r² − d²)/r and
-    sin β = d/r: no trigonometry but the two exit points' atan2."""
+    sin β = d/r: no trigonometry but one atan2 and one asin."""
     ax = vx + _SHARE * (ux - vx)
     ay = vy + _SHARE * (uy - vy)
     v2 = speed * speed
@@ -549,17 +549,32 @@ def _velocity_beam(dx, dy, r, d, vx, vy, ux, uy, speed):
         return 0.0, 0.0, False
     tangent = math.sqrt(max(r * r - d * d, 0.0))
     r2 = r * r
+    # The exit points q0, q1 of the cone's edges on the speed circle.
     ex = (dx * tangent + dy * d) / r2
     ey = (dy * tangent - dx * d) / r2
     b = ax * ex + ay * ey
     t = math.sqrt(b * b + room) - b
-    e0 = math.atan2(ay + t * ey, ax + t * ex)
+    q0x = ax + t * ex
+    q0y = ay + t * ey
     ex = (dx * tangent - dy * d) / r2
     ey = (dy * tangent + dx * d) / r2
     b = ax * ex + ay * ey
     t = math.sqrt(b * b + room) - b
-    e1 = math.atan2(ay + t * ey, ax + t * ex)
-    width = _mod(e1 - e0)
+    q1x = ax + t * ex
+    q1y = ay + t * ey
+    # The arc from q0 ccw to q1: its half-width from the half chord (asin is cheaper than a
+    # second atan2 and well conditioned below 0.9), its direction that of the chord's
+    # midpoint, or the opposite when the arc is longer than half a turn (q0 × q1 < 0).
+    cx = q1x - q0x
+    cy = q1y - q0y
+    half = 0.5 * math.sqrt(cx * cx + cy * cy) / speed
+    if half < 0.9:
+        beta = math.asin(half)
+        if q0x * q1y - q0y * q1x >= 0.0:
+            return _wrap(math.atan2(q0y + q1y, q0x + q1x)), beta, True
+        return _wrap(math.atan2(-(q0y + q1y), -(q0x + q1x))), PI - beta, True
+    e0 = math.atan2(q0y, q0x)
+    width = _mod(math.atan2(q1y, q1x) - e0)
     return _wrap(e0 + 0.5 * width), 0.5 * width, True
 
 
