@@ -9,16 +9,31 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic_core import to_json
 
+from pursuit_msgs import codec
 from pursuit_msgs.codec import decode, encode
-from pursuit_msgs.models import AgentStatus, Observation, VelocityCommand, WorldMap, WorldState
+from pursuit_msgs.models import (
+    AgentStatus,
+    CommandBatch,
+    Observation,
+    ObservationBatch,
+    VelocityCommand,
+    WorldMap,
+    WorldState,
+)
 from services.convert import (
+    SAME_JSON_BELOW,
+    _plain_json,
+    _same_json,
+    command_batches,
     command_payload,
     decision_to_command,
     decision_to_status,
     event_from,
     guidance_params,
     map_from,
+    observation_batches,
     observation_for,
     observation_payload,
     params_from_map,
@@ -181,3 +196,67 @@ def test_command_and_status_payloads_are_the_models_bytes() -> None:
         if world.done:
             break
     assert "avoidance" in modes
+
+
+def test_a_hosts_batches_are_the_models_bytes_and_split_below_the_limit() -> None:
+    world = stepped_swarm(3, 20)
+    goals = world.observed_goals()
+    payloads = [
+        observation_payload(world, i, goals[i], world.tick, world.time) for i in range(world.n)
+    ]
+    (batch,) = observation_batches(payloads)
+    models = [codec.decode(Observation, p) for p in payloads]
+    assert batch == encode(ObservationBatch(observations=models))
+    commands = [f'{{"robot_id":"r{i}","tick":1,"stamp":0.01,"v":1.0,"w":0.0}}'.encode()
+                for i in range(3)]  # fmt: skip
+    (joined,) = command_batches(commands)
+    cmds = [codec.decode(VelocityCommand, c) for c in commands]
+    assert joined == encode(CommandBatch(commands=cmds))
+    assert observation_batches([]) == command_batches([]) == []
+    # Over the byte limit: as few batches as keep each within it, every item once, in order.
+    limit = codec.max_bytes(ObservationBatch)
+    big = payloads * (2 * limit // sum(map(len, payloads)) + 1)
+    parts = observation_batches(big)
+    assert len(parts) == 3
+    assert all(len(p) <= limit for p in parts)
+    again = [o for p in parts for o in codec.decode(ObservationBatch, p).observations]
+    assert again == [codec.decode(Observation, p) for p in big]
+
+
+_plain_floats = st.floats(
+    -SAME_JSON_BELOW, SAME_JSON_BELOW, exclude_min=True, exclude_max=True, allow_nan=False
+)
+
+
+@settings(max_examples=300)
+@given(
+    st.lists(_plain_floats, max_size=12),
+    st.text(),
+    st.dictionaries(st.text(max_size=4), st.one_of(_plain_floats, st.integers(), st.none())),
+)
+def test_plain_json_is_pydantics_json(
+    numbers: list[float], text: str, data: dict[str, object]
+) -> None:
+    value = {"numbers": numbers, "text": text, "nested": [data, (1.5, -0.0)], "flag": True}
+    assert _plain_json(value) == to_json(value)
+
+
+def test_plain_json_writes_every_code_point_as_pydantic_does() -> None:
+    text = "".join(chr(c) for c in range(0x110000) if not 0xD800 <= c < 0xE000)
+    assert _plain_json(text) == to_json(text)
+    assert _plain_json([np.float64(0.1), 2.5e-7]) == to_json([0.1, 2.5e-7])
+
+
+def test_payloads_of_huge_numbers_are_the_models_bytes() -> None:
+    # msgspec would write 1e+20 as 1e20: such numbers take pydantic's path.
+    world = swarm_world(1)
+    spec = robot_specs(world)[0]
+    d = Pursuer(spec, guidance_params(world.scenario)).step(perception_for(world, 0, (0.0, 0.0)))
+    huge = d._replace(v=1e20, los=-5.6e19, blocked=((1e17, 2.0),), waypoint=(3e16, 0.5))
+    assert b"e+" in command_payload(spec.id, 7, 0.07, huge)
+    assert command_payload(spec.id, 7, 0.07, huge) == encode(
+        decision_to_command(spec.id, 7, 0.07, huge)
+    )
+    assert status_payload(spec, 7, 0.07, huge) == encode(decision_to_status(spec, 7, 0.07, huge))
+    assert not _same_json(np.array([1.0, 1e16])) and not _same_json(np.array([np.nan]))
+    assert _same_json(np.zeros((0, 3)), np.array([[-9.9e15, 0.0]]))
