@@ -490,9 +490,4 @@ def load_kernel() -> None:
     )
 
 
-def grid_cell(params: GuidanceParams, enlarge: FloatArray, circles: FloatArray) -> float:
-    """Grid cell size: no circle farther than this can matter (sensing range + max d_i)."""
-    return float(params.sensing_range + enlarge.max() + circles[:, 2].max()) + 2.0 * _SLACK
-
-
 __all__ = ["MODE_CAPTURED", "BatchDecision", "BatchPursuer", "load_kernel"]
