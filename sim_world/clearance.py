@@ -4,9 +4,10 @@ Each robot carries a short candidate list of obstacle primitives (a Verlet list,
 molecular dynamics): at a refresh, with d_min the distance to the nearest primitive, every
 primitive closer than d_min + 2·SKIN is kept. While the robot has travelled less than SKIN
 since (path length bounds displacement), no other primitive can be the nearest, so the distance
-over the candidates is exact. A tick then costs O(S), S the total number of (robot, nearby
-primitive) pairs (a few per robot), instead of O(N·P). The pairs are stored flat, sorted by
-robot, and reduced with `np.minimum.reduceat`.
+over the candidates is exact, whenever the list was refreshed. A tick then costs O(S), S the
+number of (robot, nearby primitive) pairs (a few per robot), instead of O(N·P). Robot i's
+candidates are `candidates[i, :counts[i]]`; a world of several robots measures them in its
+compiled step (`step_kernel.clearances`), a world of one robot with `update_one`.
 
 The distance to a polygon is unsigned here (0 on its boundary): a centre inside a polygon is
 only possible while the robot overlaps it, which the world sees as a pymunk contact and
@@ -24,7 +25,10 @@ SKIN = 0.5
 
 
 class ClearanceTracker:
-    """`max_step (N,)` bounds each robot's travel per update (speed · dt, m)."""
+    """`max_step (N,)` bounds each robot's travel per update (speed · dt, m).
+
+    `travel (N,)` is each robot's path length (m) since its list was built; the caller adds
+    every step to it (`update_one` does for one robot)."""
 
     def __init__(self, geometry: ObstacleGeometry, xy: FloatArray, max_step: FloatArray) -> None:
         self.geometry = geometry
@@ -37,9 +41,12 @@ class ClearanceTracker:
         self.early: FloatArray = SKIN - self.every * np.asarray(max_step, dtype=np.float64)
         self._count = 0
         self.travel: FloatArray = np.zeros(n)
+        self.prims: FloatArray = np.ascontiguousarray(geometry.prims)
+        """(P + 1, 6) the primitives' table (`ObstacleGeometry.prims`)"""
         self._cols: FloatArray = np.ascontiguousarray(geometry.prims[: geometry.n_prims].T)
-        self._robot: IntArray = np.zeros(0, dtype=np.intp)  # pair -> robot, sorted
-        self._prim: IntArray = np.zeros(0, dtype=np.intp)  # pair -> primitive
+        self.candidates: IntArray = np.zeros((n, 1), dtype=np.intp)
+        """(N, C) rows of `prims`: robot i's candidates are `candidates[i, :counts[i]]`"""
+        self.counts: IntArray = np.zeros(n, dtype=np.intp)
         self._rows: list[tuple[float, float, float, float, float, float]] = []
         self._travel_one = 0.0
         self._refresh(np.arange(n), xy)
@@ -59,60 +66,43 @@ class ClearanceTracker:
         ey = dy - t * c[3]
         d = np.sqrt(ex * ex + ey * ey) - c[5]  # (R, P)
         keep = d <= d.min(axis=1, keepdims=True) + 2.0 * SKIN
-        new_row, new_prim = np.nonzero(keep)
-        refreshed = np.zeros(self.n, dtype=bool)
-        refreshed[rows] = True
-        old = ~refreshed[self._robot]
-        robot = np.concatenate([self._robot[old], rows[new_row]])
-        prim = np.concatenate([self._prim[old], new_prim])
-        order = np.argsort(robot, kind="stable")
-        self._robot = robot[order]
-        self._prim = prim[order]
-        counts = np.bincount(self._robot, minlength=self.n)  # every robot keeps >= 1 pair
-        self._starts: IntArray = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
-        self._table: FloatArray = np.ascontiguousarray(self._cols[:, self._prim])  # (6, S)
+        new_row, new_prim = np.nonzero(keep)  # by row, then by primitive
+        counts = np.count_nonzero(keep, axis=1)
+        width = int(counts.max())
+        if width > self.candidates.shape[1]:
+            wider = np.zeros((self.n, width), dtype=np.intp)
+            wider[:, : self.candidates.shape[1]] = self.candidates
+            self.candidates = wider
+        first = np.cumsum(counts) - counts
+        self.candidates[rows[new_row], np.arange(len(new_row)) - first[new_row]] = new_prim
+        self.counts[rows] = counts
         self.travel[rows] = 0.0
         self._travel_one = 0.0
         if self.n == 1:
             self._rows = [
                 tuple(float(v) for v in g.prims[p])  # type: ignore[misc]
-                for p in self._prim.tolist()
+                for p in self.candidates[0, : self.counts[0]].tolist()
             ]
 
-    def update(self, xy: FloatArray, step_length: FloatArray) -> FloatArray:
-        """Distances (m) from robot centres `xy (N, 2)` to the nearest primitive, after each
-        robot moved `step_length (N,)` m along its path."""
-        self.travel += step_length
+    def refresh_due(self, xy: FloatArray) -> None:
+        """Count one update of robot centres `xy (N, 2)` (m), after `travel` has taken its
+        step: on every `every`-th, rebuild the lists of the robots that could travel more
+        than SKIN before the next rebuild."""
         self._count += 1
         if self._count >= self.every:
             self._count = 0
             stale = np.flatnonzero(self.travel > self.early)
             if len(stale):
                 self._refresh(stale, xy)
-        ax, ay, ux, uy, inv, r = self._table
-        robot = self._robot
-        dx = xy[:, 0][robot]
-        dx -= ax
-        dy = xy[:, 1][robot]
-        dy -= ay
-        t = dx * ux
-        t += dy * uy
-        t *= inv
-        np.maximum(t, 0.0, out=t)
-        np.minimum(t, 1.0, out=t)
-        dx -= t * ux
-        dy -= t * uy
-        # sqrt of squares: np.hypot is several times slower here.
-        dx *= dx
-        dy *= dy
-        dx += dy
-        d = np.sqrt(dx, out=dx)
-        d -= r
-        best: FloatArray = np.minimum.reduceat(d, self._starts)
-        return best
+
+    def distance(self, xy: FloatArray) -> FloatArray:
+        """(N,) distances (m) from robot centres `xy (N, 2)` to the nearest primitive,
+        measured against every primitive (the same floats as the candidates give)."""
+        return self.geometry.primitive_distance(xy).min(axis=1)
 
     def update_one(self, x: float, y: float, step_length: float) -> float:
-        """The scalar path of `update` for a world of one robot."""
+        """Distance (m) from the one robot's centre (x, y) to the nearest primitive, after
+        it moved `step_length` m along its path (a world of one robot)."""
         self._travel_one += step_length
         if self._travel_one > SKIN:
             self._refresh(np.zeros(1, dtype=np.intp), np.array([[x, y]]))

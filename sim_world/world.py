@@ -33,6 +33,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -57,6 +58,14 @@ CLEAR_MARGIN = 1e-3
 DENSE_PAIRS_UP_TO = 128
 """`sensed_pairs` measures every robot pair up to this many robots, beyond it bins them in a
 grid (measured crossover: about 190 robots)."""
+
+
+def _step_kernel() -> ModuleType:
+    """`step_kernel`, imported by worlds of several robots: numba takes ~0.3 s to import,
+    which a world of one robot (a pure-Python step) does not pay."""
+    from sim_world import step_kernel
+
+    return step_kernel
 
 
 class WorldError(PursuitError):
@@ -153,12 +162,11 @@ class World:
 
         self._speed: FloatArray = np.array([s.speed for s in self.specs])
         self._wmax: FloatArray = np.array([s.max_turn_rate for s in self.specs])
-        self._wmin: FloatArray = -self._wmax
         self._radius: FloatArray = np.array([s.radius for s in self.specs])
         self._active: npt.NDArray[np.bool_] = np.ones(self.n, dtype=bool)
         self._vw: FloatArray = np.zeros((self.n, 2))
-        # Poses live in the pymunk batch layout [angle, x, y] so one buffer feeds pymunk.
         self._pm: FloatArray = np.empty((self.n, 3))
+        """(N, 3) [θ, x, y] of every robot (rad, m, m)"""
         for i, r in enumerate(robots):
             heading = r.heading
             if heading is None:
@@ -175,12 +183,14 @@ class World:
         self._build_obstacles()
         self._build_space()
         self._one = self.n == 1
+        self._kernel = _step_kernel() if not self._one else None
         self._pose_one = [float(c) for c in self._pm[0, (1, 2, 0)]] if self._one else []
         self._xy = self._pm[:, 1:3]  # view
+        self._ranges: FloatArray = np.zeros(self.n)
+        """(N,) range (m) from each robot to the goal, as the last capture check measured it"""
         if self._tracker is not None:
-            d = self._tracker.update(self._pm[:, 1:3], np.zeros(self.n))
-            self._clear = d
-            self._record_clearance(d)
+            self._clear[:] = self._tracker.distance(self._xy)
+            self._record_clearance(self._clear)
 
     # -- construction --------------------------------------------------------------------
 
@@ -198,6 +208,7 @@ class World:
             else None
         )
         self._clear = np.full(self.n, np.inf)
+        self._travel = self._tracker.travel if self._tracker is not None else np.zeros(self.n)
 
     def _build_space(self) -> None:
         space = pymunk.Space()
@@ -239,33 +250,28 @@ class World:
         )
         space.on_collision(ROBOT_TYPE, ROBOT_TYPE, begin=self._begin_robot)
 
-        # pymunk.batch writes one record per body in the space's native order, the static
-        # body included: lay the poses out so that the robot rows are a view of that buffer.
-        self._flags = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION
+        # pymunk.batch sets one record per body in the space's native order, the static body
+        # included. Positions only: a robot is a circle about its body's origin, so its angle
+        # changes nothing pymunk computes, and setting it costs a cos and a sin per body.
+        self._flags = pymunk.batch.BodyFields.POSITION
         ids = pymunk.batch.Buffer()
         pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.BODY_ID, ids)
         native = list(memoryview(ids.int_buf()).cast("P"))
         row_of = {b.id: i for i, b in enumerate(self._bodies)}
-        records = np.empty((len(native), 3))
-        others: list[int] = []
+        records = np.empty((len(native), 2))
+        body_rows = np.empty(self.n, dtype=np.intp)
         for k, bid in enumerate(native):
-            if bid not in row_of:
-                if bid != space.static_body.id:
-                    raise WorldError("unexpected body in the physics space")
-                st = space.static_body
-                records[k] = (st.angle, st.position.x, st.position.y)
-                others.append(k)
-        order = [row_of[bid] for bid in native if bid in row_of]
-        if order == list(range(self.n)) and all(k >= self.n for k in others):
-            records[: self.n] = self._pm
-            self._pm = records[: self.n]  # a view: writing poses writes pymunk's records
-            self._native_rows: IntArray | None = None
-        else:
-            self._native_rows = np.array(
-                [k for k, bid in enumerate(native) if bid in row_of], dtype=np.intp
-            )
-            self._native_robot = np.array(order, dtype=np.intp)
+            if bid in row_of:
+                body_rows[row_of[bid]] = k
+            elif bid == space.static_body.id:
+                records[k] = tuple(space.static_body.position)
+            else:
+                raise WorldError("unexpected body in the physics space")
+        records[body_rows] = self._pm[:, 1:3]
         self._records = records
+        """(B, 2) [x, y] of every body, in pymunk's native order (`pymunk.batch`)"""
+        self._body_rows: IntArray = body_rows
+        """(N,) each robot's row of `_records`"""
         self._batch = pymunk.batch.Buffer()
         self._batch.set_float_buf(records)
         # Register contacts that exist at the start without counting them as collisions.
@@ -579,56 +585,52 @@ class World:
                 self._exact_clearance(np.zeros(1, dtype=np.intp))
 
     def _step_many(self, v_in: npt.ArrayLike, w_in: npt.ArrayLike) -> None:
-        v = np.asarray(v_in, dtype=np.float64)
-        w = np.asarray(w_in, dtype=np.float64)
+        # C-ordered float64: numba compiles (and caches) one version per array type.
+        v = np.ascontiguousarray(v_in, dtype=np.float64)
+        w = np.ascontiguousarray(w_in, dtype=np.float64)
         if v.shape != (self.n,) or w.shape != (self.n,):
             raise CommandError(
                 f"expected {self.n} commands in v and w (got shapes {v.shape}, {w.shape})"
             )
-        if not (np.isfinite(v).all() and np.isfinite(w).all()):
-            bad = int(np.flatnonzero(~(np.isfinite(v) & np.isfinite(w)))[0])
+        kernel = self._kernel
+        assert kernel is not None  # a world of several robots loads it
+        bad = kernel.first_non_finite(v, w)
+        if bad >= 0:
             raise CommandError(
                 f"non-finite command for robot {self.robot_ids[bad]}: v={v[bad]}, w={w[bad]}"
             )
-        active = self._active
-        # np.minimum/np.maximum: np.clip's Python wrapper costs more than the work here.
-        v = np.minimum(v, self._speed)
-        np.maximum(v, 0.0, out=v)
-        w = np.minimum(w, self._wmax)
-        np.maximum(w, self._wmin, out=w)
-        if not active.all():
-            v *= active
-            w *= active
-        dt = self.dt
-        pm = self._pm
-        th = pm[:, 0]
-        half = (0.5 * dt) * w
-        step = v * dt
-        # sin(h)/h without the cost of np.sinc; h = 0 gives 1 (straight line).
-        ratio = np.sin(half)
-        np.divide(ratio, half, out=ratio, where=half != 0.0)
-        ratio[half == 0.0] = 1.0
-        chord = step * ratio
-        mid = th + half
-        pm[:, 1] += chord * np.cos(mid)
-        pm[:, 2] += chord * np.sin(mid)
-        th += 2.0 * half
-        if np.abs(th).max() > math.pi:
-            pm[:, 0] = math.pi - np.remainder(math.pi - th, 2.0 * math.pi)
-        self._vw[:, 0] = v
-        self._vw[:, 1] = w
-        self.path_length += step
-        if self._native_rows is not None:
-            self._records[self._native_rows] = pm[self._native_robot]
+        kernel.move(
+            v,
+            w,
+            self._speed,
+            self._wmax,
+            self._active,
+            not self.captured_by,
+            self.dt,
+            self._pm,
+            self._vw,
+            self.path_length,
+            self._travel,
+            self._body_rows,
+            self._records,
+        )
         pymunk.batch.set_space_bodies(self._space, self._flags, self._batch)
-        self._space.step(dt)
-        if self._tracker is not None:
-            d = self._tracker.update(pm[:, 1:3], step)
-            self._clear = d
+        self._space.step(self.dt)
+        tracker = self._tracker
+        if tracker is not None:
+            tracker.refresh_due(self._xy)
+            kernel.clearances(
+                self._pm,
+                tracker.candidates,
+                tracker.counts,
+                tracker.prims,
+                self._clear,
+                self.min_clearance,
+            )
             if self._n_polygon_contacts:
+                # After the candidates' (unsigned) distance: the exact one is never larger.
                 touching = np.flatnonzero(np.array(self._polygon_contacts))
                 self._exact_clearance(touching)
-            self._record_clearance(self._clear)
 
     def _exact_clearance(self, rows: IntArray) -> None:
         """Exact signed distance to the real shapes for `rows` (robots touching obstacles)."""
@@ -655,12 +657,10 @@ class World:
             if r <= eps:
                 self._capture(0, r, events)
             return
-        dx = gx - self._pm[:, 1]
-        dy = gy - self._pm[:, 2]
-        r_all = np.sqrt(dx * dx + dy * dy)
-        near = r_all <= eps
-        if near.any():
-            hit = np.flatnonzero(near & self._active)
+        assert self._kernel is not None  # a world of several robots loads it
+        r_all = self._ranges
+        if self._kernel.goal_ranges(self._pm, gx, gy, eps, r_all):
+            hit = np.flatnonzero((r_all <= eps) & self._active)
             for i in hit[np.argsort(r_all[hit], kind="stable")]:
                 self._capture(int(i), float(r_all[i]), events)
 

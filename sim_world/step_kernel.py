@@ -1,0 +1,134 @@
+"""The compiled per-tick arithmetic of a world of two or more robots (numba): the exact
+unicycle kinematics (`World` docstring), the clearance tracker's distances, the clearance
+statistics and the ranges to the goal, each in one pass over the robots.
+
+numpy pays a fixed cost per call (~1 µs), and a tick needed some forty calls on arrays of
+20 robots: that was most of a small world's step. Here each function walks its robots once,
+with the same floating-point operations in the same order as the array code it replaces, so
+a run gives the same bits (tested against that code): no fast-math, no fused multiply-add
+(numba never asks LLVM for contraction), `math.sin`/`math.cos` of the C library, as numpy
+and the `math` module use, and numpy's `minimum`/`maximum` semantics (on equal operands the
+second one is returned, which only shows on signed zeros). Compiled code is cached in this
+package's `__pycache__` (numba's `cache=True`): only the first run on a machine compiles.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def _maximum(a, b):
+    """`np.maximum(a, b)` for non-NaN operands."""
+    return a if a > b else b
+
+
+@njit(cache=True)
+def _minimum(a, b):
+    """`np.minimum(a, b)` for non-NaN operands."""
+    return a if a < b else b
+
+
+@njit(cache=True)
+def first_non_finite(v, w):
+    """Index of the first robot whose command v or w (N,) is not finite, or -1."""
+    for i in range(v.shape[0]):
+        if not (math.isfinite(v[i]) and math.isfinite(w[i])):
+            return i
+    return -1
+
+
+@njit(cache=True)
+def move(v, w, speed, wmax, active, all_active, dt, pose, vw, path_length, travel, rows, bodies):
+    """Saturate the commands v, w (N,) to [0, speed] and ±wmax (captured robots, `active`
+    False, get 0 unless `all_active`), move every robot one `dt` along its arc and record:
+    `pose (N, 3)` [θ, x, y] (m, rad), `vw (N, 2)` the saturated commands, `path_length` and
+    `travel` (N,) += v dt (m), and x, y into row `rows[i]` of `bodies (B, 2)` (pymunk's
+    batch records). Angles are wrapped to (−π, π] on a step where one leaves that range,
+    all of them, as the array code did."""
+    n = v.shape[0]
+    half_dt = 0.5 * dt
+    out_of_range = False
+    for i in range(n):
+        vi = _maximum(_minimum(v[i], speed[i]), 0.0)
+        wi = _maximum(_minimum(w[i], wmax[i]), -wmax[i])
+        if not all_active:
+            flag = 1.0 if active[i] else 0.0
+            vi *= flag
+            wi *= flag
+        half = half_dt * wi
+        step = vi * dt
+        # sin(h)/h, and 1 for h = 0: a straight line.
+        ratio = math.sin(half) / half if half != 0.0 else 1.0
+        chord = step * ratio
+        th = pose[i, 0]
+        mid = th + half
+        x = pose[i, 1] + chord * math.cos(mid)
+        y = pose[i, 2] + chord * math.sin(mid)
+        th += 2.0 * half
+        out_of_range |= abs(th) > PI
+        pose[i, 0] = th
+        pose[i, 1] = x
+        pose[i, 2] = y
+        vw[i, 0] = vi
+        vw[i, 1] = wi
+        path_length[i] += step
+        travel[i] += step
+        bodies[rows[i], 0] = x
+        bodies[rows[i], 1] = y
+    if out_of_range:
+        for i in range(n):
+            pose[i, 0] = PI - _mod(PI - pose[i, 0])
+
+
+@njit(cache=True)
+def _mod(a):
+    """`a % 2π` with Python's (and `np.remainder`'s) semantics, which numba's `%` keeps."""
+    return a % TWO_PI
+
+
+@njit(cache=True)
+def clearances(pose, candidates, counts, prims, clear, min_clearance):
+    """Distance (m) from each robot centre to its nearest candidate primitive into `clear`
+    (N,), and `min_clearance` (N,) lowered to max(clear, 0). Robot i's candidates are
+    `candidates[i, :counts[i]]`, rows of `prims (P, 6)` [ax, ay, ux, uy, 1/|u|², radius]
+    (`ClearanceTracker`)."""
+    for i in range(pose.shape[0]):
+        x = pose[i, 1]
+        y = pose[i, 2]
+        best = math.inf
+        for k in range(counts[i]):
+            p = candidates[i, k]
+            dx = x - prims[p, 0]
+            dy = y - prims[p, 1]
+            ux = prims[p, 2]
+            uy = prims[p, 3]
+            t = dx * ux
+            t += dy * uy
+            t *= prims[p, 4]
+            t = _minimum(_maximum(t, 0.0), 1.0)
+            dx -= t * ux
+            dy -= t * uy
+            d = math.sqrt(dx * dx + dy * dy) - prims[p, 5]
+            best = d if k == 0 else _minimum(best, d)
+        clear[i] = best
+        min_clearance[i] = _minimum(min_clearance[i], _maximum(best, 0.0))
+
+
+@njit(cache=True)
+def goal_ranges(pose, gx, gy, capture_radius, ranges):
+    """Range (m) from each robot to the goal (gx, gy) into `ranges` (N,); True if one is
+    within `capture_radius` (m)."""
+    near = False
+    for i in range(pose.shape[0]):
+        dx = gx - pose[i, 1]
+        dy = gy - pose[i, 2]
+        r = math.sqrt(dx * dx + dy * dy)
+        ranges[i] = r
+        near |= r <= capture_radius
+    return near
