@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 PI = math.pi
@@ -93,11 +94,17 @@ def _mod(a):
 
 
 @njit(cache=True)
-def clearances(pose, candidates, counts, prims, clear, min_clearance):
+def clearances(pose, candidates, counts, prims, clear, min_clearance, radius, margin, max_step):
     """Distance (m) from each robot centre to its nearest candidate primitive into `clear`
     (N,), and `min_clearance` (N,) lowered to max(clear, 0). Robot i's candidates are
     `candidates[i, :counts[i]]`, rows of `prims (P, 6)` [ax, ay, ux, uy, 1/|u|², radius]
-    (`ClearanceTracker`)."""
+    (`ClearanceTracker`).
+
+    Returns whether no robot can touch an obstacle: each one's new distance exceeds its
+    `radius` + `margin` (m) and its longest step, `max_step` (N,, m), is shorter than its
+    distance before the step (so a centre outside every polygon, where the distance is
+    unsigned, cannot have jumped inside one)."""
+    apart = True
     for i in range(pose.shape[0]):
         x = pose[i, 1]
         y = pose[i, 2]
@@ -116,8 +123,11 @@ def clearances(pose, candidates, counts, prims, clear, min_clearance):
             dy -= t * uy
             d = math.sqrt(dx * dx + dy * dy) - prims[p, 5]
             best = d if k == 0 else _minimum(best, d)
+        if best <= radius[i] + margin or max_step[i] >= clear[i]:
+            apart = False
         clear[i] = best
         min_clearance[i] = _minimum(min_clearance[i], _maximum(best, 0.0))
+    return apart
 
 
 @njit(cache=True)
@@ -132,3 +142,64 @@ def goal_ranges(pose, gx, gy, capture_radius, ranges):
         ranges[i] = r
         near |= r <= capture_radius
     return near
+
+
+@njit(cache=True)
+def close_pairs(x, y, radius, reach, pairs):
+    """Every robot pair (i < j) whose centres (x, y (N,), m) are closer than radius_i +
+    radius_j + reach (m) into `pairs (K, 2)`, found through a grid of cells as wide as the
+    farthest such pair. Returns how many there are; more than K means `pairs` was too small
+    (only the first K are written)."""
+    n = x.shape[0]
+    width = 2.0 * radius.max() + reach
+    cx = np.floor(x / width).astype(np.int64)
+    cy = np.floor(y / width).astype(np.int64)
+    cx -= cx.min() - 1
+    cy -= cy.min() - 1
+    stride = cy.max() + 2
+    keys = cx * stride + cy
+    order = np.argsort(keys)
+    sorted_keys = keys[order]
+    found = 0
+    for i in range(n):
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                key = keys[i] + ox * stride + oy
+                k = np.searchsorted(sorted_keys, key)
+                while k < n and sorted_keys[k] == key:
+                    j = order[k]
+                    k += 1
+                    if j <= i:
+                        continue
+                    dx = x[j] - x[i]
+                    dy = y[j] - y[i]
+                    touch = radius[i] + radius[j] + reach
+                    if dx * dx + dy * dy < touch * touch:
+                        if found < pairs.shape[0]:
+                            pairs[found, 0] = i
+                            pairs[found, 1] = j
+                        found += 1
+    return found
+
+
+@njit(cache=True)
+def pairs_apart(pose, radius, margin, pairs, count, x0, y0, half_skin):
+    """Whether no robot can touch another: 1 if every pair in `pairs[:count]` is farther
+    apart than radius_i + radius_j + margin (m) and no robot has moved `half_skin` (m) or
+    more from where it was, (x0, y0), when the pairs were listed; 0 if a listed pair is that
+    close; -1 if the list is stale (a robot moved too far)."""
+    limit = half_skin * half_skin
+    for i in range(pose.shape[0]):
+        dx = pose[i, 1] - x0[i]
+        dy = pose[i, 2] - y0[i]
+        if dx * dx + dy * dy >= limit:
+            return -1
+    for k in range(count):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        dx = pose[j, 1] - pose[i, 1]
+        dy = pose[j, 2] - pose[i, 2]
+        touch = radius[i] + radius[j] + margin
+        if dx * dx + dy * dy <= touch * touch:
+            return 0
+    return 1

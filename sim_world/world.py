@@ -49,6 +49,7 @@ from services.guidance.types import RobotSpec
 from sim_world.clearance import ClearanceTracker
 from sim_world.geometry import FloatArray, IntArray
 from sim_world.maneuvers import Maneuver, make_maneuver
+from sim_world.robot_pairs import RobotPairs
 from sim_world.scenario import Bounds, Scenario
 
 ROBOT_TYPE = 1
@@ -184,6 +185,12 @@ class World:
         self._build_space()
         self._one = self.n == 1
         self._kernel = _step_kernel() if not self._one else None
+        self._robot_pairs = (
+            RobotPairs(self._kernel, self._radius, CLEAR_MARGIN)
+            if self._kernel is not None and not self.independent_robots
+            else None
+        )
+        self._max_step: FloatArray = self._speed * self.dt
         self._pose_one = [float(c) for c in self._pm[0, (1, 2, 0)]] if self._one else []
         self._xy = self._pm[:, 1:3]  # view
         self._ranges: FloatArray = np.zeros(self.n)
@@ -239,6 +246,7 @@ class World:
             space.add(static)
             self._obstacle_of[static] = k
         self._contacts = [0] * self.n  # current obstacle contacts per robot
+        self._n_contacts = 0  # current contacts of any kind (robot-robot once per pair)
         # Contacts with polygons: only there is the clearance tracker's distance unsigned.
         self._polygon_contacts = [0] * self.n
         self._n_polygon_contacts = 0
@@ -248,7 +256,9 @@ class World:
         space.on_collision(
             ROBOT_TYPE, OBSTACLE_TYPE, begin=self._begin_obstacle, separate=self._end_obstacle
         )
-        space.on_collision(ROBOT_TYPE, ROBOT_TYPE, begin=self._begin_robot)
+        space.on_collision(
+            ROBOT_TYPE, ROBOT_TYPE, begin=self._begin_robot, separate=self._end_robot
+        )
 
         # pymunk.batch sets one record per body in the space's native order, the static body
         # included. Positions only: a robot is a circle about its body's origin, so its angle
@@ -286,6 +296,7 @@ class World:
         i = self._robot_of[robot_shape]
         k = self._obstacle_of[obstacle_shape]
         self._contacts[i] += 1
+        self._n_contacts += 1
         if self._is_polygon[k]:
             self._polygon_contacts[i] += 1
             self._n_polygon_contacts += 1
@@ -303,11 +314,13 @@ class World:
         if i is None or k is None or self._contacts[i] == 0:
             return  # the space is being torn down
         self._contacts[i] -= 1
+        self._n_contacts -= 1
         if self._is_polygon[k] and self._polygon_contacts[i] > 0:
             self._polygon_contacts[i] -= 1
             self._n_polygon_contacts -= 1
 
     def _begin_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self._n_contacts += 1
         if self._priming:
             return
         a, b = arbiter.shapes
@@ -319,6 +332,10 @@ class World:
                     "collision", self.robot_ids[me], f"collision with robot {self.robot_ids[other]}"
                 )
             )
+
+    def _end_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        if self._n_contacts > 0:  # else the space is being torn down
+            self._n_contacts -= 1
 
     # -- queries -------------------------------------------------------------------------
 
@@ -614,19 +631,25 @@ class World:
             self._body_rows,
             self._records,
         )
-        pymunk.batch.set_space_bodies(self._space, self._flags, self._batch)
-        self._space.step(self.dt)
         tracker = self._tracker
+        apart = True
         if tracker is not None:
             tracker.refresh_due(self._xy)
-            kernel.clearances(
+            apart = kernel.clearances(
                 self._pm,
                 tracker.candidates,
                 tracker.counts,
                 tracker.prims,
                 self._clear,
                 self.min_clearance,
+                self._radius,
+                CLEAR_MARGIN,
+                self._max_step,
             )
+        pairs = self._robot_pairs
+        if self._n_contacts or not apart or (pairs is not None and not pairs.apart(self._pm)):
+            pymunk.batch.set_space_bodies(self._space, self._flags, self._batch)
+            self._space.step(self.dt)
             if self._n_polygon_contacts:
                 # After the candidates' (unsigned) distance: the exact one is never larger.
                 touching = np.flatnonzero(np.array(self._polygon_contacts))
