@@ -12,9 +12,10 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev]'
-	@# the batch guidance kernel compiled once here (numba caches it in services/guidance/
-	@# __pycache__), not by the first run or test that needs it
+	@# the batch guidance kernel and the world's step compiled once here (numba caches them
+	@# in services/guidance/ and sim_world/__pycache__), not by the first run or test
 	$(BIN)/python -c "from services.guidance.batch import load_kernel; load_kernel()"
+	$(BIN)/python -c "from sim_world.world import load_step_kernel; load_step_kernel()"
 	touch $(STAMP)
 
 lint: $(STAMP)

@@ -20,8 +20,13 @@ collision response, so pymunk detects collisions and never alters the exact kine
 world computes the poses and places the bodies (in bulk through `pymunk.batch`). A collision
 is a contact that begins (robot-obstacle, or robot-robot, counted for both robots); bodies
 that already overlap when the world is built are in contact without a collision being counted.
-With one robot, the pymunk step is skipped on ticks where the robot is provably clear of every
-obstacle (no contact, distance to the nearest surface above its radius): nothing can collide.
+The pymunk step is skipped on ticks where nothing can touch: no contact exists, every robot
+is farther than its radius + `CLEAR_MARGIN` from the nearest obstacle surface (and, with
+several robots, moved less than its distance to it, so it cannot have jumped inside a
+polygon) and from every other robot (`robot_pairs.RobotPairs`). pymunk would report nothing
+on such a tick, so the collisions are the same as with a step on every tick (tested). Worlds
+of several robots do their per-tick arithmetic in one compiled pass (`step_kernel`, numba),
+with the same floats as array code would give.
 
 Guidance sees each obstacle as its enclosing circle (`obstacle_circles()`); statistics use the
 real shape. Randomness (goal maneuver, sensing noise) comes from one seed, so a run is
@@ -646,14 +651,23 @@ class World:
                 CLEAR_MARGIN,
                 self._max_step,
             )
-        pairs = self._robot_pairs
-        if self._n_contacts or not apart or (pairs is not None and not pairs.apart(self._pm)):
+        if self._needs_physics(apart):
             pymunk.batch.set_space_bodies(self._space, self._flags, self._batch)
             self._space.step(self.dt)
             if self._n_polygon_contacts:
                 # After the candidates' (unsigned) distance: the exact one is never larger.
                 touching = np.flatnonzero(np.array(self._polygon_contacts))
                 self._exact_clearance(touching)
+
+    def _needs_physics(self, clear_of_obstacles: bool) -> bool:
+        """Whether pymunk must step this tick: a contact exists (it may end), or one may
+        begin. `clear_of_obstacles`: no robot can be touching an obstacle
+        (`step_kernel.clearances`). Skipping the step otherwise changes nothing pymunk
+        reports: with no contact before and none now, it would call no callback."""
+        if self._n_contacts or not clear_of_obstacles:
+            return True
+        pairs = self._robot_pairs
+        return pairs is not None and not pairs.apart(self._pm)
 
     def _exact_clearance(self, rows: IntArray) -> None:
         """Exact signed distance to the real shapes for `rows` (robots touching obstacles)."""
@@ -763,3 +777,22 @@ def _split(rows: IntArray, cols: IntArray, n: int) -> list[list[int]]:
     cut = np.searchsorted(rows, np.arange(n + 1)).tolist()
     values = cols.tolist()
     return [values[a:b] for a, b in itertools.pairwise(cut)]
+
+
+def load_step_kernel() -> None:
+    """Compile `step_kernel` (or load it from numba's cache) now rather than in the first
+    step of a world of several robots: two robots and an obstacle, stepped once."""
+    from sim_world.scenario import parse_scenario
+
+    scenario = parse_scenario(
+        {
+            "name": "kernel",
+            "goal": {"start": [10.0, 0.0]},
+            "robots": [
+                {"id": "a", "start": [0.0, 0.0], "speed": 1.0, "law": "vpgl"},
+                {"id": "b", "start": [0.0, 2.0], "speed": 1.0, "law": "vpgl"},
+            ],
+            "obstacles": [{"kind": "circle", "center": [5.0, 0.0], "radius": 1.0}],
+        }
+    )
+    World(scenario).step(np.ones(2), np.zeros(2))
