@@ -207,10 +207,12 @@ class EvasiveManeuver(Maneuver):
             px, py = float(pursuer_xy[0, 0]), float(pursuer_xy[0, 1])
             d = math.hypot(gx - px, gy - py)
         else:
-            d2 = (pursuer_xy[:, 0] - gx) ** 2 + (pursuer_xy[:, 1] - gy) ** 2
-            k = int(d2.argmin())
+            # Compiled: only worlds of several robots get here, and they load it.
+            from sim_world.step_kernel import nearest
+
+            k, d2 = nearest(pursuer_xy, float(gx), float(gy))
             px, py = float(pursuer_xy[k, 0]), float(pursuer_xy[k, 1])
-            d = math.sqrt(float(d2[k]))
+            d = math.sqrt(d2)
         if d > self.flee_range:
             return
         self.fleeing = True

@@ -35,7 +35,7 @@ class RobotPairs:
         self._y0: FloatArray = np.full(n, np.inf)
 
     def apart(self, pose: FloatArray) -> bool:
-        """True if no two robots at `pose (N, 3)` [θ, x, y] (rad, m, m) are within
+        """True if no two robots at `pose (N, 3)` [x, y, θ] (m, m, rad) are within
         r_i + r_j + margin of each other."""
         status = self._measure(pose)
         if status < 0:
@@ -58,8 +58,8 @@ class RobotPairs:
         )
 
     def _list(self, pose: FloatArray) -> None:
-        x = np.ascontiguousarray(pose[:, 1])
-        y = np.ascontiguousarray(pose[:, 2])
+        x = np.ascontiguousarray(pose[:, 0])
+        y = np.ascontiguousarray(pose[:, 1])
         reach = self._margin + SKIN
         found = int(self._kernel.close_pairs(x, y, self._radius, reach, self._pairs))
         if found > len(self._pairs):

@@ -48,7 +48,7 @@ def first_non_finite(v, w):
 def move(v, w, speed, wmax, active, all_active, dt, pose, vw, path_length, travel, rows, bodies):
     """Saturate the commands v, w (N,) to [0, speed] and ±wmax (captured robots, `active`
     False, get 0 unless `all_active`), move every robot one `dt` along its arc and record:
-    `pose (N, 3)` [θ, x, y] (m, rad), `vw (N, 2)` the saturated commands, `path_length` and
+    `pose (N, 3)` [x, y, θ] (m, m, rad), `vw (N, 2)` the saturated commands, `path_length` and
     `travel` (N,) += v dt (m), and x, y into row `rows[i]` of `bodies (B, 2)` (pymunk's
     batch records). Angles are wrapped to (−π, π] on a step where one leaves that range,
     all of them, as the array code did."""
@@ -67,15 +67,15 @@ def move(v, w, speed, wmax, active, all_active, dt, pose, vw, path_length, trave
         # sin(h)/h, and 1 for h = 0: a straight line.
         ratio = math.sin(half) / half if half != 0.0 else 1.0
         chord = step * ratio
-        th = pose[i, 0]
+        th = pose[i, 2]
         mid = th + half
-        x = pose[i, 1] + chord * math.cos(mid)
-        y = pose[i, 2] + chord * math.sin(mid)
+        x = pose[i, 0] + chord * math.cos(mid)
+        y = pose[i, 1] + chord * math.sin(mid)
         th += 2.0 * half
         out_of_range |= abs(th) > PI
-        pose[i, 0] = th
-        pose[i, 1] = x
-        pose[i, 2] = y
+        pose[i, 2] = th
+        pose[i, 0] = x
+        pose[i, 1] = y
         vw[i, 0] = vi
         vw[i, 1] = wi
         path_length[i] += step
@@ -84,7 +84,7 @@ def move(v, w, speed, wmax, active, all_active, dt, pose, vw, path_length, trave
         bodies[rows[i], 1] = y
     if out_of_range:
         for i in range(n):
-            pose[i, 0] = PI - _mod(PI - pose[i, 0])
+            pose[i, 2] = PI - _mod(PI - pose[i, 2])
 
 
 @njit(cache=True)
@@ -106,8 +106,8 @@ def clearances(pose, candidates, counts, prims, clear, min_clearance, radius, ma
     unsigned, cannot have jumped inside one)."""
     apart = True
     for i in range(pose.shape[0]):
-        x = pose[i, 1]
-        y = pose[i, 2]
+        x = pose[i, 0]
+        y = pose[i, 1]
         best = math.inf
         for k in range(counts[i]):
             p = candidates[i, k]
@@ -136,49 +136,69 @@ def goal_ranges(pose, gx, gy, capture_radius, ranges):
     within `capture_radius` (m)."""
     near = False
     for i in range(pose.shape[0]):
-        dx = gx - pose[i, 1]
-        dy = gy - pose[i, 2]
+        dx = gx - pose[i, 0]
+        dy = gy - pose[i, 1]
         r = math.sqrt(dx * dx + dy * dy)
         ranges[i] = r
         near |= r <= capture_radius
     return near
 
 
+# Cell coordinates are clamped to this (cells): monotone, so neighbouring cells stay neighbours.
+_CELL_LIMIT = float(2**52)
+
+
+@njit(cache=True)
+def _cell(c, width):
+    return np.int64(min(max(math.floor(c / width), -_CELL_LIMIT), _CELL_LIMIT))
+
+
+@njit(cache=True)
+def _bucket(cx, cy, mask):
+    # The low 32 bits of each coordinate, so that the products cannot overflow.
+    return (((cx & 0xFFFFFFFF) * 73856093) ^ ((cy & 0xFFFFFFFF) * 19349663)) & mask
+
+
 @njit(cache=True)
 def close_pairs(x, y, radius, reach, pairs):
     """Every robot pair (i < j) whose centres (x, y (N,), m) are closer than radius_i +
     radius_j + reach (m) into `pairs (K, 2)`, found through a grid of cells as wide as the
-    farthest such pair. Returns how many there are; more than K means `pairs` was too small
-    (only the first K are written)."""
+    farthest such pair, hashed into buckets (each a chain of robots). Returns how many there
+    are; more than K means `pairs` was too small (only the first K are written)."""
     n = x.shape[0]
     width = 2.0 * radius.max() + reach
-    cx = np.floor(x / width).astype(np.int64)
-    cy = np.floor(y / width).astype(np.int64)
-    cx -= cx.min() - 1
-    cy -= cy.min() - 1
-    stride = cy.max() + 2
-    keys = cx * stride + cy
-    order = np.argsort(keys)
-    sorted_keys = keys[order]
+    size = 1
+    while size < 2 * n:
+        size *= 2
+    mask = size - 1
+    head = np.full(size, -1, dtype=np.int64)
+    chain = np.empty(n, dtype=np.int64)
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx[i] = _cell(x[i], width)
+        cy[i] = _cell(y[i], width)
+        b = _bucket(cx[i], cy[i], mask)
+        chain[i] = head[b]
+        head[b] = i
     found = 0
     for i in range(n):
         for ox in range(-1, 2):
             for oy in range(-1, 2):
-                key = keys[i] + ox * stride + oy
-                k = np.searchsorted(sorted_keys, key)
-                while k < n and sorted_keys[k] == key:
-                    j = order[k]
-                    k += 1
-                    if j <= i:
-                        continue
-                    dx = x[j] - x[i]
-                    dy = y[j] - y[i]
-                    touch = radius[i] + radius[j] + reach
-                    if dx * dx + dy * dy < touch * touch:
-                        if found < pairs.shape[0]:
-                            pairs[found, 0] = i
-                            pairs[found, 1] = j
-                        found += 1
+                qx = cx[i] + ox
+                qy = cy[i] + oy
+                j = head[_bucket(qx, qy, mask)]
+                while j >= 0:
+                    if j > i and cx[j] == qx and cy[j] == qy:
+                        dx = x[j] - x[i]
+                        dy = y[j] - y[i]
+                        touch = radius[i] + radius[j] + reach
+                        if dx * dx + dy * dy < touch * touch:
+                            if found < pairs.shape[0]:
+                                pairs[found, 0] = i
+                                pairs[found, 1] = j
+                            found += 1
+                    j = chain[j]
     return found
 
 
@@ -190,16 +210,34 @@ def pairs_apart(pose, radius, margin, pairs, count, x0, y0, half_skin):
     close; -1 if the list is stale (a robot moved too far)."""
     limit = half_skin * half_skin
     for i in range(pose.shape[0]):
-        dx = pose[i, 1] - x0[i]
-        dy = pose[i, 2] - y0[i]
+        dx = pose[i, 0] - x0[i]
+        dy = pose[i, 1] - y0[i]
         if dx * dx + dy * dy >= limit:
             return -1
     for k in range(count):
         i = pairs[k, 0]
         j = pairs[k, 1]
-        dx = pose[j, 1] - pose[i, 1]
-        dy = pose[j, 2] - pose[i, 2]
+        dx = pose[j, 0] - pose[i, 0]
+        dy = pose[j, 1] - pose[i, 1]
         touch = radius[i] + radius[j] + margin
         if dx * dx + dy * dy <= touch * touch:
             return 0
     return 1
+
+
+# Declared types: the pursuers are a strided view of the poses, or a copy of the active rows
+# once a robot is captured; one compiled version takes both.
+@njit("Tuple((intp, float64))(float64[:, :], float64, float64)", cache=True)
+def nearest(xy, gx, gy):
+    """(index, squared distance m²) of the point of `xy (K, 2)`, K >= 1, nearest to (gx, gy),
+    the first of equals (`np.argmin` of (x − gx)² + (y − gy)²)."""
+    best = 0
+    best_d2 = math.inf
+    for k in range(xy.shape[0]):
+        dx = xy[k, 0] - gx
+        dy = xy[k, 1] - gy
+        d2 = dx * dx + dy * dy
+        if k == 0 or d2 < best_d2:
+            best = k
+            best_d2 = d2
+    return best, best_d2

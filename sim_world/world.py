@@ -172,18 +172,18 @@ class World:
         self._active: npt.NDArray[np.bool_] = np.ones(self.n, dtype=bool)
         self._vw: FloatArray = np.zeros((self.n, 2))
         self._pm: FloatArray = np.empty((self.n, 3))
-        """(N, 3) [θ, x, y] of every robot (rad, m, m)"""
+        """(N, 3) [x, y, θ] of every robot (m, m, rad)"""
         for i, r in enumerate(robots):
             heading = r.heading
             if heading is None:
                 heading = initial_heading(r.law, r.alpha, r.xy, goal.start)
-            self._pm[i] = (wrap_angle(heading), r.start[0], r.start[1])
+            self._pm[i] = (r.start[0], r.start[1], wrap_angle(heading))
 
         self.path_length: FloatArray = np.zeros(self.n)
         self.collisions: list[int] = [0] * self.n
         self.min_clearance: FloatArray = np.full(self.n, np.inf)
         self._capture_range: dict[str, float] = {}
-        self._start_range = np.hypot(goal.start[0] - self._pm[:, 1], goal.start[1] - self._pm[:, 2])
+        self._start_range = np.hypot(goal.start[0] - self._pm[:, 0], goal.start[1] - self._pm[:, 1])
         """(N,) range (m) from each robot to the goal at the start"""
 
         self._build_obstacles()
@@ -196,8 +196,8 @@ class World:
             else None
         )
         self._max_step: FloatArray = self._speed * self.dt
-        self._pose_one = [float(c) for c in self._pm[0, (1, 2, 0)]] if self._one else []
-        self._xy = self._pm[:, 1:3]  # view
+        self._pose_one = self._pm[0].tolist() if self._one else []
+        self._xy = self._pm[:, 0:2]  # view
         self._ranges: FloatArray = np.zeros(self.n)
         """(N,) range (m) from each robot to the goal, as the last capture check measured it"""
         if self._tracker is not None:
@@ -215,7 +215,7 @@ class World:
             for k, (o, s) in enumerate(zip(sc.obstacles, self._geometry.shapes, strict=True))
         ]
         self._tracker = (
-            ClearanceTracker(self._geometry, self._pm[:, 1:3], self._speed * self.dt)
+            ClearanceTracker(self._geometry, self._pm[:, 0:2], self._speed * self.dt)
             if self._geometry.count
             else None
         )
@@ -230,8 +230,8 @@ class World:
         self._obstacle_of: dict[pymunk.Shape, int] = {}
         for i in range(self.n):
             body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            body.angle = float(self._pm[i, 0])
-            body.position = (float(self._pm[i, 1]), float(self._pm[i, 2]))
+            body.angle = float(self._pm[i, 2])
+            body.position = (float(self._pm[i, 0]), float(self._pm[i, 1]))
             shape = pymunk.Circle(body, float(self._radius[i]))
             shape.sensor = True
             shape.collision_type = ROBOT_TYPE
@@ -282,7 +282,7 @@ class World:
                 records[k] = tuple(space.static_body.position)
             else:
                 raise WorldError("unexpected body in the physics space")
-        records[body_rows] = self._pm[:, 1:3]
+        records[body_rows] = self._pm[:, 0:2]
         self._records = records
         """(B, 2) [x, y] of every body, in pymunk's native order (`pymunk.batch`)"""
         self._body_rows: IntArray = body_rows
@@ -351,7 +351,7 @@ class World:
 
     def robot_poses(self) -> FloatArray:
         """(N, 3) [x, y, θ] (m, m, rad), a copy."""
-        return self._pm[:, (1, 2, 0)]
+        return self._pm.copy()
 
     def robot_velocities(self) -> FloatArray:
         """(N, 2) [v, w] (m/s, rad/s): the saturated commands in effect over the last step."""
@@ -399,8 +399,8 @@ class World:
         bodies far away. `sense_slack` (m) is the scenario's guidance safety margin if set,
         else 1.0 (guidance's own default margin is smaller).
         """
-        x = float(self._pm[i, 1])
-        y = float(self._pm[i, 2])
+        x = float(self._pm[i, 0])
+        y = float(self._pm[i, 1])
         reach = self.sensing_range + float(self._radius[i]) + self.sense_slack
         c = self._geometry.circles
         if len(c):
@@ -410,8 +410,8 @@ class World:
         else:
             obstacles = np.zeros(0, dtype=np.intp)
         if self.n > 1 and not self.independent_robots:
-            dx = self._pm[:, 1] - x
-            dy = self._pm[:, 2] - y
+            dx = self._pm[:, 0] - x
+            dy = self._pm[:, 1] - y
             dr = np.sqrt(dx * dx + dy * dy) - self._radius
             dr[i] = np.inf
             neighbors = np.flatnonzero(dr <= reach)
@@ -449,8 +449,8 @@ class World:
 
     def _measure_pairs(self) -> SensedPairs:
         n = self.n
-        xs = self._pm[:, 1]
-        ys = self._pm[:, 2]
+        xs = self._pm[:, 0]
+        ys = self._pm[:, 1]
         reach = self.sensing_range + self._radius + self.sense_slack
         c = self._geometry.circles
         o_rows, o_cols = _NO_PAIRS, _NO_PAIRS
@@ -490,8 +490,8 @@ class World:
         `sense_all`), each once per direction."""
         width = self.sensing_range + self.sense_slack + 2.0 * float(self._radius.max())
         width = width * (1.0 + 1e-9) + 1e-9  # no rounding of x / width can hide a pair
-        cx = np.floor(self._pm[:, 1] / width).astype(np.int64)
-        cy = np.floor(self._pm[:, 2] / width).astype(np.int64)
+        cx = np.floor(self._pm[:, 0] / width).astype(np.int64)
+        cy = np.floor(self._pm[:, 1] / width).astype(np.int64)
         cx -= cx.min() - 1
         cy -= cy.min() - 1
         stride = int(cy.max()) + 2
@@ -583,9 +583,9 @@ class World:
         pose[0] = x
         pose[1] = y
         pose[2] = th
-        pm[0, 0] = th
-        pm[0, 1] = x
-        pm[0, 2] = y
+        pm[0, 0] = x
+        pm[0, 1] = y
+        pm[0, 2] = th
         vw = self._vw
         vw[0, 0] = v
         vw[0, 1] = w
@@ -671,7 +671,7 @@ class World:
 
     def _exact_clearance(self, rows: IntArray) -> None:
         """Exact signed distance to the real shapes for `rows` (robots touching obstacles)."""
-        d = self._geometry.surface_distance(self._pm[rows][:, 1:3]).min(axis=1)
+        d = self._geometry.surface_distance(self._pm[rows][:, 0:2]).min(axis=1)
         self._clear[rows] = d
         self.min_clearance[rows] = np.minimum(self.min_clearance[rows], np.maximum(d, 0.0))
 
@@ -727,7 +727,7 @@ class World:
     def ranges(self) -> FloatArray:
         """(N,) current range (m) from each robot to the goal."""
         gx, gy, _ = self._goal
-        return np.hypot(gx - self._pm[:, 1], gy - self._pm[:, 2])
+        return np.hypot(gx - self._pm[:, 0], gy - self._pm[:, 1])
 
     def summary(self, wall_time: float) -> dict[str, Any]:
         """The docs/INTERFACES.md §4 summary; `wall_time` (s) is the caller's measurement.

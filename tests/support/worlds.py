@@ -33,7 +33,7 @@ def array_move(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One step of exact unicycle kinematics for every robot in numpy, as the world computed
     it before its compiled pass (the reference of `step_kernel.move`): returns the new pose
-    (N, 3) [θ, x, y], v and w saturated (N,), and the step lengths v dt (N,)."""
+    (N, 3) [x, y, θ], v and w saturated (N,), and the step lengths v dt (N,)."""
     pm = pose.copy()
     v = np.minimum(v, speed)
     np.maximum(v, 0.0, out=v)
@@ -42,7 +42,7 @@ def array_move(
     if not active.all():
         v *= active
         w *= active
-    th = pm[:, 0]
+    th = pm[:, 2]
     half = (0.5 * dt) * w
     step = v * dt
     ratio = np.sin(half)
@@ -50,9 +50,9 @@ def array_move(
     ratio[half == 0.0] = 1.0
     chord = step * ratio
     mid = th + half
-    pm[:, 1] += chord * np.cos(mid)
-    pm[:, 2] += chord * np.sin(mid)
+    pm[:, 0] += chord * np.cos(mid)
+    pm[:, 1] += chord * np.sin(mid)
     th += 2.0 * half
     if np.abs(th).max() > math.pi:
-        pm[:, 0] = math.pi - np.remainder(math.pi - th, 2.0 * math.pi)
+        pm[:, 2] = math.pi - np.remainder(math.pi - th, 2.0 * math.pi)
     return pm, v, w, step

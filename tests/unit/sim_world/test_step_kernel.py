@@ -35,9 +35,9 @@ def test_the_compiled_move_gives_the_array_codes_floats(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n = int(rng.integers(2, 300))
     pose = np.column_stack(
-        [rng.uniform(-math.pi, math.pi, n), rng.uniform(-50, 50, n), rng.uniform(-50, 50, n)]
+        [rng.uniform(-50, 50, n), rng.uniform(-50, 50, n), rng.uniform(-math.pi, math.pi, n)]
     )
-    pose[: n // 4, 0] = math.pi - rng.uniform(0.0, 1e-3, n // 4)  # about to wrap
+    pose[: n // 4, 2] = math.pi - rng.uniform(0.0, 1e-3, n // 4)  # about to wrap
     speed = rng.uniform(0.5, 2.0, n)
     wmax = rng.uniform(0.5, 6.0, n)
     active = np.ones(n, dtype=bool)
@@ -60,7 +60,7 @@ def test_the_compiled_move_gives_the_array_codes_floats(seed: int) -> None:
         assert pose.tobytes() == want.tobytes()
         assert vw[:, 0].tobytes() == want_v.tobytes()
         assert vw[:, 1].tobytes() == want_w.tobytes()  # signed zeros included
-        assert bodies[rows].tobytes() == pose[:, 1:].tobytes()
+        assert bodies[rows].tobytes() == pose[:, :2].tobytes()
         want_path += want_step
         want_travel += want_step
         assert path.tobytes() == want_path.tobytes()
@@ -144,3 +144,15 @@ def test_close_pairs_finds_every_close_pair_once(
     assert len(got) == found
     assert {(a, b) for a, b in zip(i[close].tolist(), j[close].tolist(), strict=True)} <= got
     assert got <= {(a, b) for a, b in zip(i[maybe].tolist(), j[maybe].tolist(), strict=True)}
+
+
+def test_the_nearest_pursuer_is_numpys_argmin_of_squared_distances() -> None:
+    rng = np.random.default_rng(5)
+    for n in (2, 3, 20, 500):
+        poses = rng.integers(-3, 4, (n, 3)).astype(float)  # many ties
+        poses[:, :2] += rng.choice([0.0, 0.1], (n, 2))
+        for xy in (poses[:, :2], np.ascontiguousarray(poses[:, :2])):  # a view, a copy
+            gx, gy = (float(c) for c in rng.uniform(-3, 3, 2))
+            d2 = (xy[:, 0] - gx) ** 2 + (xy[:, 1] - gy) ** 2
+            k, got = step_kernel.nearest(xy, gx, gy)
+            assert (k, got) == (int(d2.argmin()), float(d2.min()))
