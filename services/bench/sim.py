@@ -38,7 +38,7 @@ from services.guidance import BatchPursuer, Pursuer
 from services.guidance.batch import load_kernel
 from services.sim.command import simulate
 from sim_world.scenario import Scenario, load_scenario
-from sim_world.world import World
+from sim_world.world import World, load_step_kernel
 
 SIZES = (100, 1000, 5000)
 
@@ -177,6 +177,7 @@ def bench(args: argparse.Namespace) -> int:
     )
 
     load_kernel()  # its compilation or cache load is reported apart, at the end
+    load_step_kernel()  # the world's, loaded before the swarms are timed
     big = load_scenario(options.scenarios / "swarm-1000.yaml")
     budget = 5 if options.quick else 10**9
     per_robot: dict[int, float] = {}
