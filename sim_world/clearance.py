@@ -69,7 +69,9 @@ class ClearanceTracker:
         py = xy[rows, 1:2]
         dx = px - c[0]
         dy = py - c[1]
-        t = np.clip((dx * c[2] + dy * c[3]) * c[4], 0.0, 1.0)
+        t = np.minimum(
+            np.maximum((dx * c[2] + dy * c[3]) * c[4], 0.0), 1.0
+        )  # np.clip's wrapper is slow
         ex = dx - t * c[2]
         ey = dy - t * c[3]
         d = np.sqrt(ex * ex + ey * ey) - c[5]  # (R, P)

@@ -16,7 +16,7 @@ wall instead of into it, and `external` is clamped. Everything random draws from
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -195,6 +195,8 @@ class EvasiveManeuver(Maneuver):
         super().__init__(cfg.speed, cfg.heading, bounds)
         self.flee_range = float(cfg.flee_range)
         self.fleeing = False
+        self._nearest: Callable[[npt.NDArray[np.float64], float, float], tuple[int, float]] | None
+        self._nearest = None
 
     def _steer(
         self, t: float, dt: float, goal_pose: Sequence[float], pursuer_xy: npt.NDArray[np.float64]
@@ -207,10 +209,12 @@ class EvasiveManeuver(Maneuver):
             px, py = float(pursuer_xy[0, 0]), float(pursuer_xy[0, 1])
             d = math.hypot(gx - px, gy - py)
         else:
-            # Compiled: only worlds of several robots get here, and they load it.
-            from sim_world.step_kernel import nearest
+            if self._nearest is None:
+                # Compiled: only worlds of several robots get here, and they load it anyway.
+                from sim_world.step_kernel import nearest
 
-            k, d2 = nearest(pursuer_xy, float(gx), float(gy))
+                self._nearest = nearest
+            k, d2 = self._nearest(pursuer_xy, float(gx), float(gy))
             px, py = float(pursuer_xy[k, 0]), float(pursuer_xy[k, 1])
             d = math.sqrt(d2)
         if d > self.flee_range:
