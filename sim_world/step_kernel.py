@@ -241,3 +241,76 @@ def nearest(xy, gx, gy):
             best = k
             best_d2 = d2
     return best, best_d2
+
+
+@njit(cache=True)
+def sensed_obstacles(x, y, reach, circles, rows, cols):
+    """(robot, obstacle) pairs, by robot then obstacle, where obstacle k's enclosing circle
+    `circles[k]` [x, y, r] (m) has its surface within `reach[i]` (m) of robot i's centre
+    (x[i], y[i]) (`World.sense`), into `rows`, `cols` (K,). Returns how many there are;
+    more than K means the arrays were too small (only the first K are written)."""
+    found = 0
+    room = rows.shape[0]
+    for i in range(x.shape[0]):
+        for k in range(circles.shape[0]):
+            dx = circles[k, 0] - x[i]
+            dy = circles[k, 1] - y[i]
+            if math.sqrt(dx * dx + dy * dy) - circles[k, 2] <= reach[i]:
+                if found < room:
+                    rows[found] = i
+                    cols[found] = k
+                found += 1
+    return found
+
+
+@njit(cache=True)
+def sensed_robots(x, y, radius, reach, width, rows, cols):
+    """(robot i, robot j) pairs, i != j, by i then j, where robot j's disc is within
+    `reach[i]` (m) of robot i's centre (`World.sense`), into `rows`, `cols` (K,). Only the
+    robots of i's grid cell and the neighbouring ones are measured: `width` (m) must be at
+    least the largest reach plus the largest radius. Returns how many pairs there are; more
+    than K means the arrays were too small (only the first K are written)."""
+    n = x.shape[0]
+    size = 1
+    while size < 2 * n:
+        size *= 2
+    mask = size - 1
+    head = np.full(size, -1, dtype=np.int64)
+    chain = np.empty(n, dtype=np.int64)
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        cx[i] = _cell(x[i], width)
+        cy[i] = _cell(y[i], width)
+        b = _bucket(cx[i], cy[i], mask)
+        chain[i] = head[b]
+        head[b] = i
+    near = np.empty(n, dtype=np.int64)
+    found = 0
+    room = rows.shape[0]
+    for i in range(n):
+        count = 0
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                qx = cx[i] + ox
+                qy = cy[i] + oy
+                j = head[_bucket(qx, qy, mask)]
+                while j >= 0:
+                    if j != i and cx[j] == qx and cy[j] == qy:
+                        dx = x[j] - x[i]
+                        dy = y[j] - y[i]
+                        if math.sqrt(dx * dx + dy * dy) - radius[j] <= reach[i]:
+                            # Insertion into the row's sorted list: it holds a few dozen.
+                            at = count
+                            while at > 0 and near[at - 1] > j:
+                                near[at] = near[at - 1]
+                                at -= 1
+                            near[at] = j
+                            count += 1
+                    j = chain[j]
+        for c in range(count):
+            if found < room:
+                rows[found] = i
+                cols[found] = near[c]
+            found += 1
+    return found

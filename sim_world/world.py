@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any, NamedTuple
 
@@ -61,9 +61,6 @@ ROBOT_TYPE = 1
 OBSTACLE_TYPE = 2
 CLEAR_MARGIN = 1e-3
 """Extra distance (m) beyond a robot's radius within which pymunk is always stepped."""
-DENSE_PAIRS_UP_TO = 128
-"""`sensed_pairs` measures every robot pair up to this many robots, beyond it bins them in a
-grid (measured crossover: about 190 robots)."""
 
 
 def _step_kernel() -> ModuleType:
@@ -196,6 +193,11 @@ class World:
             else None
         )
         self._max_step: FloatArray = self._speed * self.dt
+        self._reach: FloatArray = self.sensing_range + self._radius + self.sense_slack
+        """(N,) how far (m) beyond its centre each robot senses a surface (`sense`)"""
+        width = self.sensing_range + self.sense_slack + 2.0 * float(self._radius.max())
+        self._sense_cell = width * (1.0 + 1e-9) + 1e-9  # no rounding can hide a pair
+        self._pair_room = [max(64, 4 * self.n), max(64, 8 * self.n)]
         self._pose_one = self._pm[0].tolist() if self._one else []
         self._xy = self._pm[:, 0:2]  # view
         self._ranges: FloatArray = np.zeros(self.n)
@@ -433,13 +435,11 @@ class World:
         pairs sorted by robot then by index: the same sets as `sense(i)`, from the same
         floating-point operations (tested), in a few array operations for all robots.
 
-        Robots: up to `DENSE_PAIRS_UP_TO` robots every pair is measured in one (N, N) array;
-        beyond, a robot j can be within robot i's reach only if their centres are at most
-        `sensing_range + sense_slack + 2 max radius` apart, so the robots are binned in square
-        cells that wide and only the pairs of neighbouring cells are measured (a cost that
-        grows with the number of robots rather than its square). Obstacles: one array
-        operation over every (robot, obstacle) pair, in blocks of robots. The pairs of a tick
-        are measured once (the simulator's guidance and its log both ask).
+        A world of several robots measures them in one compiled pass (`step_kernel`):
+        every (robot, obstacle) pair; for the robots, the pairs in the same or neighbouring
+        square cells `sensing_range + sense_slack + 2 max radius` wide (a robot farther away
+        is out of reach), a cost that grows with the number of robots rather than its square.
+        The pairs of a tick are measured once (the simulator's guidance and its log both ask).
         """
         if self._sensed is not None and self._sensed[0] == self.tick:
             return self._sensed[1]
@@ -448,78 +448,46 @@ class World:
         return pairs
 
     def _measure_pairs(self) -> SensedPairs:
-        n = self.n
-        xs = self._pm[:, 0]
-        ys = self._pm[:, 1]
-        reach = self.sensing_range + self._radius + self.sense_slack
+        kernel = self._kernel
+        if kernel is None:  # one robot: no robot pairs
+            obstacles, _ = self.sense(0)
+            return SensedPairs(
+                np.zeros(len(obstacles), dtype=np.intp), obstacles, _NO_PAIRS, _NO_PAIRS
+            )
+        xs = np.ascontiguousarray(self._pm[:, 0])
+        ys = np.ascontiguousarray(self._pm[:, 1])
+        reach = self._reach
         c = self._geometry.circles
         o_rows, o_cols = _NO_PAIRS, _NO_PAIRS
         if len(c):
-            block = max(1, 65536 // len(c))
-            row_parts: list[IntArray] = []
-            col_parts: list[IntArray] = []
-            for lo in range(0, n, block):
-                hi = min(n, lo + block)
-                dx = c[None, :, 0] - xs[lo:hi, None]
-                dy = c[None, :, 1] - ys[lo:hi, None]
-                near = np.sqrt(dx * dx + dy * dy) - c[None, :, 2] <= reach[lo:hi, None]
-                rows, cols = np.nonzero(near)
-                row_parts.append(rows + lo)
-                col_parts.append(cols)
-            o_rows, o_cols = _joined(row_parts), _joined(col_parts)
+            o_rows, o_cols = self._pairs_into(
+                0, lambda rows, cols: kernel.sensed_obstacles(xs, ys, reach, c, rows, cols)
+            )
         r_rows, r_cols = _NO_PAIRS, _NO_PAIRS
-        if n > 1 and not self.independent_robots:
-            if n <= DENSE_PAIRS_UP_TO:
-                dx = xs[None, :] - xs[:, None]
-                dy = ys[None, :] - ys[:, None]
-                near = np.sqrt(dx * dx + dy * dy) - self._radius[None, :] <= reach[:, None]
-                np.fill_diagonal(near, False)
-                r_rows, r_cols = np.nonzero(near)
-            else:
-                i, j = self._candidate_pairs()
-                dx = xs[j] - xs[i]
-                dy = ys[j] - ys[i]
-                near = np.sqrt(dx * dx + dy * dy) - self._radius[j] <= reach[i]
-                i, j = i[near], j[near]
-                order = np.lexsort((j, i))
-                r_rows, r_cols = i[order], j[order]
+        if not self.independent_robots:
+            width = self._sense_cell
+            radius = self._radius
+            r_rows, r_cols = self._pairs_into(
+                1,
+                lambda rows, cols: kernel.sensed_robots(xs, ys, radius, reach, width, rows, cols),
+            )
         return SensedPairs(o_rows, o_cols, r_rows, r_cols)
 
-    def _candidate_pairs(self) -> tuple[IntArray, IntArray]:
-        """(i, j), i != j: every pair of robots in the same or neighbouring grid cells (see
-        `sense_all`), each once per direction."""
-        width = self.sensing_range + self.sense_slack + 2.0 * float(self._radius.max())
-        width = width * (1.0 + 1e-9) + 1e-9  # no rounding of x / width can hide a pair
-        cx = np.floor(self._pm[:, 0] / width).astype(np.int64)
-        cy = np.floor(self._pm[:, 1] / width).astype(np.int64)
-        cx -= cx.min() - 1
-        cy -= cy.min() - 1
-        stride = int(cy.max()) + 2
-        cell = cx * stride + cy
-        order = np.argsort(cell, kind="stable")
-        sorted_cells = cell[order]
-        everyone = np.arange(self.n)
-        firsts: list[IntArray] = []
-        seconds: list[IntArray] = []
-        for ox in (-1, 0, 1):
-            for oy in (-1, 0, 1):
-                target = cell + (ox * stride + oy)
-                lo = np.searchsorted(sorted_cells, target, side="left")
-                hi = np.searchsorted(sorted_cells, target, side="right")
-                counts = hi - lo
-                total = int(counts.sum())
-                if total == 0:
-                    continue
-                starts = np.cumsum(counts) - counts
-                pos = np.arange(total) - np.repeat(starts - lo, counts)
-                firsts.append(np.repeat(everyone, counts))
-                seconds.append(order[pos])
-        if not firsts:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        i = np.concatenate(firsts)
-        j = np.concatenate(seconds)
-        other = i != j
-        return i[other], j[other]
+    def _pairs_into(
+        self, family: int, measure: Callable[[IntArray, IntArray], int]
+    ) -> tuple[IntArray, IntArray]:
+        """The pairs `measure(rows, cols)` writes, in new arrays (a tick's pairs may be kept
+        by their users) as large as the most of this `family` seen, grown when too small."""
+        room = self._pair_room[family]
+        rows = np.empty(room, dtype=np.intp)
+        cols = np.empty(room, dtype=np.intp)
+        found = measure(rows, cols)
+        if found > room:
+            self._pair_room[family] = room = 2 * found
+            rows = np.empty(room, dtype=np.intp)
+            cols = np.empty(room, dtype=np.intp)
+            found = measure(rows, cols)
+        return rows[:found], cols[:found]
 
     def clearance(self) -> FloatArray:
         """(N,) current distance (m) from each robot centre to the nearest obstacle surface
@@ -766,10 +734,6 @@ class World:
 
 
 _NO_PAIRS: IntArray = np.zeros(0, dtype=np.intp)
-
-
-def _joined(parts: list[IntArray]) -> IntArray:
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def _split(rows: IntArray, cols: IntArray, n: int) -> list[list[int]]:

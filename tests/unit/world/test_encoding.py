@@ -22,7 +22,7 @@ from services.convert import (
 )
 from services.guidance import Decision
 from sim_world.scenario import Scenario, load_scenario
-from sim_world.world import DENSE_PAIRS_UP_TO, World
+from sim_world.world import World
 from tests.support.worlds import stepped
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -98,7 +98,7 @@ def test_sensing_all_robots_at_once_finds_what_each_finds(
 
 @settings(max_examples=6, deadline=None)
 @given(
-    st.integers(DENSE_PAIRS_UP_TO + 1, 320),
+    st.integers(129, 320),
     st.sampled_from([10.0, 40.0, 100.0]),
     st.integers(0, 10_000),
 )
