@@ -20,8 +20,13 @@ collision response, so pymunk detects collisions and never alters the exact kine
 world computes the poses and places the bodies (in bulk through `pymunk.batch`). A collision
 is a contact that begins (robot-obstacle, or robot-robot, counted for both robots); bodies
 that already overlap when the world is built are in contact without a collision being counted.
-With one robot, the pymunk step is skipped on ticks where the robot is provably clear of every
-obstacle (no contact, distance to the nearest surface above its radius): nothing can collide.
+The pymunk step is skipped on ticks where nothing can touch: no contact exists, every robot
+is farther than its radius + `CLEAR_MARGIN` from the nearest obstacle surface (and, with
+several robots, moved less than its distance to it, so it cannot have jumped inside a
+polygon) and from every other robot (`robot_pairs.RobotPairs`). pymunk would report nothing
+on such a tick, so the collisions are the same as with a step on every tick (tested). Worlds
+of several robots do their per-tick arithmetic in one compiled pass (`step_kernel`, numba),
+with the same floats as array code would give.
 
 Guidance sees each obstacle as its enclosing circle (`obstacle_circles()`); statistics use the
 real shape. Randomness (goal maneuver, sensing noise) comes from one seed, so a run is
@@ -32,7 +37,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -48,15 +54,21 @@ from services.guidance.types import RobotSpec
 from sim_world.clearance import ClearanceTracker
 from sim_world.geometry import FloatArray, IntArray
 from sim_world.maneuvers import Maneuver, make_maneuver
+from sim_world.robot_pairs import RobotPairs
 from sim_world.scenario import Bounds, Scenario
 
 ROBOT_TYPE = 1
 OBSTACLE_TYPE = 2
 CLEAR_MARGIN = 1e-3
 """Extra distance (m) beyond a robot's radius within which pymunk is always stepped."""
-DENSE_PAIRS_UP_TO = 128
-"""`sensed_pairs` measures every robot pair up to this many robots, beyond it bins them in a
-grid (measured crossover: about 190 robots)."""
+
+
+def _step_kernel() -> ModuleType:
+    """`step_kernel`, imported by worlds of several robots: numba takes ~0.3 s to import,
+    which a world of one robot (a pure-Python step) does not pay."""
+    from sim_world import step_kernel
+
+    return step_kernel
 
 
 class WorldError(PursuitError):
@@ -153,34 +165,46 @@ class World:
 
         self._speed: FloatArray = np.array([s.speed for s in self.specs])
         self._wmax: FloatArray = np.array([s.max_turn_rate for s in self.specs])
-        self._wmin: FloatArray = -self._wmax
         self._radius: FloatArray = np.array([s.radius for s in self.specs])
         self._active: npt.NDArray[np.bool_] = np.ones(self.n, dtype=bool)
         self._vw: FloatArray = np.zeros((self.n, 2))
-        # Poses live in the pymunk batch layout [angle, x, y] so one buffer feeds pymunk.
         self._pm: FloatArray = np.empty((self.n, 3))
+        """(N, 3) [x, y, θ] of every robot (m, m, rad)"""
         for i, r in enumerate(robots):
             heading = r.heading
             if heading is None:
                 heading = initial_heading(r.law, r.alpha, r.xy, goal.start)
-            self._pm[i] = (wrap_angle(heading), r.start[0], r.start[1])
+            self._pm[i] = (r.start[0], r.start[1], wrap_angle(heading))
 
         self.path_length: FloatArray = np.zeros(self.n)
         self.collisions: list[int] = [0] * self.n
         self.min_clearance: FloatArray = np.full(self.n, np.inf)
         self._capture_range: dict[str, float] = {}
-        self._start_range = np.hypot(goal.start[0] - self._pm[:, 1], goal.start[1] - self._pm[:, 2])
+        self._start_range = np.hypot(goal.start[0] - self._pm[:, 0], goal.start[1] - self._pm[:, 1])
         """(N,) range (m) from each robot to the goal at the start"""
 
         self._build_obstacles()
         self._build_space()
         self._one = self.n == 1
-        self._pose_one = [float(c) for c in self._pm[0, (1, 2, 0)]] if self._one else []
-        self._xy = self._pm[:, 1:3]  # view
+        self._kernel = _step_kernel() if not self._one else None
+        self._robot_pairs = (
+            RobotPairs(self._kernel, self._radius, CLEAR_MARGIN)
+            if self._kernel is not None and not self.independent_robots
+            else None
+        )
+        self._max_step: FloatArray = self._speed * self.dt
+        self._reach: FloatArray = self.sensing_range + self._radius + self.sense_slack
+        """(N,) how far (m) beyond its centre each robot senses a surface (`sense`)"""
+        width = self.sensing_range + self.sense_slack + 2.0 * float(self._radius.max())
+        self._sense_cell = width * (1.0 + 1e-9) + 1e-9  # no rounding can hide a pair
+        self._pair_room = [max(64, 4 * self.n), max(64, 8 * self.n)]
+        self._pose_one = self._pm[0].tolist() if self._one else []
+        self._xy = self._pm[:, 0:2]  # view
+        self._ranges: FloatArray = np.zeros(self.n)
+        """(N,) range (m) from each robot to the goal, as the last capture check measured it"""
         if self._tracker is not None:
-            d = self._tracker.update(self._pm[:, 1:3], np.zeros(self.n))
-            self._clear = d
-            self._record_clearance(d)
+            self._clear[:] = self._tracker.distance(self._xy)
+            self._record_clearance(self._clear)
 
     # -- construction --------------------------------------------------------------------
 
@@ -193,11 +217,12 @@ class World:
             for k, (o, s) in enumerate(zip(sc.obstacles, self._geometry.shapes, strict=True))
         ]
         self._tracker = (
-            ClearanceTracker(self._geometry, self._pm[:, 1:3], self._speed * self.dt)
+            ClearanceTracker(self._geometry, self._pm[:, 0:2], self._speed * self.dt)
             if self._geometry.count
             else None
         )
         self._clear = np.full(self.n, np.inf)
+        self._travel = self._tracker.travel if self._tracker is not None else np.zeros(self.n)
 
     def _build_space(self) -> None:
         space = pymunk.Space()
@@ -207,8 +232,8 @@ class World:
         self._obstacle_of: dict[pymunk.Shape, int] = {}
         for i in range(self.n):
             body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            body.angle = float(self._pm[i, 0])
-            body.position = (float(self._pm[i, 1]), float(self._pm[i, 2]))
+            body.angle = float(self._pm[i, 2])
+            body.position = (float(self._pm[i, 0]), float(self._pm[i, 1]))
             shape = pymunk.Circle(body, float(self._radius[i]))
             shape.sensor = True
             shape.collision_type = ROBOT_TYPE
@@ -228,6 +253,7 @@ class World:
             space.add(static)
             self._obstacle_of[static] = k
         self._contacts = [0] * self.n  # current obstacle contacts per robot
+        self._n_contacts = 0  # current contacts of any kind (robot-robot once per pair)
         # Contacts with polygons: only there is the clearance tracker's distance unsigned.
         self._polygon_contacts = [0] * self.n
         self._n_polygon_contacts = 0
@@ -237,35 +263,32 @@ class World:
         space.on_collision(
             ROBOT_TYPE, OBSTACLE_TYPE, begin=self._begin_obstacle, separate=self._end_obstacle
         )
-        space.on_collision(ROBOT_TYPE, ROBOT_TYPE, begin=self._begin_robot)
+        space.on_collision(
+            ROBOT_TYPE, ROBOT_TYPE, begin=self._begin_robot, separate=self._end_robot
+        )
 
-        # pymunk.batch writes one record per body in the space's native order, the static
-        # body included: lay the poses out so that the robot rows are a view of that buffer.
-        self._flags = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION
+        # pymunk.batch sets one record per body in the space's native order, the static body
+        # included. Positions only: a robot is a circle about its body's origin, so its angle
+        # changes nothing pymunk computes, and setting it costs a cos and a sin per body.
+        self._flags = pymunk.batch.BodyFields.POSITION
         ids = pymunk.batch.Buffer()
         pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.BODY_ID, ids)
         native = list(memoryview(ids.int_buf()).cast("P"))
         row_of = {b.id: i for i, b in enumerate(self._bodies)}
-        records = np.empty((len(native), 3))
-        others: list[int] = []
+        records = np.empty((len(native), 2))
+        body_rows = np.empty(self.n, dtype=np.intp)
         for k, bid in enumerate(native):
-            if bid not in row_of:
-                if bid != space.static_body.id:
-                    raise WorldError("unexpected body in the physics space")
-                st = space.static_body
-                records[k] = (st.angle, st.position.x, st.position.y)
-                others.append(k)
-        order = [row_of[bid] for bid in native if bid in row_of]
-        if order == list(range(self.n)) and all(k >= self.n for k in others):
-            records[: self.n] = self._pm
-            self._pm = records[: self.n]  # a view: writing poses writes pymunk's records
-            self._native_rows: IntArray | None = None
-        else:
-            self._native_rows = np.array(
-                [k for k, bid in enumerate(native) if bid in row_of], dtype=np.intp
-            )
-            self._native_robot = np.array(order, dtype=np.intp)
+            if bid in row_of:
+                body_rows[row_of[bid]] = k
+            elif bid == space.static_body.id:
+                records[k] = tuple(space.static_body.position)
+            else:
+                raise WorldError("unexpected body in the physics space")
+        records[body_rows] = self._pm[:, 0:2]
         self._records = records
+        """(B, 2) [x, y] of every body, in pymunk's native order (`pymunk.batch`)"""
+        self._body_rows: IntArray = body_rows
+        """(N,) each robot's row of `_records`"""
         self._batch = pymunk.batch.Buffer()
         self._batch.set_float_buf(records)
         # Register contacts that exist at the start without counting them as collisions.
@@ -280,6 +303,7 @@ class World:
         i = self._robot_of[robot_shape]
         k = self._obstacle_of[obstacle_shape]
         self._contacts[i] += 1
+        self._n_contacts += 1
         if self._is_polygon[k]:
             self._polygon_contacts[i] += 1
             self._n_polygon_contacts += 1
@@ -297,11 +321,13 @@ class World:
         if i is None or k is None or self._contacts[i] == 0:
             return  # the space is being torn down
         self._contacts[i] -= 1
+        self._n_contacts -= 1
         if self._is_polygon[k] and self._polygon_contacts[i] > 0:
             self._polygon_contacts[i] -= 1
             self._n_polygon_contacts -= 1
 
     def _begin_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        self._n_contacts += 1
         if self._priming:
             return
         a, b = arbiter.shapes
@@ -314,6 +340,10 @@ class World:
                 )
             )
 
+    def _end_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        if self._n_contacts > 0:  # else the space is being torn down
+            self._n_contacts -= 1
+
     # -- queries -------------------------------------------------------------------------
 
     @property
@@ -323,7 +353,7 @@ class World:
 
     def robot_poses(self) -> FloatArray:
         """(N, 3) [x, y, θ] (m, m, rad), a copy."""
-        return self._pm[:, (1, 2, 0)]
+        return self._pm.copy()
 
     def robot_velocities(self) -> FloatArray:
         """(N, 2) [v, w] (m/s, rad/s): the saturated commands in effect over the last step."""
@@ -371,8 +401,8 @@ class World:
         bodies far away. `sense_slack` (m) is the scenario's guidance safety margin if set,
         else 1.0 (guidance's own default margin is smaller).
         """
-        x = float(self._pm[i, 1])
-        y = float(self._pm[i, 2])
+        x = float(self._pm[i, 0])
+        y = float(self._pm[i, 1])
         reach = self.sensing_range + float(self._radius[i]) + self.sense_slack
         c = self._geometry.circles
         if len(c):
@@ -382,8 +412,8 @@ class World:
         else:
             obstacles = np.zeros(0, dtype=np.intp)
         if self.n > 1 and not self.independent_robots:
-            dx = self._pm[:, 1] - x
-            dy = self._pm[:, 2] - y
+            dx = self._pm[:, 0] - x
+            dy = self._pm[:, 1] - y
             dr = np.sqrt(dx * dx + dy * dy) - self._radius
             dr[i] = np.inf
             neighbors = np.flatnonzero(dr <= reach)
@@ -405,13 +435,11 @@ class World:
         pairs sorted by robot then by index: the same sets as `sense(i)`, from the same
         floating-point operations (tested), in a few array operations for all robots.
 
-        Robots: up to `DENSE_PAIRS_UP_TO` robots every pair is measured in one (N, N) array;
-        beyond, a robot j can be within robot i's reach only if their centres are at most
-        `sensing_range + sense_slack + 2 max radius` apart, so the robots are binned in square
-        cells that wide and only the pairs of neighbouring cells are measured (a cost that
-        grows with the number of robots rather than its square). Obstacles: one array
-        operation over every (robot, obstacle) pair, in blocks of robots. The pairs of a tick
-        are measured once (the simulator's guidance and its log both ask).
+        A world of several robots measures them in one compiled pass (`step_kernel`):
+        every (robot, obstacle) pair; for the robots, the pairs in the same or neighbouring
+        square cells `sensing_range + sense_slack + 2 max radius` wide (a robot farther away
+        is out of reach), a cost that grows with the number of robots rather than its square.
+        The pairs of a tick are measured once (the simulator's guidance and its log both ask).
         """
         if self._sensed is not None and self._sensed[0] == self.tick:
             return self._sensed[1]
@@ -420,78 +448,46 @@ class World:
         return pairs
 
     def _measure_pairs(self) -> SensedPairs:
-        n = self.n
-        xs = self._pm[:, 1]
-        ys = self._pm[:, 2]
-        reach = self.sensing_range + self._radius + self.sense_slack
+        kernel = self._kernel
+        if kernel is None:  # one robot: no robot pairs
+            obstacles, _ = self.sense(0)
+            return SensedPairs(
+                np.zeros(len(obstacles), dtype=np.intp), obstacles, _NO_PAIRS, _NO_PAIRS
+            )
+        xs = np.ascontiguousarray(self._pm[:, 0])
+        ys = np.ascontiguousarray(self._pm[:, 1])
+        reach = self._reach
         c = self._geometry.circles
         o_rows, o_cols = _NO_PAIRS, _NO_PAIRS
         if len(c):
-            block = max(1, 65536 // len(c))
-            row_parts: list[IntArray] = []
-            col_parts: list[IntArray] = []
-            for lo in range(0, n, block):
-                hi = min(n, lo + block)
-                dx = c[None, :, 0] - xs[lo:hi, None]
-                dy = c[None, :, 1] - ys[lo:hi, None]
-                near = np.sqrt(dx * dx + dy * dy) - c[None, :, 2] <= reach[lo:hi, None]
-                rows, cols = np.nonzero(near)
-                row_parts.append(rows + lo)
-                col_parts.append(cols)
-            o_rows, o_cols = _joined(row_parts), _joined(col_parts)
+            o_rows, o_cols = self._pairs_into(
+                0, lambda rows, cols: kernel.sensed_obstacles(xs, ys, reach, c, rows, cols)
+            )
         r_rows, r_cols = _NO_PAIRS, _NO_PAIRS
-        if n > 1 and not self.independent_robots:
-            if n <= DENSE_PAIRS_UP_TO:
-                dx = xs[None, :] - xs[:, None]
-                dy = ys[None, :] - ys[:, None]
-                near = np.sqrt(dx * dx + dy * dy) - self._radius[None, :] <= reach[:, None]
-                np.fill_diagonal(near, False)
-                r_rows, r_cols = np.nonzero(near)
-            else:
-                i, j = self._candidate_pairs()
-                dx = xs[j] - xs[i]
-                dy = ys[j] - ys[i]
-                near = np.sqrt(dx * dx + dy * dy) - self._radius[j] <= reach[i]
-                i, j = i[near], j[near]
-                order = np.lexsort((j, i))
-                r_rows, r_cols = i[order], j[order]
+        if not self.independent_robots:
+            width = self._sense_cell
+            radius = self._radius
+            r_rows, r_cols = self._pairs_into(
+                1,
+                lambda rows, cols: kernel.sensed_robots(xs, ys, radius, reach, width, rows, cols),
+            )
         return SensedPairs(o_rows, o_cols, r_rows, r_cols)
 
-    def _candidate_pairs(self) -> tuple[IntArray, IntArray]:
-        """(i, j), i != j: every pair of robots in the same or neighbouring grid cells (see
-        `sense_all`), each once per direction."""
-        width = self.sensing_range + self.sense_slack + 2.0 * float(self._radius.max())
-        width = width * (1.0 + 1e-9) + 1e-9  # no rounding of x / width can hide a pair
-        cx = np.floor(self._pm[:, 1] / width).astype(np.int64)
-        cy = np.floor(self._pm[:, 2] / width).astype(np.int64)
-        cx -= cx.min() - 1
-        cy -= cy.min() - 1
-        stride = int(cy.max()) + 2
-        cell = cx * stride + cy
-        order = np.argsort(cell, kind="stable")
-        sorted_cells = cell[order]
-        everyone = np.arange(self.n)
-        firsts: list[IntArray] = []
-        seconds: list[IntArray] = []
-        for ox in (-1, 0, 1):
-            for oy in (-1, 0, 1):
-                target = cell + (ox * stride + oy)
-                lo = np.searchsorted(sorted_cells, target, side="left")
-                hi = np.searchsorted(sorted_cells, target, side="right")
-                counts = hi - lo
-                total = int(counts.sum())
-                if total == 0:
-                    continue
-                starts = np.cumsum(counts) - counts
-                pos = np.arange(total) - np.repeat(starts - lo, counts)
-                firsts.append(np.repeat(everyone, counts))
-                seconds.append(order[pos])
-        if not firsts:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        i = np.concatenate(firsts)
-        j = np.concatenate(seconds)
-        other = i != j
-        return i[other], j[other]
+    def _pairs_into(
+        self, family: int, measure: Callable[[IntArray, IntArray], int]
+    ) -> tuple[IntArray, IntArray]:
+        """The pairs `measure(rows, cols)` writes, in new arrays (a tick's pairs may be kept
+        by their users) as large as the most of this `family` seen, grown when too small."""
+        room = self._pair_room[family]
+        rows = np.empty(room, dtype=np.intp)
+        cols = np.empty(room, dtype=np.intp)
+        found = measure(rows, cols)
+        if found > room:
+            self._pair_room[family] = room = 2 * found
+            rows = np.empty(room, dtype=np.intp)
+            cols = np.empty(room, dtype=np.intp)
+            found = measure(rows, cols)
+        return rows[:found], cols[:found]
 
     def clearance(self) -> FloatArray:
         """(N,) current distance (m) from each robot centre to the nearest obstacle surface
@@ -555,9 +551,9 @@ class World:
         pose[0] = x
         pose[1] = y
         pose[2] = th
-        pm[0, 0] = th
-        pm[0, 1] = x
-        pm[0, 2] = y
+        pm[0, 0] = x
+        pm[0, 1] = y
+        pm[0, 2] = th
         vw = self._vw
         vw[0, 0] = v
         vw[0, 1] = w
@@ -579,60 +575,71 @@ class World:
                 self._exact_clearance(np.zeros(1, dtype=np.intp))
 
     def _step_many(self, v_in: npt.ArrayLike, w_in: npt.ArrayLike) -> None:
-        v = np.asarray(v_in, dtype=np.float64)
-        w = np.asarray(w_in, dtype=np.float64)
+        # C-ordered float64: numba compiles (and caches) one version per array type.
+        v = np.ascontiguousarray(v_in, dtype=np.float64)
+        w = np.ascontiguousarray(w_in, dtype=np.float64)
         if v.shape != (self.n,) or w.shape != (self.n,):
             raise CommandError(
                 f"expected {self.n} commands in v and w (got shapes {v.shape}, {w.shape})"
             )
-        if not (np.isfinite(v).all() and np.isfinite(w).all()):
-            bad = int(np.flatnonzero(~(np.isfinite(v) & np.isfinite(w)))[0])
+        kernel = self._kernel
+        assert kernel is not None  # a world of several robots loads it
+        bad = kernel.first_non_finite(v, w)
+        if bad >= 0:
             raise CommandError(
                 f"non-finite command for robot {self.robot_ids[bad]}: v={v[bad]}, w={w[bad]}"
             )
-        active = self._active
-        # np.minimum/np.maximum: np.clip's Python wrapper costs more than the work here.
-        v = np.minimum(v, self._speed)
-        np.maximum(v, 0.0, out=v)
-        w = np.minimum(w, self._wmax)
-        np.maximum(w, self._wmin, out=w)
-        if not active.all():
-            v *= active
-            w *= active
-        dt = self.dt
-        pm = self._pm
-        th = pm[:, 0]
-        half = (0.5 * dt) * w
-        step = v * dt
-        # sin(h)/h without the cost of np.sinc; h = 0 gives 1 (straight line).
-        ratio = np.sin(half)
-        np.divide(ratio, half, out=ratio, where=half != 0.0)
-        ratio[half == 0.0] = 1.0
-        chord = step * ratio
-        mid = th + half
-        pm[:, 1] += chord * np.cos(mid)
-        pm[:, 2] += chord * np.sin(mid)
-        th += 2.0 * half
-        if np.abs(th).max() > math.pi:
-            pm[:, 0] = math.pi - np.remainder(math.pi - th, 2.0 * math.pi)
-        self._vw[:, 0] = v
-        self._vw[:, 1] = w
-        self.path_length += step
-        if self._native_rows is not None:
-            self._records[self._native_rows] = pm[self._native_robot]
-        pymunk.batch.set_space_bodies(self._space, self._flags, self._batch)
-        self._space.step(dt)
-        if self._tracker is not None:
-            d = self._tracker.update(pm[:, 1:3], step)
-            self._clear = d
+        kernel.move(
+            v,
+            w,
+            self._speed,
+            self._wmax,
+            self._active,
+            not self.captured_by,
+            self.dt,
+            self._pm,
+            self._vw,
+            self.path_length,
+            self._travel,
+            self._body_rows,
+            self._records,
+        )
+        tracker = self._tracker
+        apart = True
+        if tracker is not None:
+            tracker.refresh_due(self._xy)
+            apart = kernel.clearances(
+                self._pm,
+                tracker.candidates,
+                tracker.counts,
+                tracker.prims,
+                self._clear,
+                self.min_clearance,
+                self._radius,
+                CLEAR_MARGIN,
+                self._max_step,
+            )
+        if self._needs_physics(apart):
+            pymunk.batch.set_space_bodies(self._space, self._flags, self._batch)
+            self._space.step(self.dt)
             if self._n_polygon_contacts:
+                # After the candidates' (unsigned) distance: the exact one is never larger.
                 touching = np.flatnonzero(np.array(self._polygon_contacts))
                 self._exact_clearance(touching)
-            self._record_clearance(self._clear)
+
+    def _needs_physics(self, clear_of_obstacles: bool) -> bool:
+        """Whether pymunk must step this tick: a contact exists (it may end), or one may
+        begin. `clear_of_obstacles`: no robot can be touching an obstacle
+        (`step_kernel.clearances`). Skipping the step otherwise changes nothing pymunk
+        reports: with no contact before and none now, it would call no callback."""
+        if self._n_contacts or not clear_of_obstacles:
+            return True
+        pairs = self._robot_pairs
+        return pairs is not None and not pairs.apart(self._pm)
 
     def _exact_clearance(self, rows: IntArray) -> None:
         """Exact signed distance to the real shapes for `rows` (robots touching obstacles)."""
-        d = self._geometry.surface_distance(self._pm[rows][:, 1:3]).min(axis=1)
+        d = self._geometry.surface_distance(self._pm[rows][:, 0:2]).min(axis=1)
         self._clear[rows] = d
         self.min_clearance[rows] = np.minimum(self.min_clearance[rows], np.maximum(d, 0.0))
 
@@ -655,12 +662,10 @@ class World:
             if r <= eps:
                 self._capture(0, r, events)
             return
-        dx = gx - self._pm[:, 1]
-        dy = gy - self._pm[:, 2]
-        r_all = np.sqrt(dx * dx + dy * dy)
-        near = r_all <= eps
-        if near.any():
-            hit = np.flatnonzero(near & self._active)
+        assert self._kernel is not None  # a world of several robots loads it
+        r_all = self._ranges
+        if self._kernel.goal_ranges(self._pm, gx, gy, eps, r_all):
+            hit = np.flatnonzero((r_all <= eps) & self._active)
             for i in hit[np.argsort(r_all[hit], kind="stable")]:
                 self._capture(int(i), float(r_all[i]), events)
 
@@ -690,7 +695,7 @@ class World:
     def ranges(self) -> FloatArray:
         """(N,) current range (m) from each robot to the goal."""
         gx, gy, _ = self._goal
-        return np.hypot(gx - self._pm[:, 1], gy - self._pm[:, 2])
+        return np.hypot(gx - self._pm[:, 0], gy - self._pm[:, 1])
 
     def summary(self, wall_time: float) -> dict[str, Any]:
         """The docs/INTERFACES.md §4 summary; `wall_time` (s) is the caller's measurement.
@@ -731,12 +736,27 @@ class World:
 _NO_PAIRS: IntArray = np.zeros(0, dtype=np.intp)
 
 
-def _joined(parts: list[IntArray]) -> IntArray:
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-
 def _split(rows: IntArray, cols: IntArray, n: int) -> list[list[int]]:
     """`cols` as one ascending list per row 0..n-1 (`rows` ascending)."""
     cut = np.searchsorted(rows, np.arange(n + 1)).tolist()
     values = cols.tolist()
     return [values[a:b] for a, b in itertools.pairwise(cut)]
+
+
+def load_step_kernel() -> None:
+    """Compile `step_kernel` (or load it from numba's cache) now rather than in the first
+    step of a world of several robots: two robots and an obstacle, stepped once."""
+    from sim_world.scenario import parse_scenario
+
+    scenario = parse_scenario(
+        {
+            "name": "kernel",
+            "goal": {"start": [10.0, 0.0]},
+            "robots": [
+                {"id": "a", "start": [0.0, 0.0], "speed": 1.0, "law": "vpgl"},
+                {"id": "b", "start": [0.0, 2.0], "speed": 1.0, "law": "vpgl"},
+            ],
+            "obstacles": [{"kind": "circle", "center": [5.0, 0.0], "radius": 1.0}],
+        }
+    )
+    World(scenario).step(np.ones(2), np.zeros(2))
