@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from typing import NamedTuple
 
 from pursuit_msgs.errors import KeyError_
@@ -156,3 +157,53 @@ def status_of_every_world() -> str:
 
 def events_of_every_world() -> str:
     return f"{PREFIX}/*/events"
+
+
+def chunks_except(ids: Iterable[str], excluded: Iterable[str]) -> list[str]:
+    """Key-expression chunks that match every id of `ids` and none of `excluded`: the fewest
+    a walk of the ids' prefix tree finds, each an id itself or a prefix followed by `$*`
+    (which matches any rest, the empty one too). An id outside `ids` that shares no covered
+    prefix is matched by none. With nothing excluded: `*`."""
+    out = set(excluded)
+    members = sorted(set(ids) | out)
+    found: list[str] = []
+
+    def walk(prefix: str, group: list[str]) -> None:
+        if not any(m in out for m in group):
+            found.append(f"{prefix}$*" if prefix else "*")
+            return
+        if prefix in group and prefix not in out:
+            found.append(prefix)
+        longer: dict[str, list[str]] = {}
+        for m in group:
+            if len(m) > len(prefix):
+                longer.setdefault(m[len(prefix)], []).append(m)
+        for char, sub in longer.items():
+            walk(prefix + char, sub)
+
+    walk("", members)
+    return found
+
+
+def cmd_keys_except(world: str, robot_ids: Iterable[str], excluded: Iterable[str]) -> list[str]:
+    """Key expressions of the cmd keys of every robot of `robot_ids` but those `excluded`
+    (a subscriber on each hears no excluded robot's commands: zenoh does not route them to
+    it, or sends them at all when no one else wants them)."""
+    return [f"{_base(world)}/robot/{c}/cmd" for c in chunks_except(robot_ids, excluded)]
+
+
+def everything_except_cmds(
+    world: str, robot_ids: Iterable[str], excluded: Iterable[str]
+) -> list[str]:
+    """`everything(world)` of docs/INTERFACES.md §1 but the cmd keys of the `excluded`
+    robots: the world's own keys, the liveliness tree, every robot's observations and
+    statuses, and the cmd keys of the others (`cmd_keys_except`). Keys outside §1 are not
+    among them."""
+    base = _base(world)
+    return [
+        f"{base}/*",
+        f"{base}/alive/**",
+        all_obs_keys(world),
+        all_status_keys(world),
+        *cmd_keys_except(world, robot_ids, excluded),
+    ]

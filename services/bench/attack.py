@@ -234,6 +234,8 @@ class Run:
             "rejected": net["commands_rejected"],
             "access_denied": net["access_denied"],
             "agents_unresponsive": net["agents_unresponsive"],
+            "agents_quarantined": net.get("agents_quarantined", {}),
+            "r0_rejected": net["commands_rejected_by_robot"].get("r0", {}),
             "lockstep_waits_timed_out": net["lockstep_waits_timed_out"],
             "idle_connections_open": len(sockets),
             "login_with_idle_connections_ms": login_ms,

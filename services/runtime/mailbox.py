@@ -180,6 +180,43 @@ class BoundedFifo(Generic[T]):
             return items
 
 
+class HandedOverTwice:
+    """Tells a sample handed over a second time while two subscribers that both match its key
+    overlap (one replaces the other: the new one is declared before the old one goes, so that
+    nothing is missed). A sample is told by its timestamp (a router stamps every sample it
+    routes, and the same sample has the same one in every subscriber), or by its key and
+    bytes when it has none."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._until = 0.0
+        self._seen: set[tuple[str, object]] = set()
+        self.count = 0
+        """samples seen twice, so far"""
+
+    def expect(self, seconds: float) -> None:
+        """Samples may come twice for the next `seconds` s."""
+        with self._lock:
+            self._until = time.monotonic() + seconds
+
+    def seen(self, key: str, sample: zenoh.Sample) -> bool:
+        """True if `sample` was handed over already (then drop it: it is kept once)."""
+        if not self._until:
+            return False
+        stamp = sample.timestamp
+        ident: object = str(stamp) if stamp is not None else sample.payload.to_bytes()
+        with self._lock:
+            if time.monotonic() > self._until:
+                self._until = 0.0
+                self._seen.clear()
+                return False
+            if (key, ident) in self._seen:
+                self.count += 1
+                return True
+            self._seen.add((key, ident))
+            return False
+
+
 def payload_size(sample: Received) -> int:
     return len(sample.payload)
 
@@ -231,6 +268,10 @@ class FairInbox:
         """samples dropped because their FIFO was full, per key (None: the shared FIFO)"""
         self.oversized: Counter[str | None] = Counter()
         """samples dropped unread because their payload was over their key's limit"""
+        self.arrived: Counter[str | None] = Counter()
+        """samples handed over per key (None: the shared FIFO), whatever became of them"""
+        self.twice = HandedOverTwice()
+        """samples handed over twice while subscribers overlap: one kept"""
 
     def slot_of(self, key: str) -> str | None:
         """The FIFO `key` goes to: its own, or None (the shared one)."""
@@ -239,9 +280,13 @@ class FairInbox:
     def push_sample(self, sample: zenoh.Sample) -> None:
         """zenoh's callback: drop an oversized payload before copying it, queue the rest."""
         key = str(sample.key_expr)
+        if self.twice.seen(key, sample):
+            return
         if len(sample.payload) > self._max_payload(key):
+            slot = self.slot_of(key)
             with self._cond:
-                self.oversized[self.slot_of(key)] += 1
+                self.arrived[slot] += 1
+                self.oversized[slot] += 1
             return
         self.push(received(sample))
 
@@ -249,6 +294,7 @@ class FairInbox:
         slot = self.slot_of(item.key)
         nbytes = len(item.payload)
         with self._cond:
+            self.arrived[slot] += 1
             fifo = self._fifos[slot]
             if nbytes > fifo.max_bytes:
                 self.dropped[slot] += 1

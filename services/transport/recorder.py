@@ -23,6 +23,7 @@ import shlex
 import sys
 import threading
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from pursuit_msgs.errors import ConfigError
 from services.log import scene
 from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
+from services.runtime.mailbox import HandedOverTwice
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
 from services.transport.recording import (
@@ -43,6 +45,8 @@ from services.transport.recording import (
     run_path,
 )
 
+SUBSCRIBER_OVERLAP_S = 1.0
+"""wall s after a change of subscribers during which a message both hand over is kept once"""
 END_GRACE_S = 0.5
 """wall s recorded after the `end` event with --stop-at-end (the last statuses and events)"""
 
@@ -196,8 +200,12 @@ def run(args: argparse.Namespace) -> int:
         )
         finish.callback(lambda: rec.out.finish())
 
+        twice = HandedOverTwice()
+
         def on_sample(sample: zenoh.Sample) -> None:
             key, payload = str(sample.key_expr), sample.payload
+            if twice.seen(key, sample):
+                return
             if len(payload) > codec.max_bytes_for_key(key):  # not copied out of zenoh at all
                 rec.drop_oversized()
             else:
@@ -207,6 +215,7 @@ def run(args: argparse.Namespace) -> int:
         writer.start()
         try:
             subscribers = [session.declare_subscriber(e, on_sample) for e in exprs]
+            unheard: frozenset[str] = frozenset()
             token = session.liveliness().declare_token(token_key)
             _query_maps(session, exprs, world if args.world else "*", rec)
             print(f"pursuit record: recording {' '.join(exprs)} -> {args.out}", file=sys.stderr)
@@ -222,6 +231,10 @@ def run(args: argparse.Namespace) -> int:
                     if rec.halted or now - ended_at >= END_GRACE_S:
                         print("pursuit record: the run ended; stopping", file=sys.stderr)
                         break
+                if args.world and not args.keys and rec.quarantined != unheard:
+                    subscribers, unheard = _follow_quarantine(
+                        session, rec, args.world, on_sample, subscribers, unheard, twice
+                    )
                 if args.progress > 0 and now - last >= args.progress:
                     print(_progress(rec, last, count_before, now), file=sys.stderr)
                     last, count_before = now, rec.out.message_count
@@ -247,6 +260,41 @@ def run(args: argparse.Namespace) -> int:
     paths = [*rec.paths, *rec.out.paths]
     print(f"pursuit record: wrote {', '.join(map(str, paths))}", file=sys.stderr)
     return exit_status(stop)
+
+
+def _follow_quarantine(
+    session: zenoh.Session,
+    rec: Recording,
+    world: str,
+    on_sample: Callable[[zenoh.Sample], None],
+    subscribers: list[zenoh.Subscriber[None]],
+    unheard: frozenset[str],
+    twice: HandedOverTwice,
+) -> tuple[list[zenoh.Subscriber[None]], frozenset[str]]:
+    """Stop hearing the cmd keys of the robots the world quarantined for a flood (its
+    `agent_quarantined` Events), and hear them again when it readmits them: a flood the world
+    does not take is not worth recording, and with no subscriber left zenoh does not route
+    it. Says so in the log and on the events key (`recorder_unheard`): what is not heard
+    cannot be counted, so its span is what the log holds. Only for the robots of the newest
+    WorldState (an Event cannot name keys of its choosing)."""
+    ids = rec.robot_ids()
+    wanted = frozenset(rid for rid in rec.quarantined if rid in ids)
+    if wanted == unheard:
+        return subscribers, unheard
+    exprs = keys.everything_except_cmds(world, ids, wanted) if wanted else [keys.everything(world)]
+    twice.expect(SUBSCRIBER_OVERLAP_S)
+    new = [session.declare_subscriber(e, on_sample) for e in exprs]
+    for subscriber in subscribers:
+        subscriber.undeclare()
+    for rid in sorted(wanted - unheard):
+        rec.note(
+            "recorder_unheard",
+            f"{keys.cmd_key(world, rid)} not recorded from now on: the world quarantined "
+            f"{rid} for a flood",
+        )
+    for rid in sorted(unheard - wanted):
+        rec.note("recorder_unheard", f"{keys.cmd_key(world, rid)} recorded again")
+    return new, wanted
 
 
 def _check_allowed(config: zenoh.Config, args: argparse.Namespace) -> None:

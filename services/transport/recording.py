@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pursuit_msgs import codec, keys
 from pursuit_msgs.errors import DecodeError
-from pursuit_msgs.models import Event, Map, WorldState
+from pursuit_msgs.models import Event, EventKind, Map, WorldState
 from services.log import scene
 from services.log.profile import TopicSchema, stamp_ns
 from services.log.writer import LogWriter, SplitLogWriter
@@ -117,6 +117,11 @@ class Recording:
         self.last_tick = 0
         self.last_stamp = 0.0
         self.error: BaseException | None = None
+        self.quarantined: frozenset[str] = frozenset()
+        """robots the world quarantined (its `agent_quarantined` and `agent_readmitted`
+        Events): the recorder may stop hearing their cmd keys too"""
+        self.last_state: bytes | None = None
+        """the newest WorldState's payload (its robots name the cmd keys to hear)"""
         self._prepare(out)
 
     def _prepare(self, out: SplitLogWriter) -> None:
@@ -173,21 +178,49 @@ class Recording:
         tick, stamp = _stamp_of(payload)
         publish_ns = log_ns if stamp is None else stamp_ns(stamp)
         self.out.write(key, payload, log_ns, publish_ns)
-        if kind == "events" and b'"end"' in payload:
-            try:
-                ended = codec.decode(Event, payload).kind == "end"
-            except DecodeError:
-                ended = False  # a bad Event is recorded as it came; it ends nothing
-            self.run_ended = self.run_ended or ended
+        if kind == "events" and (b'"end"' in payload or b'"agent_' in payload):
+            self._on_event(payload)
         elif kind == "map":
             self._maps[key] = (payload, log_ns)
             if self._cadence is not None:
                 self._keep_map(key, payload)
         elif kind == "state":
+            self.last_state = payload
             if tick is not None and stamp is not None:
                 self.last_tick, self.last_stamp = tick, stamp
             if self._cadence is not None:
                 self._scene(key, payload, log_ns, self._cadence)
+
+    def _on_event(self, payload: bytes) -> None:
+        try:
+            event = codec.decode(Event, payload)
+        except DecodeError:
+            return  # a bad Event is recorded as it came; it ends nothing
+        if event.kind == "end":
+            self.run_ended = True
+        elif event.kind == "agent_quarantined" and event.robot_id is not None:
+            self.quarantined = self.quarantined | {event.robot_id}
+        elif event.kind == "agent_readmitted" and event.robot_id is not None:
+            self.quarantined = self.quarantined - {event.robot_id}
+
+    def robot_ids(self) -> list[str]:
+        """The robots of the newest WorldState recorded (none before the first)."""
+        if self.last_state is None:
+            return []
+        try:
+            return [r.id for r in codec.decode(WorldState, self.last_state).robots]
+        except DecodeError:
+            return []
+
+    def note(self, kind: EventKind, detail: str) -> None:
+        """An Event of the recorder's own: recorded in order (through the queue) and
+        published."""
+        event = Event(tick=self.last_tick, stamp=self.last_stamp, kind=kind, detail=detail)
+        payload = codec.encode(event)
+        topic = keys.events_key(self.world)
+        self.inbox.push((topic, payload, time.time_ns()))
+        if self._publish is not None:
+            self._publish(topic, payload)
 
     def _keep_map(self, key: str, payload: bytes) -> None:
         try:

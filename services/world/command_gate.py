@@ -14,7 +14,9 @@ reported (rate-limited) when it
 - `future`: answers a tick the world has not published yet,
 - `inbox_full`: came while its robot's FIFO in the inbox was full, which drops that robot's
   oldest (counted by the inbox, reported here; a flood on one robot's key drops only that
-  robot's commands).
+  robot's commands),
+- `flood`: is for a robot the world quarantined for flooding its key
+  (services/world/quarantine.py; `hold`): heard before its key was unheard.
 
 An accepted command is kept as sent (finite, by the codec); `World.step` is the one place that
 saturates it to the robot's limits (0 <= v <= speed, |w| <= max_turn_rate).
@@ -49,6 +51,7 @@ REASONS = (
     "stale",
     "future",
     "inbox_full",
+    "flood",
 )
 
 
@@ -90,6 +93,18 @@ class CommandGate:
         self._due: list[Report] = []
         self._inbox_seen: dict[tuple[str, str | None], int] = {}
         self._by_robot: dict[str, Counter[str]] = {rid: Counter() for rid in self.robot_ids}
+        self._held: set[int] = set()
+        """robots quarantined: stopped, their commands dropped (`flood`)"""
+
+    def hold(self, robot_id: str) -> None:
+        """Stop robot `robot_id` from the next step on and drop its commands (`flood`) until
+        `release`."""
+        index = self._index[robot_id]
+        self._held.add(index)
+        self._latest[index] = None
+
+    def release(self, robot_id: str) -> None:
+        self._held.discard(self._index[robot_id])
 
     def rejected_by_robot(self) -> dict[str, dict[str, int]]:
         """Commands dropped per robot of the world and reason (robots with none left out)."""
@@ -107,6 +122,10 @@ class CommandGate:
         index = self._index.get(rid) if rid is not None else None
         if index is None:
             return self._reject(rid, "unknown_robot", sample.key, sample.wall)
+        if index in self._held:
+            return self._reject(
+                rid, "flood", "quarantined: its commands are not taken", sample.wall
+            )
         try:
             cmd = decode_command(sample.payload)
         except DecodeError as exc:
@@ -186,7 +205,9 @@ class CommandGate:
                     notices.append(Notice("robot_resumed", self.robot_ids[i], "commands back"))
                 self._stopped[i] = False
             elif self._stopped[i] is not True:
-                if latest is None:
+                if i in self._held:
+                    detail = "quarantined for flooding its cmd key"
+                elif latest is None:
                     detail = "no command yet"
                 elif require_tick is not None and latest.tick != require_tick:
                     detail = f"no command for tick {require_tick} (newest: {latest.tick})"

@@ -30,6 +30,9 @@ BYTES_PER_ROBOT = 64 * 1024
 """payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
 With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
 64 MB; with one agent's login, 64 KiB."""
+SUBSCRIBER_OVERLAP_S = 1.0
+"""wall s after a change of the cmd subscribers during which a command handed over by both
+the old and the new one is kept once (samples still queued in the old one's hand-over)"""
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
@@ -99,13 +102,12 @@ class WorldLink(ClosedOnExit):
                 keys.map_key(world), encoding=ENCODING, congestion_control=block
             )
         )
-        commands = self.commands
-        enter(
-            session.declare_subscriber(
-                keys.all_cmd_keys(world),
-                commands.push_sample,
-            )
-        )
+        self._robot_ids = robot_ids
+        self._unheard: frozenset[str] = frozenset()
+        self._cmd_subscribers = [
+            session.declare_subscriber(keys.all_cmd_keys(world), self.commands.push_sample)
+        ]
+        self._stack.callback(self._undeclare_commands)
         alive = self.liveliness
         enter(
             session.liveliness().declare_subscriber(
@@ -119,6 +121,33 @@ class WorldLink(ClosedOnExit):
         # The token names the run: an agent or recorder tells a new run by a new token.
         token = keys.world_token_key(world, run_id or world)
         enter(session.liveliness().declare_token(token))
+
+    def hear_commands_except(self, robot_ids: frozenset[str]) -> None:
+        """Subscribe to the cmd keys of every robot but `robot_ids` (all of them: one
+        subscriber on `robot/*/cmd`; else one per chunk of `keys.cmd_keys_except`, a few even
+        for 1000 robots). The new subscribers are declared before the old ones go, so that no
+        command is missed; the inbox keeps one of a command both hand over (`HandedOverTwice`)."""
+        if robot_ids == self._unheard:
+            return
+        world = self.world
+        exprs = (
+            [keys.all_cmd_keys(world)]
+            if not robot_ids
+            else keys.cmd_keys_except(world, self._robot_ids, robot_ids)
+        )
+        self.commands.twice.expect(SUBSCRIBER_OVERLAP_S)
+        old = self._cmd_subscribers
+        self._cmd_subscribers = [
+            self.session.declare_subscriber(e, self.commands.push_sample) for e in exprs
+        ]
+        for subscriber in old:
+            subscriber.undeclare()
+        self._unheard = robot_ids
+
+    def _undeclare_commands(self) -> None:
+        for subscriber in self._cmd_subscribers:
+            subscriber.undeclare()
+        self._cmd_subscribers = []
 
     def put_map(self, payload: bytes) -> None:
         self._map_payload = payload

@@ -42,6 +42,11 @@ class CommandInbox(Protocol):
         """Commands dropped unread because their payload was over the limit."""
         ...
 
+    @property
+    def arrived(self) -> Mapping[str | None, int]:
+        """Commands handed over per key, whatever became of them."""
+        ...
+
     def drain(self, timeout: float = 0.0, at_least: int = 1) -> Sequence[Received]:
         """Everything queued; waits up to `timeout` s for `at_least` items when fewer are."""
         ...
@@ -58,6 +63,10 @@ class WorldPort(Protocol):
     @property
     def liveliness(self) -> Inbox[Received]:
         """Liveliness tokens of every process, appearing (PUT) and going (DELETE)."""
+        ...
+
+    def hear_commands_except(self, robot_ids: frozenset[str]) -> None:
+        """Hear the commands of every robot but `robot_ids` (quarantined: their keys unheard)."""
         ...
 
     def put_map(self, payload: bytes) -> None:

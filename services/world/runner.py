@@ -39,6 +39,7 @@ from services.runtime.progress import RunProgress
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
 from services.world.port import WorldPort
+from services.world.quarantine import Quarantine
 from services.world.responsiveness import Responsiveness
 from sim_world.world import World
 
@@ -83,6 +84,8 @@ class LinkStats:
     realtime_overruns: int = 0
     agents_joined: Counter[str] = field(default_factory=Counter)
     agents_lost: Counter[str] = field(default_factory=Counter)
+    resent_by_robot: Counter[str] = field(default_factory=Counter)
+    """observations put again, per robot"""
     agents_refused: list[str] = field(default_factory=list)
     """`robot by holder` of every second claim on a robot the world refused"""
     wake_late: list[float] = field(default_factory=list)
@@ -117,6 +120,8 @@ class WorldRunner:
         self.stats = LinkStats()
         self.ids = list(world.robot_ids)
         self.responsive = Responsiveness(options.command_timeout)
+        self.quarantine = Quarantine(self.ids)
+        self._next_judgement = 0.0
         self.denials = denials
         """the router's access-control refusals, when it has access control"""
         self._map_payload = map_payload
@@ -171,6 +176,7 @@ class WorldRunner:
     def resend(self, indices: list[int]) -> None:
         for i in indices:
             self.link.put_obs(self.ids[i], self._obs_payloads[i])
+            self.stats.resent_by_robot[self.ids[i]] += 1
         self.stats.resends += len(indices)
 
     def event(self, kind: str, robot_id: str | None = None, detail: str = "") -> None:
@@ -211,11 +217,39 @@ class WorldRunner:
                     self._in_time.add(rid)
         inbox = self.link.commands
         self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
+        if now >= self._next_judgement:
+            self._judge_floods(now)
         self.notices(self.gate.reports(now))
         if self.denials is not None:
             for line in self.denials.reports(now):
                 self.event("access_denied", None, line)
         self.stats.costs["intake"] += time.perf_counter() - t0
+
+    def _judge_floods(self, now: float) -> None:
+        """Hold each robot's commands of the last window against its budget
+        (services/world/quarantine.py): quarantine the flooders, probe and readmit."""
+        quarantine = self.quarantine
+        self._next_judgement = now + quarantine.window_s / 4
+        probes = quarantine.probes_due(now)
+        commands: Counter[str] = Counter()
+        for key, n in self.link.commands.arrived.items():
+            rid = keys.robot_id_of(key) if key is not None else None
+            if rid is not None:
+                commands[rid] += n
+        published = self.stats.ticks_published
+        resent = self.stats.resent_by_robot
+        observations = {rid: published + resent[rid] for rid in self.ids}
+        verdicts, readmitted = quarantine.judge(commands, observations, now)
+        for verdict in verdicts:
+            self.gate.hold(verdict.robot_id)
+            self.event("agent_quarantined", verdict.robot_id, verdict.detail())
+            self._log(f"quarantined {verdict.robot_id}: {verdict.detail()}")
+        for rid in probes:
+            self.gate.release(rid)
+        for rid in readmitted:
+            self.event("agent_readmitted", rid, "within its budget again: its commands are taken")
+        if verdicts or probes:
+            self.link.hear_commands_except(quarantine.quarantined)
 
     def _on_alive(self, change: Change) -> None:
         robot = change.ident if change.role == AGENT_ROLE else None
@@ -238,10 +272,14 @@ class WorldRunner:
         driven = self.alive.driven_robots()
         tick = self.world.tick
         waited_for = self.responsive.waited_for
+        unheard = self.quarantine.quarantined
         return [
             i
             for i, rid in enumerate(self.ids)
-            if rid in driven and waited_for(rid) and not self.gate.answered(i, tick)
+            if rid in driven
+            and waited_for(rid)
+            and rid not in unheard
+            and not self.gate.answered(i, tick)
         ]
 
     def timed_out(self, waiting: list[int]) -> None:
@@ -462,6 +500,7 @@ class WorldRunner:
             "observation_resends": s.resends,
             "lockstep_waits_timed_out": s.waits_timed_out,
             "agents_unresponsive": dict(self.responsive.absences),
+            "agents_quarantined": dict(self.quarantine.times),
             "access_denied": {} if self.denials is None else self.denials.by_kind(),
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),

@@ -58,6 +58,13 @@ class FakePort:
         self._answers: dict[str, tuple[int, bytes]] = {}
         self._hostile, self._hostile_at = hostile, hostile_at
 
+        self.unheard: frozenset[str] = frozenset()
+        self.floods: dict[str, int] = {}
+        """robot id -> extra commands its agent puts with each answer"""
+
+    def hear_commands_except(self, robot_ids: frozenset[str]) -> None:
+        self.unheard = robot_ids
+
     def put_map(self, payload: bytes) -> None:
         self.maps += 1
 
@@ -77,7 +84,12 @@ class FakePort:
             decision = self.pursuers[robot_id].step(perception_from_observation(obs))
             command = decision_to_command(robot_id, obs.tick, obs.stamp, decision)
             last = self._answers[robot_id] = (obs.tick, encode(command))
-        self.commands.push(Received(keys.cmd_key(W, robot_id), last[1], time.monotonic()))
+        if robot_id in self.unheard:  # zenoh routes none of its commands to the world
+            return
+        key = keys.cmd_key(W, robot_id)
+        for _ in range(self.floods.get(robot_id, 0)):
+            self.commands.push(Received(key, last[1], time.monotonic()))
+        self.commands.push(Received(key, last[1], time.monotonic()))
 
     def put_state(self, payload: bytes) -> None:
         self.states.append(decode(WorldState, payload).tick)
