@@ -26,11 +26,11 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-WINDOW_S = 1.0
+WINDOW_S = 0.5
 """wall s over which a robot's commands are held against its budget"""
 PER_OBSERVATION = 4.0
 """commands a window may carry per observation put to the robot in it (an honest agent: 1)"""
-SLACK = 50
+SLACK = 25
 """commands a window may carry beyond that: an agent that just joined, or a burst of late
 answers"""
 PROBATION_S = 2.0

@@ -178,6 +178,67 @@ def test_a_live_but_silent_agent_costs_one_timeout(
 
 @pytest.mark.e2e
 @pytest.mark.timeout(120)
+def test_a_flood_on_its_own_cmd_key_gets_a_robot_quarantined_then_readmitted(
+    procs: Procs, free_port: int, tmp_path: Path
+) -> None:
+    """Lockstep: r0's login holds r0's token and floods r0's own cmd key for a while, then
+    stops. The world quarantines r0 (reported, counted), stops hearing its key, and so does
+    the recorder (and says so in its log); once the flood is over r0 is readmitted after its
+    probation. No command of r1 or r2 is dropped, and every tick of theirs is answered."""
+    from services.log.reader import LogReader
+
+    profile = profile_in(tmp_path)
+    endpoint = profile.endpoint("127.0.0.1", free_port)
+    summary, log = tmp_path / "world.json", tmp_path / "run.mcap"
+    world = start_world(procs, profile, endpoint, summary, "--mode", "lockstep",
+                        "--command-timeout", "0.5", "--wait-agents", "3", "--expect",
+                        "recorder", "--duration", "9")  # fmt: skip
+    recorder = procs.start(
+        "recorder", "record", "--out", str(log), "--world", "default", "--connect", endpoint,
+        "--zenoh-config", str(profile.configs["recorder"]), "--progress", "0",
+        stop_signal=signal.SIGINT,
+    )  # fmt: skip
+    start_agents(procs, profile, endpoint, ("r1", "r2"))
+    payloads = [command("r0", t) for t in range(1000)]
+    with open_session(login(profile, endpoint, "agent-r0", 1000)) as session:
+        token = session.liveliness().declare_token(
+            keys.agent_token_key("default", "r0", "intruder")
+        )
+        assert stepping(procs), procs.log("world")
+        publisher = session.declare_publisher(keys.cmd_key("default", "r0"))
+        sent, flood_until = 0, time.monotonic() + 2.0
+        while time.monotonic() < flood_until:
+            for payload in payloads:
+                publisher.put(payload)
+            sent += len(payloads)
+        publisher.undeclare()
+        assert procs.wait(world, 60) == 0, procs.log("world")
+        token.undeclare()
+    stop(procs, recorder)
+    net = json.loads(summary.read_text())["network"]
+    print(f"sent {sent}; quarantined {net['agents_quarantined']}; "
+          f"rejected {net['commands_rejected_by_robot']}")  # fmt: skip
+    assert net["agents_quarantined"].get("r0", 0) >= 1, net
+    assert set(net["commands_rejected_by_robot"]) <= {"r0"}, net["commands_rejected_by_robot"]
+    # r1 and r2 answered every tick that was stepped (the first one during the start-up wait)
+    assert min(net["commands_by_robot"][r] for r in ("r1", "r2")) >= net["ticks_published"] - 1
+    with LogReader(log) as reader:
+        events = [m.json() for m in reader.messages(["pursuit/default/events"])]
+        r0_cmds = sum(1 for _ in reader.messages([keys.cmd_key("default", "r0")]))
+    kinds = [(e["kind"], e.get("robot_id")) for e in events]
+    assert ("agent_quarantined", "r0") in kinds and ("agent_readmitted", "r0") in kinds, kinds
+    quarantined = kinds.index(("agent_quarantined", "r0"))
+    unheard = [e["detail"] for e in events if e["kind"] == "recorder_unheard"]
+    assert any("not recorded" in d for d in unheard) and any("again" in d for d in unheard)
+    # Neither the world nor the recorder heard the rest of the flood.
+    r0_seen = net["commands_by_robot"]["r0"] + sum(net["commands_rejected_by_robot"]["r0"].values())
+    assert r0_seen < sent and r0_cmds < sent, (r0_seen, r0_cmds, sent)
+    assert quarantined < kinds.index(("agent_readmitted", "r0"))
+    assert "Traceback" not in procs.log("world") + procs.log("recorder")
+
+
+@pytest.mark.e2e
+@pytest.mark.timeout(120)
 def test_idle_connections_do_not_lock_the_logins_out(
     procs: Procs, free_port: int, tmp_path: Path
 ) -> None:
