@@ -192,18 +192,18 @@ def cmd_keys_except(world: str, robot_ids: Iterable[str], excluded: Iterable[str
     return [f"{_base(world)}/robot/{c}/cmd" for c in chunks_except(robot_ids, excluded)]
 
 
-def everything_except_cmds(
+def everything_except_robots(
     world: str, robot_ids: Iterable[str], excluded: Iterable[str]
 ) -> list[str]:
-    """`everything(world)` of docs/INTERFACES.md §1 but the cmd keys of the `excluded`
-    robots: the world's own keys, the liveliness tree, every robot's observations and
-    statuses, and the cmd keys of the others (`cmd_keys_except`). Keys outside §1 are not
-    among them."""
+    """`everything(world)` of docs/INTERFACES.md §1 but the cmd and status keys of the
+    `excluded` robots (what their agents put): the world's own keys, the liveliness tree,
+    every robot's observations, and the cmd and status keys of the others. Keys outside §1
+    are not among them."""
     base = _base(world)
+    chunks = chunks_except(robot_ids, excluded)
     return [
         f"{base}/*",
         f"{base}/alive/**",
         all_obs_keys(world),
-        all_status_keys(world),
-        *cmd_keys_except(world, robot_ids, excluded),
+        *(f"{base}/robot/{c}/{kind}" for kind in ("cmd", "status") for c in chunks),
     ]

@@ -271,17 +271,20 @@ def _follow_quarantine(
     unheard: frozenset[str],
     twice: HandedOverTwice,
 ) -> tuple[list[zenoh.Subscriber[None]], frozenset[str]]:
-    """Stop hearing the cmd keys of the robots the world quarantined for a flood (its
-    `agent_quarantined` Events), and hear them again when it readmits them: a flood the world
-    does not take is not worth recording, and with no subscriber left zenoh does not route
-    it. Says so in the log and on the events key (`recorder_unheard`): what is not heard
-    cannot be counted, so its span is what the log holds. Only for the robots of the newest
+    """Stop hearing the cmd and status keys of the robots the world quarantined for a flood
+    (its `agent_quarantined` Events), and hear them again when it readmits them: a flood the
+    world does not take is not worth recording, and with no subscriber left zenoh does not
+    route it (a client's zenoh does not even send it). Says so in the log and on the events
+    key (`recorder_unheard`): what is not heard cannot be counted, so its span is what the
+    log holds. Only for the robots of the newest
     WorldState (an Event cannot name keys of its choosing)."""
     ids = rec.robot_ids()
     wanted = frozenset(rid for rid in rec.quarantined if rid in ids)
     if wanted == unheard:
         return subscribers, unheard
-    exprs = keys.everything_except_cmds(world, ids, wanted) if wanted else [keys.everything(world)]
+    exprs = [keys.everything(world)]
+    if wanted:
+        exprs = keys.everything_except_robots(world, ids, wanted)
     twice.expect(SUBSCRIBER_OVERLAP_S)
     new = [session.declare_subscriber(e, on_sample) for e in exprs]
     for subscriber in subscribers:
@@ -289,11 +292,14 @@ def _follow_quarantine(
     for rid in sorted(wanted - unheard):
         rec.note(
             "recorder_unheard",
-            f"{keys.cmd_key(world, rid)} not recorded from now on: the world quarantined "
-            f"{rid} for a flood",
+            f"{keys.cmd_key(world, rid)} and {keys.status_key(world, rid)} not recorded from "
+            f"now on: the world quarantined {rid} for a flood",
         )
     for rid in sorted(unheard - wanted):
-        rec.note("recorder_unheard", f"{keys.cmd_key(world, rid)} recorded again")
+        rec.note(
+            "recorder_unheard",
+            f"{keys.cmd_key(world, rid)} and {keys.status_key(world, rid)} recorded again",
+        )
     return new, wanted
 
 

@@ -44,17 +44,17 @@ def test_a_thousand_robots_with_one_quarantined_take_a_few_subscribers() -> None
     assert keys.cmd_keys_except(W, robots, set()) == [keys.all_cmd_keys(W)]
 
 
-def test_the_recorders_key_expressions_leave_out_only_the_quarantined_cmd_keys() -> None:
-    exprs = [zenoh.KeyExpr(e) for e in keys.everything_except_cmds(W, ["r0", "r1"], {"r0"})]
+def test_the_recorders_key_expressions_leave_out_only_what_the_quarantined_agent_puts() -> None:
+    exprs = [zenoh.KeyExpr(e) for e in keys.everything_except_robots(W, ["r0", "r1"], {"r0"})]
 
     def heard(key: str) -> bool:
         return any(e.intersects(zenoh.KeyExpr(key)) for e in exprs)
 
-    assert not heard(keys.cmd_key(W, "r0"))
+    assert not heard(keys.cmd_key(W, "r0")) and not heard(keys.status_key(W, "r0"))
     for key in (
         keys.cmd_key(W, "r1"),
+        keys.status_key(W, "r1"),
         keys.obs_key(W, "r0"),
-        keys.status_key(W, "r0"),
         keys.map_key(W),
         keys.state_key(W),
         keys.events_key(W),
