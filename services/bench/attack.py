@@ -48,6 +48,7 @@ sys.path.insert(0, str(REPO))
 
 import zenoh  # noqa: E402
 
+from pursuit_msgs import keys  # noqa: E402
 from services.bench import attacker  # noqa: E402
 from services.bench.process_stats import cpu_seconds, rss_kib  # noqa: E402
 from services.launch.secure import Profile, principals_for, temporary_profile  # noqa: E402
@@ -107,6 +108,7 @@ class Run:
         self.flood_rate = FLOOD_RATE
         self.nice = False
         self.phase_s: float | None = None
+        self.sink = False
         self.cpu: dict[str, float] = {}
 
     def start(self, children: Children, name: str, *argv: str) -> Child:
@@ -148,7 +150,22 @@ class Run:
             intruder = None
             if self.attacked:
                 intruder = self.start_attacker(children, endpoint, profile)
+                if self.sink:
+                    self.open_sink(stack, profile, endpoint)
             return self._measure(world, recorder, intruder, profile, endpoint)
+
+    def open_sink(self, stack: ExitStack, profile: Profile, endpoint: str) -> None:
+        """A subscriber to r0's cmd key that never reads (a ring of one, in zenoh): zenoh
+        then routes r0's flood to it whatever the world and the recorder do, as it would
+        carry the flood of a client whose zenoh sends without asking whether anyone listens.
+        An upper bound of that: the router also sends each message on to this process."""
+        options = ZenohOptions(
+            mode="client", connect=(endpoint,), config_file=profile.configs["recorder"]
+        )
+        session = stack.enter_context(zenoh.open(build_config(options)))
+        stack.enter_context(
+            session.declare_subscriber(keys.cmd_key("default", "r0"), zenoh.handlers.RingChannel(1))
+        )
 
     def start_attacker(self, children: Children, endpoint: str, profile: Profile) -> Child:
         """The attacker with r0's login: it holds r0's token at once, attacks on SIGUSR1."""
@@ -345,6 +362,13 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="the attacker at nice 19, its autogroup too (it floods with the CPU left over)",
     )
+    parser.add_argument(
+        "--sink",
+        action="store_true",
+        help="in the attacked run, a subscriber to r0's cmd key that never reads: the flood "
+        "is routed even while the world and the recorder do not hear r0's key (a client "
+        "whose zenoh sends it anyway)",
+    )
     args = parser.parse_args(argv)
     modes = ("lockstep", "realtime") if args.mode == "both" else (args.mode,)
     only = tuple(a for a in args.only.split(",") if a)
@@ -362,6 +386,7 @@ def main(argv: list[str] | None = None) -> int:
                 run.flood_rate = args.flood_rate
                 run.nice = args.nice
                 run.phase_s = args.phases
+                run.sink = args.sink
                 runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]
             runs["ratios"] = {
