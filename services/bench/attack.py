@@ -160,7 +160,10 @@ class Run:
         carry the flood of a client whose zenoh sends without asking whether anyone listens.
         An upper bound of that: the router also sends each message on to this process."""
         options = ZenohOptions(
-            mode="client", connect=(endpoint,), config_file=profile.configs["recorder"]
+            mode="client",
+            connect=(endpoint,),
+            config_file=profile.configs["recorder"],
+            extra={"connect/timeout_ms": 60000},  # the world may not listen yet
         )
         session = stack.enter_context(zenoh.open(build_config(options)))
         stack.enter_context(

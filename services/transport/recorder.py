@@ -12,6 +12,11 @@ receive time for a message without one, e.g. a Map). Chunks are closed at least 
 most about that much; SIGINT or SIGTERM finishes the file (summary and index) with everything
 received. The map is queried at start (a recorder started after the world still gets it) and
 written again at the start of every part of a split log (`F-000.mcap`, `F-001.mcap`, ...).
+
+Recording one world (`--world`), it follows the world's flood quarantine
+(services/world/quarantine.py): it stops hearing the cmd and status keys of a robot the world
+quarantined, and hears them again once the world readmits it, writing a `recorder_unheard`
+Event each time (what it does not hear it cannot count: the events give the span).
 """
 
 from __future__ import annotations

@@ -26,14 +26,14 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-WINDOW_S = 0.5
+WINDOW_S = 0.25
 """wall s over which a robot's commands are held against its budget"""
 PER_OBSERVATION = 4.0
 """commands a window may carry per observation put to the robot in it (an honest agent: 1)"""
 SLACK = 25
 """commands a window may carry beyond that: an agent that just joined, or a burst of late
 answers"""
-PROBATION_S = 2.0
+PROBATION_S = 5.0
 """wall s a robot stays quarantined the first time"""
 MAX_PROBATION_S = 300.0
 

@@ -192,7 +192,7 @@ def test_a_flood_on_its_own_cmd_key_gets_a_robot_quarantined_then_readmitted(
     summary, log = tmp_path / "world.json", tmp_path / "run.mcap"
     world = start_world(procs, profile, endpoint, summary, "--mode", "lockstep",
                         "--command-timeout", "0.5", "--wait-agents", "3", "--expect",
-                        "recorder", "--duration", "9")  # fmt: skip
+                        "recorder", "--duration", "11")  # fmt: skip
     recorder = procs.start(
         "recorder", "record", "--out", str(log), "--world", "default", "--connect", endpoint,
         "--zenoh-config", str(profile.configs["recorder"]), "--progress", "0",
