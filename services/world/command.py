@@ -36,6 +36,7 @@ from services.runtime.zenoh_config import (
 from services.world.command_gate import CommandGate
 from services.world.link import WorldLink
 from services.world.options import WorldOptions, add_world_flags, new_run_id, world_options
+from services.world.quarantine import PER_OBSERVATION
 from services.world.runner import RunOptions, WorldRunner
 from sim_world.scenario import load_scenario
 from sim_world.world import World
@@ -109,6 +110,7 @@ def run_options(command: WorldCommand) -> RunOptions:
         expect_roles=command.expect_roles,
         duration=command.duration,
         progress=not command.quiet,
+        flood_budget=PER_OBSERVATION if opts.flood_budget is None else opts.flood_budget,
     )
 
 

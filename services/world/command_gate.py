@@ -29,7 +29,7 @@ the transitions (a robot that never had a command is reported stopped once).
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -53,6 +53,10 @@ REASONS = (
     "inbox_full",
     "flood",
 )
+
+TAKEN_MEMORY = 1024
+"""ticks of commands taken remembered per robot, to tell a repeat (2 s of lockstep at 500
+ticks/s)"""
 
 
 class Notice(NamedTuple):
@@ -80,7 +84,8 @@ class CommandGate:
     """at most one command_rejected Event per (robot, reason) per this many wall seconds"""
     accepted: int = 0
     duplicates: int = 0
-    """late repeats of an answer already taken (lockstep re-sends): dropped, not reported"""
+    """repeats of an answer already taken (lockstep re-sends, or one command handed over by
+    two subscribers while they overlap): dropped, not reported"""
 
     def __post_init__(self) -> None:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
@@ -93,6 +98,9 @@ class CommandGate:
         self._due: list[Report] = []
         self._inbox_seen: dict[tuple[str, str | None], int] = {}
         self._by_robot: dict[str, Counter[str]] = {rid: Counter() for rid in self.robot_ids}
+        self._taken: list[set[int]] = [set() for _ in self.robot_ids]
+        """per robot, the ticks of its last `TAKEN_MEMORY` commands taken"""
+        self._taken_order: list[deque[int]] = [deque() for _ in self.robot_ids]
         self._held: set[int] = set()
         """robots quarantined: stopped, their commands dropped (`flood`)"""
 
@@ -137,14 +145,21 @@ class CommandGate:
             return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", sample.wall)
         latest = self._latest[index]
         floor = max(oldest_tick, latest.tick if latest is not None else 0)
-        if latest is not None and cmd.tick == latest.tick < floor:
-            # The agent answered a re-sent observation of a tick already stepped: not an
-            # input error, just late. Dropped and counted, not reported.
+        if cmd.tick < floor and cmd.tick in self._taken[index]:
+            # An answer to a tick already answered and stepped: the agent answered a re-sent
+            # observation again, or two subscribers handed one command over while they
+            # overlapped. Not an input error: dropped and counted, not reported. (A repeat of
+            # the newest tick's answer, still to be stepped, replaces it.)
             self.duplicates += 1
             return "duplicate"
         if cmd.tick < floor:
             return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", sample.wall)
         self._latest[index] = _Latest(cmd.tick, cmd.v, cmd.w, sample.wall)
+        taken, order = self._taken[index], self._taken_order[index]
+        taken.add(cmd.tick)
+        order.append(cmd.tick)
+        if len(order) > TAKEN_MEMORY:
+            taken.discard(order.popleft())
         self.accepted += 1
         self.accepted_by_robot[index] += 1
         return None

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
+from services.world.quarantine import PER_OBSERVATION, SLACK, WINDOW_S
 
 REALTIME_COMMAND_TIMEOUT_S = 0.5
 LOCKSTEP_COMMAND_TIMEOUT_S = 5.0
@@ -45,6 +46,9 @@ class WorldOptions:
     summary: Path | None = None
     run_id: str | None = None
     """None: a new one (`new_run_id`)"""
+    flood_budget: float | None = None
+    """commands a robot's key may carry per observation put to it before the robot is
+    quarantined (services/world/quarantine.py); None: `PER_OBSERVATION`; 0: never"""
 
     @property
     def command_timeout_s(self) -> float:
@@ -90,6 +94,15 @@ def add_world_flags(parser: argparse.ArgumentParser, *, wait_agents: float | Non
         help=f"wall s to wait at start for every robot's agent, then start with those there "
         f"(default: {until})",
     )
+    parser.add_argument(
+        "--flood-budget",
+        type=float,
+        default=None,
+        metavar="N",
+        help="commands a robot's cmd key may carry per observation put to it (plus "
+        f"{SLACK} per {WINDOW_S:g} s) before the robot is quarantined: stopped, reported and "
+        f"its key unheard for a while (default {PER_OBSERVATION:g}; 0: never)",
+    )
     parser.add_argument("--seed", type=int, help="override the scenario's seed")
     parser.add_argument("--world", default=keys.DEFAULT_WORLD, help="world name in the keys")
     parser.add_argument("--summary", type=Path, metavar="F.json", help="write the summary JSON")
@@ -98,6 +111,12 @@ def add_world_flags(parser: argparse.ArgumentParser, *, wait_agents: float | Non
 def _positive(name: str, value: float | None) -> float | None:
     if value is not None and not (math.isfinite(value) and value > 0):
         raise ConfigError(f"--{name} must be a positive number, not {value:g}")
+    return value
+
+
+def _at_least_zero(name: str, value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and value >= 0):
+        raise ConfigError(f"--{name} must be a number >= 0, not {value:g}")
     return value
 
 
@@ -120,6 +139,7 @@ def world_options(args: argparse.Namespace, *, run_id: str | None = None) -> Wor
         world=keys.check_chunk(args.world, "world name"),
         summary=args.summary,
         run_id=run_id,
+        flood_budget=_at_least_zero("flood-budget", args.flood_budget),
     )
 
 
@@ -134,6 +154,7 @@ def world_argv(options: WorldOptions) -> list[str]:
         ("--seed", options.seed),
         ("--summary", options.summary),
         ("--run-id", options.run_id),
+        ("--flood-budget", options.flood_budget),
     ):
         if value is not None:
             argv += [flag, str(value)]

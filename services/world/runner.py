@@ -39,7 +39,7 @@ from services.runtime.progress import RunProgress
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
 from services.world.port import WorldPort
-from services.world.quarantine import Quarantine
+from services.world.quarantine import PER_OBSERVATION, Quarantine
 from services.world.responsiveness import Responsiveness
 from sim_world.world import World
 
@@ -68,6 +68,8 @@ class RunOptions:
     duration: float | None = None
     """wall s after the start after which the run ends (None: the scenario's end only)"""
     progress: bool = True
+    flood_budget: float = PER_OBSERVATION
+    """commands per observation put to a robot before it is quarantined; 0: never"""
 
 
 @dataclass
@@ -120,8 +122,8 @@ class WorldRunner:
         self.stats = LinkStats()
         self.ids = list(world.robot_ids)
         self.responsive = Responsiveness(options.command_timeout)
-        self.quarantine = Quarantine(self.ids)
-        self._next_judgement = 0.0
+        self.quarantine = Quarantine(self.ids, per_observation=options.flood_budget)
+        self._next_judgement = 0.0 if options.flood_budget > 0 else float("inf")
         self.denials = denials
         """the router's access-control refusals, when it has access control"""
         self._map_payload = map_payload

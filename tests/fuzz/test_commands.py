@@ -88,6 +88,9 @@ def test_world_survives_and_counts_hostile_commands(
     world = procs.start(
         "world", "world", str(SCENARIO), "--mode", "realtime", "--rate", "50",
         "--listen", endpoint, "--wait-agents", "0", "--summary", str(summary),
+        # 500 hostile commands/s on r2's key are a flood by the quarantine's budget: here
+        # every one of them must reach the gate and be counted.
+        "--flood-budget", "0",
         stop_signal=signal.SIGINT,
     )  # fmt: skip
     for robot in ("r0", "r1"):
