@@ -1,9 +1,10 @@
 """The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
-Observation per robot, Events. Takes: every robot's commands (into a FairInbox: a small FIFO
-per robot, bounded in items and bytes, so a flood on one robot's key cannot drop another
-robot's commands, and one shared FIFO for keys of no robot) and the
+Observation per robot of a single agent and one ObservationBatch per agent host, Events.
+Takes: every robot's commands and every agent host's CommandBatches (into a FairInbox: a small
+FIFO per robot and per agent host, bounded in items and bytes, so a flood on one key cannot
+drop another key's commands, and one shared FIFO for keys of no robot or host) and the
 liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
 were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
 answered by the main loop.
@@ -17,7 +18,7 @@ from contextlib import ExitStack
 import zenoh
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import ENCODING, max_bytes_for_key
+from pursuit_msgs.codec import ENCODING, MAX_PAYLOAD_BYTES, max_bytes_for_key
 from services.runtime.closing import ClosedOnExit
 from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
 
@@ -33,6 +34,12 @@ With every robot's key flooded (no access control) the inbox holds at most 1000 
 SUBSCRIBER_OVERLAP_S = 1.0
 """wall s after a change of the cmd subscribers during which a command handed over by both
 the old and the new one is kept once (samples still queued in the old one's hand-over)"""
+BATCHES_PER_HOST = 64
+"""CommandBatches one agent host's FIFO holds between two drains (a host puts one a round)"""
+BYTES_PER_HOST = 2 * MAX_PAYLOAD_BYTES
+"""payload bytes one agent host's FIFO holds: two batches of the largest size. Only a host
+that drives robots has one (the runner adds and drops them), so with every key flooded the
+hosts' FIFOs hold at most one per robot."""
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
@@ -77,6 +84,8 @@ class WorldLink(ClosedOnExit):
         # congestion, so that the loop keeps its pace (a slow remote recorder must not slow
         # the robots) and the log loses a sample.
         obs_congestion = zenoh.CongestionControl.DROP if drop_stale_observations else block
+        self._obs_congestion = obs_congestion
+        self._hosts: dict[str, zenoh.Publisher] = {}
         self._obs = {
             rid: enter(
                 session.declare_publisher(
@@ -108,6 +117,8 @@ class WorldLink(ClosedOnExit):
             session.declare_subscriber(keys.all_cmd_keys(world), self.commands.push_sample)
         ]
         self._stack.callback(self._undeclare_commands)
+        # Agent hosts' batches: never quarantined (the budget counts robots' keys).
+        enter(session.declare_subscriber(keys.all_host_cmd_keys(world), self.commands.push_sample))
         alive = self.liveliness
         enter(
             session.liveliness().declare_subscriber(
@@ -165,6 +176,26 @@ class WorldLink(ClosedOnExit):
     def put_obs(self, robot_id: str, payload: bytes) -> None:
         self._obs[robot_id].put(payload)
 
+    def add_host(self, host: str) -> None:
+        if host in self._hosts:
+            return
+        cmd_key = keys.host_cmd_key(self.world, host)
+        self.commands.open_key(cmd_key, BATCHES_PER_HOST, BYTES_PER_HOST)
+        self._hosts[host] = self.session.declare_publisher(
+            keys.host_obs_key(self.world, host),
+            encoding=ENCODING,
+            congestion_control=self._obs_congestion,
+        )
+
+    def drop_host(self, host: str) -> None:
+        publisher = self._hosts.pop(host, None)
+        if publisher is not None:
+            publisher.undeclare()
+            self.commands.close_key(keys.host_cmd_key(self.world, host))
+
+    def put_host_obs(self, host: str, payload: bytes) -> None:
+        self._hosts[host].put(payload)
+
     def put_state(self, payload: bytes) -> None:
         self._state.put(payload)
 
@@ -172,6 +203,8 @@ class WorldLink(ClosedOnExit):
         self._events.put(payload)
 
     def close(self) -> None:
+        for host in list(self._hosts):
+            self.drop_host(host)
         self._stack.close()
         for query in self.queries.drain():
             query.drop()

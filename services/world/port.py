@@ -81,6 +81,20 @@ class WorldPort(Protocol):
         """Put robot `robot_id`'s Observation."""
         ...
 
+    def add_host(self, host: str) -> None:
+        """Agent host `host` drives robots: its CommandBatches get a FIFO of their own in
+        `commands` and its ObservationBatches a publisher."""
+        ...
+
+    def drop_host(self, host: str) -> None:
+        """Agent host `host` drives no robot any more: its FIFO (once drained) and publisher
+        go, so that the hosts' FIFOs are never more than the robots."""
+        ...
+
+    def put_host_obs(self, host: str, payload: bytes) -> None:
+        """Put an ObservationBatch for agent host `host` (after `add_host`)."""
+        ...
+
     def put_state(self, payload: bytes) -> None: ...
 
     def put_event(self, payload: bytes) -> None: ...

@@ -83,6 +83,15 @@ class FakePort:
             self.commands.push(Received(key, last[1], time.monotonic()))
         self.commands.push(Received(key, last[1], time.monotonic()))
 
+    def add_host(self, host: str) -> None:
+        raise AssertionError(f"no agent host here, but {host} was added")
+
+    def drop_host(self, host: str) -> None:
+        raise AssertionError(f"no agent host here, but {host} was dropped")
+
+    def put_host_obs(self, host: str, payload: bytes) -> None:
+        raise AssertionError(f"no agent host here, but {host} got a batch")
+
     def put_state(self, payload: bytes) -> None:
         self.states.append(decode(WorldState, payload).tick)
 

@@ -110,7 +110,7 @@ def test_lockstep_with_one_agent_flooding_quarantines_it_and_no_other_command_is
     port.floods[flooder] = 500
     runner.wait_for_agents(StopFlag())
     started = time.monotonic()
-    while time.monotonic() - started < 1.6:
+    while time.monotonic() - started < 1.6 and not world.done:
         runner.publish_tick()
         while runner.unanswered():
             runner.take_inputs(0.05, len(runner.unanswered()))
