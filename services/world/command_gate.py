@@ -16,7 +16,9 @@ reported (rate-limited) when it
 - `future`: answers a tick the world has not published yet,
 - `inbox_full`: came while its robot's FIFO in the inbox was full, which drops that robot's
   oldest (counted by the inbox, reported here; a flood on one robot's key drops only that
-  robot's commands).
+  robot's commands),
+- `flood`: is for a robot the world quarantined for flooding its key
+  (services/world/quarantine.py; `hold`): heard before its key was unheard.
 
 An agent host's CommandBatch (`host/{host}/cmd`) is checked command by command
 (`offer_batch`): a bad command is rejected alone, under its robot when it names one of the
@@ -35,7 +37,7 @@ the transitions (a robot that never had a command is reported stopped once).
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -58,7 +60,12 @@ REASONS = (
     "stale",
     "future",
     "inbox_full",
+    "flood",
 )
+
+TAKEN_MEMORY = 1024
+"""ticks of commands taken remembered per robot, to tell a repeat (2 s of lockstep at 500
+ticks/s)"""
 
 
 class Notice(NamedTuple):
@@ -86,7 +93,8 @@ class CommandGate:
     """at most one command_rejected Event per (robot, reason) per this many wall seconds"""
     accepted: int = 0
     duplicates: int = 0
-    """late repeats of an answer already taken (lockstep re-sends): dropped, not reported"""
+    """repeats of an answer already taken (lockstep re-sends, or one command handed over by
+    two subscribers while they overlap): dropped, not reported"""
 
     def __post_init__(self) -> None:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
@@ -99,6 +107,21 @@ class CommandGate:
         self._due: list[Report] = []
         self._inbox_seen: dict[tuple[str, str | None], int] = {}
         self._by_robot: dict[str, Counter[str]] = {rid: Counter() for rid in self.robot_ids}
+        self._taken: list[set[int]] = [set() for _ in self.robot_ids]
+        """per robot, the ticks of its last `TAKEN_MEMORY` commands taken"""
+        self._taken_order: list[deque[int]] = [deque() for _ in self.robot_ids]
+        self._held: set[int] = set()
+        """robots quarantined: stopped, their commands dropped (`flood`)"""
+
+    def hold(self, robot_id: str) -> None:
+        """Stop robot `robot_id` from the next step on and drop its commands (`flood`) until
+        `release`."""
+        index = self._index[robot_id]
+        self._held.add(index)
+        self._latest[index] = None
+
+    def release(self, robot_id: str) -> None:
+        self._held.discard(self._index[robot_id])
 
     def rejected_by_robot(self) -> dict[str, dict[str, int]]:
         """Commands dropped per robot of the world and reason (robots with none left out)."""
@@ -116,6 +139,10 @@ class CommandGate:
         index = self._index.get(rid) if rid is not None else None
         if index is None:
             return self._reject(rid, "unknown_robot", sample.key, sample.wall)
+        if index in self._held:
+            return self._reject(
+                rid, "flood", "quarantined: its commands are not taken", sample.wall
+            )
         try:
             cmd = decode_command(sample.payload)
         except DecodeError as exc:
@@ -169,19 +196,28 @@ class CommandGate:
         self, index: int, cmd: CommandView, wall: float, newest_tick: int, oldest_tick: int
     ) -> str | None:
         rid = self.robot_ids[index]
+        if index in self._held:
+            return self._reject(rid, "flood", "quarantined: its commands are not taken", wall)
         self.heard[index] = wall
         if cmd.tick > newest_tick:
             return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", wall)
         latest = self._latest[index]
         floor = max(oldest_tick, latest.tick if latest is not None else 0)
-        if latest is not None and cmd.tick == latest.tick < floor:
-            # The agent answered a re-sent observation of a tick already stepped: not an
-            # input error, just late. Dropped and counted, not reported.
+        if cmd.tick < floor and cmd.tick in self._taken[index]:
+            # An answer to a tick already answered and stepped: the agent answered a re-sent
+            # observation again, or two subscribers handed one command over while they
+            # overlapped. Not an input error: dropped and counted, not reported. (A repeat of
+            # the newest tick's answer, still to be stepped, replaces it.)
             self.duplicates += 1
             return "duplicate"
         if cmd.tick < floor:
             return self._reject(rid, "stale", f"tick {cmd.tick} < {floor}", wall)
         self._latest[index] = _Latest(cmd.tick, cmd.v, cmd.w, wall)
+        taken, order = self._taken[index], self._taken_order[index]
+        taken.add(cmd.tick)
+        order.append(cmd.tick)
+        if len(order) > TAKEN_MEMORY:
+            taken.discard(order.popleft())
         self.accepted += 1
         self.accepted_by_robot[index] += 1
         return None
@@ -242,7 +278,9 @@ class CommandGate:
                     notices.append(Notice("robot_resumed", self.robot_ids[i], "commands back"))
                 self._stopped[i] = False
             elif self._stopped[i] is not True:
-                if latest is None:
+                if i in self._held:
+                    detail = "quarantined for flooding its cmd key"
+                elif latest is None:
                     detail = "no command yet"
                 elif require_tick is not None and latest.tick != require_tick:
                     detail = f"no command for tick {require_tick} (newest: {latest.tick})"
