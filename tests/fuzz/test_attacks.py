@@ -118,6 +118,10 @@ def test_big_messages_and_floods_cost_no_memory_and_no_other_robots_command(
         r0_cmd, r1_cmd = keys.cmd_key("default", "r0"), keys.cmd_key("default", "r1")
         status = keys.status_key("default", "r0")
         ticks = iter(range(10**9))
+        # Over a command's limit, before the flood: the quarantine that follows the flood
+        # leaves r0's key unheard for a while (its later ones may not reach the world).
+        session.put(r0_cmd, b'{"pad": "' + b"x" * 100_000 + b'"}')
+        time.sleep(0.3)
         threads = [
             flood(halt, lambda: session.put(r0_cmd, command("r0", next(ticks)))),
             flood(halt, lambda: (session.put(status, under), session.put(status, over))),
