@@ -17,6 +17,7 @@ model's reason, and the others are kept.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated, Literal, NamedTuple, TypeVar
 
 import msgspec
@@ -169,18 +170,8 @@ def decode_command_batch(payload: bytes) -> list[CommandView | BadItem]:
             return list(_COMMAND_BATCH.decode(payload).commands)
         except (msgspec.ValidationError, msgspec.DecodeError):
             pass
-    items = _items(_COMMAND_ITEMS, CommandBatch, payload)
-    out: list[CommandView | BadItem] = []
-    for item in items.commands:
-        try:
-            out.append(decode_command(bytes(item)))
-        except DecodeError as exc:
-            try:
-                named: str | None = _NAMED.decode(item).robot_id
-            except (msgspec.ValidationError, msgspec.DecodeError):
-                named = None
-            out.append(BadItem(exc, named))
-    return out
+    items = _items(_COMMAND_ITEMS, CommandBatch, payload).commands
+    return _one_by_one(items, decode_command, _named_robot)
 
 
 def decode_observation_batch(payload: bytes) -> list[ObservationView | BadItem]:
@@ -190,18 +181,37 @@ def decode_observation_batch(payload: bytes) -> list[ObservationView | BadItem]:
             return list(_OBSERVATION_BATCH.decode(payload).observations)
         except (msgspec.ValidationError, msgspec.DecodeError):
             pass
-    items = _items(_OBSERVATION_ITEMS, ObservationBatch, payload)
-    out: list[ObservationView | BadItem] = []
-    for item in items.observations:
+    items = _items(_OBSERVATION_ITEMS, ObservationBatch, payload).observations
+    return _one_by_one(items, decode_observation, _observed_robot)
+
+
+def _one_by_one(
+    items: list[msgspec.Raw],
+    decode_item: Callable[[bytes], V],
+    robot_of: Callable[[msgspec.Raw], str | None],
+) -> list[V | BadItem]:
+    """Each item decoded alone: its view, or the BadItem naming the robot it names."""
+    out: list[V | BadItem] = []
+    for item in items:
         try:
-            out.append(decode_observation(bytes(item)))
+            out.append(decode_item(bytes(item)))
         except DecodeError as exc:
-            try:
-                robot: str | None = _OBSERVED.decode(item).robot.id
-            except (msgspec.ValidationError, msgspec.DecodeError):
-                robot = None
-            out.append(BadItem(exc, robot))
+            out.append(BadItem(exc, robot_of(item)))
     return out
+
+
+def _named_robot(item: msgspec.Raw) -> str | None:
+    try:
+        return _NAMED.decode(item).robot_id
+    except (msgspec.ValidationError, msgspec.DecodeError):
+        return None
+
+
+def _observed_robot(item: msgspec.Raw) -> str | None:
+    try:
+        return _OBSERVED.decode(item).robot.id
+    except (msgspec.ValidationError, msgspec.DecodeError):
+        return None
 
 
 Items = TypeVar("Items", _ObservationItems, _CommandItems)
