@@ -160,13 +160,12 @@ def _bucket(cx, cy, mask):
 
 
 @njit(cache=True)
-def close_pairs(x, y, radius, reach, pairs):
-    """Every robot pair (i < j) whose centres (x, y (N,), m) are closer than radius_i +
-    radius_j + reach (m) into `pairs (K, 2)`, found through a grid of cells as wide as the
-    farthest such pair, hashed into buckets (each a chain of robots). Returns how many there
-    are; more than K means `pairs` was too small (only the first K are written)."""
+def _hashed_grid(x, y, width):
+    """Robots (centres x, y (N,), m) in square cells `width` (m) wide, hashed into buckets:
+    returns (head, chain, cx, cy, mask), where head[b] is a bucket's first robot (-1: none),
+    chain[i] the next robot of robot i's bucket, cx, cy each robot's cell and mask the bucket
+    of a cell being `_bucket(cx, cy, mask)`."""
     n = x.shape[0]
-    width = 2.0 * radius.max() + reach
     size = 1
     while size < 2 * n:
         size *= 2
@@ -181,6 +180,18 @@ def close_pairs(x, y, radius, reach, pairs):
         b = _bucket(cx[i], cy[i], mask)
         chain[i] = head[b]
         head[b] = i
+    return head, chain, cx, cy, mask
+
+
+@njit(cache=True)
+def close_pairs(x, y, radius, reach, pairs):
+    """Every robot pair (i < j) whose centres (x, y (N,), m) are closer than radius_i +
+    radius_j + reach (m) into `pairs (K, 2)`, found through a grid of cells as wide as the
+    farthest such pair, hashed into buckets (each a chain of robots). Returns how many there
+    are; more than K means `pairs` was too small (only the first K are written)."""
+    n = x.shape[0]
+    width = 2.0 * radius.max() + reach
+    head, chain, cx, cy, mask = _hashed_grid(x, y, width)
     found = 0
     for i in range(n):
         for ox in range(-1, 2):
@@ -271,20 +282,7 @@ def sensed_robots(x, y, radius, reach, width, rows, cols):
     least the largest reach plus the largest radius. Returns how many pairs there are; more
     than K means the arrays were too small (only the first K are written)."""
     n = x.shape[0]
-    size = 1
-    while size < 2 * n:
-        size *= 2
-    mask = size - 1
-    head = np.full(size, -1, dtype=np.int64)
-    chain = np.empty(n, dtype=np.int64)
-    cx = np.empty(n, dtype=np.int64)
-    cy = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        cx[i] = _cell(x[i], width)
-        cy[i] = _cell(y[i], width)
-        b = _bucket(cx[i], cy[i], mask)
-        chain[i] = head[b]
-        head[b] = i
+    head, chain, cx, cy, mask = _hashed_grid(x, y, width)
     near = np.empty(n, dtype=np.int64)
     found = 0
     room = rows.shape[0]
