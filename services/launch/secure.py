@@ -24,6 +24,14 @@ router forwards to it, so an agent neither puts another robot's commands nor hea
 robot's observations. An agent's own `observation_rejected` reports are not allowed on the
 events key (only the world speaks there): they stay in its log.
 
+An agent also hears of no subscriber but those on the keys it may put on. zenoh's access
+control lets a declaration through only to a user allowed its whole key expression, so the
+world's and the recorder's wildcard subscribers (`robot/*/cmd`, `pursuit/{w}/**`) are hidden
+from it, and the world declares a *beacon* on each key an agent puts on (a subscriber that keeps
+nothing, services/world/link.py). A client's zenoh sends a put only to a key it knows a
+subscriber for: an agent's commands on another robot's key then never leave its process,
+instead of costing the router a read, a refusal and a log line each (docs/ROBUSTNESS.md).
+
 With `tls`, every link is TLS (`tls/HOST:PORT`, plain TCP refused) with a certificate from a
 throw-away CA (services/launch/certs.py) that every client trusts. The files are written 0600 in a
 0700 folder; `pursuit up --secure` makes them in a temporary folder and removes it at the end,
@@ -127,6 +135,10 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
             tokens.append(keys.alive_key(world, "agents", p.host))
         return [
             ("ingress", ["put"], out_keys),
+            # It hears of the subscribers on its own keys only (the world's beacons,
+            # services/world/link.py): its zenoh then sends nothing on another robot's keys.
+            ("egress", ["declare_subscriber"], out_keys),
+            ("egress", ["declare_queryable"], [map_key]),
             ("ingress", ["declare_subscriber"], in_keys),
             ("ingress", ["query"], [map_key]),
             ("ingress", ["liveliness_token"], tokens),
@@ -140,15 +152,16 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
 
 def access_control(world: str, principals: Sequence[Principal]) -> dict[str, Any]:
     """zenoh's `access_control` section: default deny, one subject and policy per user."""
-    # Everyone hears of everyone's subscribers and queryables (declarations, no data): a
-    # client's publisher sends only when it knows of a matching subscriber.
+    # The world and the recorder hear of everyone's subscribers and queryables (declarations,
+    # no data): a client's publisher sends only when it knows of a matching subscriber. An
+    # agent hears of those on its own keys only (`_grants`).
     declarations = _rule("declarations", "egress", ["declare_subscriber", "declare_queryable"],
                          [keys.everything(world)])  # fmt: skip
     rules: list[Rule] = [declarations]
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
     for p in principals:
-        ids = [declarations["id"]]
+        ids = [] if p.role == "agent" else [declarations["id"]]
         for n, (flow, messages, exprs) in enumerate(_grants(world, p)):
             ids.append(f"{p.user}-{n}")
             rules.append(_rule(ids[-1], flow, messages, exprs))

@@ -68,6 +68,17 @@ def has_access_control(config: zenoh.Config) -> bool:
     return json.loads(config.get_json("access_control/enabled")) is True
 
 
+def behind_access_control(config: zenoh.Config) -> bool:
+    """Whether a process of `config` works under an access list: its own (the router) or its
+    router's (it logs in with a user name: the secure profile's clients)."""
+    if has_access_control(config):
+        return True
+    try:
+        return json.loads(config.get_json("transport/auth/usrpwd/user")) is not None
+    except zenoh.ZError:  # no such entry in this zenoh's config
+        return False
+
+
 def log_filter(existing: str | None) -> str:
     """A RUST_LOG value with the access-control decisions at trace level: `existing` (the
     user's own, if any; zenoh's errors otherwise) plus this target."""

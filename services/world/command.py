@@ -23,7 +23,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, MAX_ROBOTS, encode
 from pursuit_msgs.errors import ConfigError
 from services.convert import guidance_params, map_from, world_state_payload
-from services.runtime.acl_log import DenialWatch, has_access_control
+from services.runtime.acl_log import DenialWatch, behind_access_control, has_access_control
 from services.runtime.report import run_report
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import (
@@ -144,6 +144,7 @@ def serve(command: WorldCommand) -> int:
                 world.robot_ids,
                 drop_stale_observations=options.mode == "realtime",
                 run_id=run_id,
+                beacons=behind_access_control(config),
             )
         )
         runner = WorldRunner(world, link, gate, options, map_payload, denials=denials)

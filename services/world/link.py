@@ -8,6 +8,14 @@ drop another key's commands, and one shared FIFO for keys of no robot or host) a
 liveliness of every process under `pursuit/{w}/alive/**` (history included, so processes that
 were up before the world are seen too). Callbacks only copy bytes into mailboxes; queries are
 answered by the main loop.
+
+Under access control (the secure profile, services/launch/secure.py) an agent hears of the
+subscribers on its own keys only, and the world's wildcard ones are not among them: the world
+then declares a *beacon* on each key an agent puts on (every robot's cmd and status keys,
+each agent host's cmd key), a subscriber whose one-sample ring nobody reads, so that the
+agent's zenoh knows someone listens there and sends. The samples are taken by the wildcard
+subscribers as ever (the recorder's included); a beacon costs zenoh one copy into its ring.
+A quarantined robot's cmd beacon goes with its key's subscriber.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ BYTES_PER_HOST = 2 * MAX_PAYLOAD_BYTES
 """payload bytes one agent host's FIFO holds: two batches of the largest size. Only a host
 that drives robots has one (the runner adds and drops them), so with every key flooded the
 hosts' FIFOs hold at most one per robot."""
+Beacon = zenoh.Subscriber[zenoh.handlers.Handler[zenoh.Sample]]
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
 
@@ -55,6 +64,7 @@ class WorldLink(ClosedOnExit):
         *,
         drop_stale_observations: bool = False,
         run_id: str | None = None,
+        beacons: bool = False,
     ) -> None:
         self.session = session
         self.world = world
@@ -117,6 +127,13 @@ class WorldLink(ClosedOnExit):
             session.declare_subscriber(keys.all_cmd_keys(world), self.commands.push_sample)
         ]
         self._stack.callback(self._undeclare_commands)
+        self._beacons: dict[str, Beacon] | None = None
+        if beacons:
+            self._beacons = {}
+            for rid in robot_ids:
+                self._beacon(keys.cmd_key(world, rid))
+                self._beacon(keys.status_key(world, rid))
+            self._stack.callback(self._undeclare_beacons)
         # Agent hosts' batches: never quarantined (the budget counts robots' keys).
         enter(session.declare_subscriber(keys.all_host_cmd_keys(world), self.commands.push_sample))
         alive = self.liveliness
@@ -153,12 +170,30 @@ class WorldLink(ClosedOnExit):
         ]
         for subscriber in old:
             subscriber.undeclare()
+        for rid in robot_ids - self._unheard:
+            self._no_beacon(keys.cmd_key(world, rid))
+        for rid in self._unheard - robot_ids:
+            self._beacon(keys.cmd_key(world, rid))
         self._unheard = robot_ids
 
     def _undeclare_commands(self) -> None:
         for subscriber in self._cmd_subscribers:
             subscriber.undeclare()
         self._cmd_subscribers = []
+
+    def _beacon(self, key: str) -> None:
+        if self._beacons is not None and key not in self._beacons:
+            ring: zenoh.handlers.RingChannel[zenoh.Sample] = zenoh.handlers.RingChannel(1)
+            self._beacons[key] = self.session.declare_subscriber(key, ring)
+
+    def _no_beacon(self, key: str) -> None:
+        beacon = None if self._beacons is None else self._beacons.pop(key, None)
+        if beacon is not None:
+            beacon.undeclare()
+
+    def _undeclare_beacons(self) -> None:
+        for key in list(self._beacons or ()):
+            self._no_beacon(key)
 
     def put_map(self, payload: bytes) -> None:
         self._map_payload = payload
@@ -181,6 +216,7 @@ class WorldLink(ClosedOnExit):
             return
         cmd_key = keys.host_cmd_key(self.world, host)
         self.commands.open_key(cmd_key, BATCHES_PER_HOST, BYTES_PER_HOST)
+        self._beacon(cmd_key)
         self._hosts[host] = self.session.declare_publisher(
             keys.host_obs_key(self.world, host),
             encoding=ENCODING,
@@ -192,6 +228,7 @@ class WorldLink(ClosedOnExit):
         if publisher is not None:
             publisher.undeclare()
             self.commands.close_key(keys.host_cmd_key(self.world, host))
+            self._no_beacon(keys.host_cmd_key(self.world, host))
 
     def put_host_obs(self, host: str, payload: bytes) -> None:
         self._hosts[host].put(payload)

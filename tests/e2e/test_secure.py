@@ -203,12 +203,23 @@ def test_an_agent_cannot_act_for_another_robot(
                 payload = json.dumps(command_fields(rid, obs.tick, 1.0, 0.5)).encode()
                 session.put(keys.cmd_key("default", rid), payload, allowed_destination=remote)
             session.put(keys.state_key(), b"{}", allowed_destination=remote)
+            # A wildcard meets r2's own cmd key, so zenoh sends it; the router refuses it.
+            session.put(keys.all_cmd_keys("default"), payload, allowed_destination=remote)
             sent += 1
             time.sleep(0.02)
         for token in tokens:
             token.undeclare()
         for sub in subs:
             sub.undeclare()
+        # It hears of the subscribers on its own keys only: its zenoh sends nothing on the
+        # other robots' keys (it knows no subscriber there), so the router has nothing to do.
+        publishers = {r: session.declare_publisher(keys.cmd_key("default", r)) for r in ROBOTS}
+
+        def matching() -> dict[str, bool]:
+            return {rid: p.matching_status.matching for rid, p in publishers.items()}
+
+        expected = {"r0": False, "r1": False, "r2": True}
+        assert wait_until(lambda: matching() == expected, 5), matching()
     world = next(c for c in procs.started if c.name == "world")
     world.signal_group(signal.SIGINT)
     procs.wait(world, 20)
@@ -216,8 +227,8 @@ def test_an_agent_cannot_act_for_another_robot(
     assert net["commands_by_robot"]["r2"] > 0.5 * sent, net
     assert net["commands_by_robot"]["r0"] == net["commands_by_robot"]["r1"] == 0, net
     assert net["commands_rejected"] == {}, net  # the others never even reached the gate
-    # ... but the router counted its refusals: an operator sees the attempt.
-    assert net["access_denied"].get("Put (ingress)", 0) >= 2 * sent, net
+    # ... but the router counted the refusals of what reached it: an operator sees the attempt.
+    assert net["access_denied"].get("Put (ingress)", 0) >= sent, net
     assert net["agents_joined"].get("agent") == 1, net  # r2's token only, not the false one
     assert heard.counts[keys.obs_key("default", "r2")] > 10
     assert set(heard.counts) == {keys.obs_key("default", "r2")}, heard.counts
@@ -279,12 +290,23 @@ def test_an_agent_host_cannot_act_for_another_robot(
             for rid in ("r0", "r2"):
                 payload = json.dumps(command_fields(rid, obs.tick, 1.0, 0.5)).encode()
                 session.put(keys.cmd_key("default", rid), payload, allowed_destination=remote)
+            # Only a wildcard that meets its own host key is sent: the router refuses it.
+            wildcard = keys.all_host_cmd_keys("default")
+            session.put(wildcard, json.dumps(batch).encode(), allowed_destination=remote)
             sent += 1
             time.sleep(0.02)
-        for token in tokens:
-            token.undeclare()
         for sub in subs:
             sub.undeclare()
+        robot_keys = [keys.cmd_key("default", "r0"), keys.cmd_key("default", "r2")]
+        publishers = {k: session.declare_publisher(k) for k in (mine, theirs, *robot_keys)}
+
+        def matching() -> dict[str, bool]:
+            return {k: p.matching_status.matching for k, p in publishers.items()}
+
+        expected = {mine: True, theirs: False, robot_keys[0]: False, robot_keys[1]: False}
+        assert wait_until(lambda: matching() == expected, 5), matching()
+        for token in tokens:  # (the world's beacon on its host key goes with its token)
+            token.undeclare()
     world = next(c for c in procs.started if c.name == "world")
     world.signal_group(signal.SIGINT)
     procs.wait(world, 20)
@@ -295,8 +317,9 @@ def test_an_agent_host_cannot_act_for_another_robot(
     assert set(net["commands_rejected"]) == {"wrong_robot"}, net
     assert net["commands_rejected_by_robot"]["r0"]["wrong_robot"] > 0.5 * sent, net
     assert set(net["commands_rejected_by_robot"]) == {"r0"}, net
-    # The other host's key and the robots' keys never reached the world: the router refused.
-    assert net["access_denied"].get("Put (ingress)", 0) >= 3 * sent, net
+    # The other host's key and the robots' keys never reached the world: the client's zenoh
+    # did not send them, or the router refused them (the wildcard).
+    assert net["access_denied"].get("Put (ingress)", 0) >= sent, net
     assert net["agents_joined"].get("agent") == 1, net  # its claim of r2 only
     assert net["agents_joined"].get("agents") == 1, net
     own = keys.host_obs_key("default", "agents-1")
