@@ -11,29 +11,34 @@ a pipe on a thread of its own and counts the refusals per kind of message, so th
 report them (the world: `access_denied` Events, rate-limited, and `access_denied` in its
 summary).
 
-zenoh-python writes its log to file descriptor 1. The watch points descriptor 1 at its pipe
-and Python's `sys.stdout` at a copy of the original, so the process's own output is unchanged;
-the log lines that are not access decisions (zenoh's warnings and errors) are passed on to
-stderr.
+zenoh-python writes its log to file descriptor 1. The watch points descriptor 1 at a file in
+memory of its own (`memfd_create`; a temporary file where there is none) and Python's
+`sys.stdout` at a copy of the original, so the process's own output is unchanged; the log
+lines that are not access decisions (zenoh's warnings and errors) are passed on to stderr.
 
 Costs (docs/ROBUSTNESS.md, "Refusals"): zenoh formats one log line per message it routes, the
 allowed ones included (its access-control decisions are all at trace level, under one target:
-no filter keeps only the refusals). The reader keeps its own share small: the pipe is made as
-large as the system allows (`PIPE_BYTES`), the reader takes what has gathered at most every
-`READ_PAUSE_S` (one read and one hold of the interpreter lock per pause, not one per line),
-and counts with `bytes.count` per kind of message (`KINDS`) rather than a regular expression;
-lines are split one by one only around a caching line and for a refusal of a kind not listed.
+no filter keeps only the refusals), and writes each with a system call of its own. A write to
+a file in memory costs it about half what a write to a pipe did (a refused put cost the
+router 3.0 to 3.2 us in all against 5.1 to 7.1 us through a pipe, and 0.6 to 0.8 us without
+the log). The reader takes what has gathered at most every `READ_PAUSE_S` (one read and one
+hold of the interpreter lock per pause, not one per line), frees the bytes it has read
+(`punch_hole`: the file's memory stays the size of one pause's lines), and counts with
+`bytes.find` from refusal to refusal rather than a regular expression over every line; lines
+are split one by one only around a caching line.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
+import ctypes
+import ctypes.util
 import io
 import json
 import os
 import re
 import sys
+import tempfile
 import threading
 import time
 from collections import Counter
@@ -48,10 +53,6 @@ ACL_TARGET = "zenoh::net::routing::interceptor::access_control"
 DENIED = b"is unauthorized to "
 ALLOWED = b"is authorized to "
 READ_BYTES = 1 << 20
-PIPE_BYTES = 1 << 20
-"""the pipe's capacity asked for (Linux: up to /proc/sys/fs/pipe-max-size, 1 MiB by default);
-a full pipe makes zenoh's threads wait on their log writes, so it holds far more than the
-lines of one `READ_PAUSE_S` under a flood (about 20 MB/s of lines: 200 KB)"""
 READ_PAUSE_S = 0.01
 """wall s the reader lets lines gather between two reads"""
 DECIDED = b"authorized to "
@@ -62,6 +63,31 @@ CACHING = b"caching permissions for `"
 _CACHING = re.compile(rb"ACL \((ingress|egress)\): caching permissions for `([^`]*)`")
 CACHE_LINES = 12
 """decision lines zenoh logs after `CACHING` for one key expression (9 message kinds)"""
+
+
+_FALLOC_FL_KEEP_SIZE, _FALLOC_FL_PUNCH_HOLE = 0x01, 0x02
+_libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+_fallocate = getattr(_libc, "fallocate", None)
+if _fallocate is not None:
+    _fallocate.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int64, ctypes.c_int64]
+
+
+def punch_hole(fd: int, offset: int, length: int) -> bool:
+    """Free the bytes [offset, offset + length) of file `fd` (they read as zeros after; the
+    file keeps its size): True if the system did."""
+    if _fallocate is None or length <= 0:
+        return False
+    return _fallocate(fd, _FALLOC_FL_PUNCH_HOLE | _FALLOC_FL_KEEP_SIZE, offset, length) == 0
+
+
+def _log_file() -> int:
+    """A descriptor of an empty file in memory (or on disk, where there is no memfd)."""
+    memfd_create = getattr(os, "memfd_create", None)
+    if memfd_create is not None:
+        with contextlib.suppress(OSError):
+            return int(memfd_create("pursuit-acl-log", os.MFD_CLOEXEC))
+    with tempfile.TemporaryFile() as f:  # unlinked already; the duplicate keeps it open
+        return os.dup(f.fileno())
 
 
 def has_access_control(config: zenoh.Config) -> bool:
@@ -88,23 +114,33 @@ def log_filter(existing: str | None) -> str:
 
 def _refusals(lines: bytes) -> tuple[Counter[str], dict[str, str]]:
     """The refusals in `lines` per kind of message ("Put (ingress)"), and the key of the last
-    of each: one search from refusal to refusal, the lines in between are not looked at."""
+    of each. One kind at a time: the first refusal left names it, `bytes.count` counts its
+    lines, the last one gives its key, and `bytes.replace` takes them out of what is left to
+    look at. A flood is one kind or a few, so a read of thousands of lines costs a few passes
+    of C over its bytes, not a step of Python per line."""
     kinds: Counter[str] = Counter()
     last: dict[str, str] = {}
     at = lines.find(DENIED)
     while at >= 0:
-        start = at + len(DENIED)
-        end = lines.find(b"\n", start)
+        end = lines.find(b"\n", at)
         end = len(lines) if end < 0 else end
         match = _DECISION.match(_ANSI.sub(b"", lines[at:end]))
         if match is None:
-            kind, key = "unparsed", ""
-        else:
-            what, flow, key = (g.decode(errors="replace") for g in match.groups())
-            kind = f"{what} ({flow})"
-        kinds[kind] += 1
-        last[kind] = key
-        at = lines.find(DENIED, end)
+            kinds["unparsed"] += 1
+            last["unparsed"] = ""
+            lines = lines[:at] + lines[at + len(DENIED) :]
+            at = lines.find(DENIED, at)
+            continue
+        what, flow, _ = match.groups()
+        kind = f"{what.decode(errors='replace')} ({flow.decode()})"
+        marker = DENIED + what + b" (" + flow + b") on "
+        kinds[kind] += lines.count(marker)
+        final = lines.rfind(marker) + len(marker)
+        final_end = lines.find(b"\n", final)
+        key = lines[final : len(lines) if final_end < 0 else final_end]
+        last[kind] = _ANSI.sub(b"", key).strip().decode(errors="replace")
+        lines = lines.replace(marker, b"")
+        at = lines.find(DENIED)
     return kinds, last
 
 
@@ -121,20 +157,17 @@ class DenialWatch:
         self._caching_left = 0
         self._lock = threading.Lock()
         self._reader: threading.Thread | None = None
-        self._read_fd = -1
+        self._log_fd = -1
+        self._closing = threading.Event()
         self._saved_stdout = -1
         self._old_sys_stdout: TextIO = sys.stdout
         self._stdout: io.TextIOWrapper | None = None
 
     def __enter__(self) -> DenialWatch:
-        read_fd, write_fd = os.pipe()
-        with contextlib.suppress(OSError):  # not Linux, or over pipe-max-size: the default
-            fcntl.fcntl(write_fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        self._log_fd = _log_file()
         sys.stdout.flush()
         self._saved_stdout = os.dup(1)
-        os.dup2(write_fd, 1)
-        os.close(write_fd)
-        self._read_fd = read_fd
+        os.dup2(self._log_fd, 1)
         self._old_sys_stdout = sys.stdout
         self._stdout = io.TextIOWrapper(
             os.fdopen(os.dup(self._saved_stdout), "wb", buffering=0),
@@ -163,19 +196,30 @@ class DenialWatch:
         ]
 
     def _read(self) -> None:
+        """Read the log file from where the last read ended (zenoh's writes advance the
+        descriptor's own offset; `pread` leaves it alone) and free what was read, until the
+        watch closes; then once more, to its end."""
+        offset = freed = 0
         rest = b""
         while True:
+            closing = self._closing.is_set()
             try:
-                chunk = os.read(self._read_fd, READ_BYTES)
+                chunk = os.pread(self._log_fd, READ_BYTES, offset)
             except OSError:
                 return
-            if not chunk:
+            if chunk:
+                offset += len(chunk)
+                data = rest + chunk
+                cut = data.rfind(b"\n") + 1
+                lines, rest = data[:cut], data[cut:]
+                self._take(lines)
+                if punch_hole(self._log_fd, freed, offset - freed):
+                    freed = offset
+                if len(chunk) == READ_BYTES:
+                    continue  # more is waiting
+            if closing:
                 return
-            data = rest + chunk
-            cut = data.rfind(b"\n") + 1
-            lines, rest = data[:cut], data[cut:]
-            self._take(lines)
-            time.sleep(READ_PAUSE_S)
+            self._closing.wait(READ_PAUSE_S)
 
     def _take(self, lines: bytes) -> None:
         if CACHING in lines or self._caching_left:
@@ -227,13 +271,14 @@ class DenialWatch:
         tb: TracebackType | None,
     ) -> None:
         # zenoh's logger keeps writing to descriptor 1 until the process ends: point it back at
-        # the original stdout, which also ends the reader (its pipe's last writer is gone).
+        # the original stdout, then let the reader take the rest of the file and end.
         sys.stdout.flush()
         os.dup2(self._saved_stdout, 1)
         os.close(self._saved_stdout)
+        self._closing.set()
         if self._reader is not None:
             self._reader.join(timeout=1.0)
-        os.close(self._read_fd)
+        os.close(self._log_fd)
         sys.stdout = self._old_sys_stdout
         if self._stdout is not None:
             self._stdout.close()

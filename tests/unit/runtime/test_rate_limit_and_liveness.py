@@ -1,9 +1,14 @@
 """The one rate-limited counter, the lockstep world's rule for silent agents, and the
-access-control watch's reading of zenoh's log (on canned lines)."""
+access-control watch's reading of zenoh's log (canned lines)."""
 
 from __future__ import annotations
 
-from services.runtime.acl_log import DenialWatch
+import os
+import time
+
+import pytest
+
+from services.runtime.acl_log import READ_BYTES, DenialWatch
 from services.runtime.rate_limit import RateLimitedCounter
 from services.world.responsiveness import PROBATION_TIMEOUTS, Responsiveness
 
@@ -86,3 +91,27 @@ def test_the_watch_counts_each_kind_of_refusal_and_keeps_the_last_key() -> None:
     assert watch.by_kind() == {"Put (ingress)": 2, "Query (egress)": 1}
     reports = watch.reports(0.0, flush=True)
     assert any("Put (ingress)" in r and r.endswith("pursuit/default/robot/r2/cmd") for r in reports)
+
+
+def test_the_watch_reads_what_is_written_to_descriptor_1_and_frees_it(
+    capfd: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """zenoh writes its log to descriptor 1: the watch reads it from its file in memory, frees
+    what it has read, and leaves the process's own output where it was."""
+    monkeypatch.setenv("RUST_LOG", "error")  # the watch adds its target; undone after
+    line = decision(False, "Put (ingress)", "pursuit/default/robot/r1/cmd", cached=True)
+    n = 30_000  # some 4 MB: more than one read
+    with DenialWatch() as watch:
+        for _ in range(n // 100):
+            os.write(1, line * 100)
+        os.write(1, b"a warning of zenoh's own\n")
+        print("the process's own output")
+        deadline = time.monotonic() + 10
+        while watch.denied < n and time.monotonic() < deadline:
+            time.sleep(0.01)
+        held = os.fstat(watch._log_fd).st_blocks * 512  # bytes the file still holds
+        assert watch.denied == n
+    assert held <= 2 * READ_BYTES, held
+    out, err = capfd.readouterr()
+    assert "the process's own output" in out and b"unauthorized" not in out.encode()
+    assert "a warning of zenoh's own" in err
