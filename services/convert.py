@@ -579,15 +579,47 @@ def decision_to_command(robot_id: str, tick: int, stamp: float, d: Decision) -> 
     return VelocityCommand(robot_id=robot_id, tick=tick, stamp=stamp, v=d.v, w=d.w)
 
 
+class _CommandJson(msgspec.Struct):
+    """A VelocityCommand's fields in its order: msgspec writes a Struct like the dict of its
+    fields, without building one (half the time of a dict of them)."""
+
+    robot_id: Any
+    tick: Any
+    stamp: Any
+    v: Any
+    w: Any
+
+
+class _StatusJson(msgspec.Struct):
+    """An AgentStatus's fields in its order, as `_CommandJson`."""
+
+    robot_id: Any
+    tick: Any
+    stamp: Any
+    mode: Any
+    law: Any
+    alpha: Any
+    detour: Any
+    waypoint: Any
+    range: Any
+    los: Any
+    los_rate: Any
+    theta_star: Any
+    blocked: Any
+
+
 def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_command(...))` without building the model when the numbers are
     finite (guidance's always are): the headless log's hot path. Same bytes (tested)."""
-    data = {"robot_id": robot_id, "tick": tick, "stamp": stamp, "v": d.v, "w": d.w}
-    return _fast_or_model(
-        data,
-        abs(stamp) + abs(d.v) + abs(d.w),
-        lambda: decision_to_command(robot_id, tick, stamp, d),
-    )
+    fields = _CommandJson(robot_id, tick, stamp, d.v, d.w)
+    size = abs(stamp) + abs(d.v) + abs(d.w)
+    if size < SAME_JSON_BELOW:
+        return _plain_json(fields)
+    return _slow_json(fields, size, lambda: decision_to_command(robot_id, tick, stamp, d))
+
+
+_MODES = frozenset(("pursuit", "avoidance", "captured"))
+_DETOURS = frozenset(("left", "right"))
 
 
 def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
@@ -595,39 +627,40 @@ def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> byt
     finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
     size = abs(stamp) + abs(spec.alpha) + abs(d.range) + abs(d.los) + abs(d.los_rate)
     size += abs(d.theta_star)
-    if d.waypoint is not None:
-        size += abs(d.waypoint[0]) + abs(d.waypoint[1])
+    waypoint = d.waypoint
+    if waypoint is not None:
+        size += abs(waypoint[0]) + abs(waypoint[1])
     for start, end in d.blocked:
         size += abs(start) + abs(end)
     if not _valid_id(spec.id):
         return encode(decision_to_status(spec, tick, stamp, d))
-    data = {
-        "robot_id": spec.id,
-        "tick": tick,
-        "stamp": stamp,
-        "mode": d.mode if d.mode in ("pursuit", "avoidance", "captured") else "waiting",
-        "law": spec.law,
-        "alpha": spec.alpha,
-        "detour": d.detour if d.detour in ("left", "right") else None,
-        "waypoint": d.waypoint,
-        "range": max(0.0, d.range),
-        "los": d.los,
-        "los_rate": d.los_rate,
-        "theta_star": d.theta_star,
-        "blocked": d.blocked,
-    }
-    return _fast_or_model(data, size, lambda: decision_to_status(spec, tick, stamp, d))
-
-
-def _fast_or_model(data: dict[str, Any], size: float, model: Callable[[], BaseModel]) -> bytes:
-    """The JSON of a model's plain `data`, given `size`, the sum of its floats' magnitudes:
-    below `SAME_JSON_BELOW` every float is, and msgspec writes it; a finite larger one goes
-    to pydantic; a non-finite one (the sum is too) to the model, which says what is wrong
-    (one that only overflows the sum gives the same bytes there)."""
+    fields = _StatusJson(
+        spec.id,
+        tick,
+        stamp,
+        d.mode if d.mode in _MODES else "waiting",
+        spec.law,
+        spec.alpha,
+        d.detour if d.detour in _DETOURS else None,
+        waypoint,
+        max(0.0, d.range),
+        d.los,
+        d.los_rate,
+        d.theta_star,
+        d.blocked,
+    )
     if size < SAME_JSON_BELOW:
-        return _plain_json(data)
+        return _plain_json(fields)
+    return _slow_json(fields, size, lambda: decision_to_status(spec, tick, stamp, d))
+
+
+def _slow_json(fields: msgspec.Struct, size: float, model: Callable[[], BaseModel]) -> bytes:
+    """The JSON of a model's plain `fields` whose floats' magnitudes sum to `size`, at or
+    above `SAME_JSON_BELOW` (below it, `_plain_json` writes them): a finite sum goes to
+    pydantic (as the dict of the fields); a non-finite one to the model, which says what is
+    wrong (one that only overflows the sum gives the same bytes there)."""
     if math.isfinite(size):
-        return to_json(data)
+        return to_json(msgspec.structs.asdict(fields))
     return encode(model())
 
 
