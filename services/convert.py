@@ -149,6 +149,37 @@ class _Bodies:
         v, w = self.twists[j]
         return _body(self.ids[j], x, y, theta, v, w, self.radii[j])
 
+    def plain_json(self) -> list[bytes]:
+        """Every body's JSON by msgspec, from Structs laid out as `_body` (no dicts built):
+        for numbers below `SAME_JSON_BELOW` (the caller checks)."""
+        json = _MSGSPEC_JSON
+        return [
+            json(_BodyJson(ident, _PoseJson(x, y, theta), _TwistJson(v, w), r))
+            for ident, (x, y, theta), (v, w), r in zip(
+                self.ids, self.poses, self.twists, self.radii, strict=True
+            )
+        ]
+
+
+class _PoseJson(msgspec.Struct):
+    x: Any
+    y: Any
+    theta: Any
+
+
+class _TwistJson(msgspec.Struct):
+    v: Any
+    w: Any
+
+
+class _BodyJson(msgspec.Struct):
+    """A BodyState as `_body` lays it out."""
+
+    id: Any
+    pose: Any
+    twist: Any
+    radius: Any
+
 
 def _obstacle(world: World, k: int) -> dict[str, Any]:
     """Obstacle `k` as an Observation lists it: its enclosing circle."""
@@ -245,7 +276,9 @@ class TickPayloads:
         speed, heading = _goal_motion(world)
         plain = abs(speed) + abs(heading) < SAME_JSON_BELOW and _same_json(goals, *bodies.numbers)
         self._json = _plain_json if plain else to_json
-        self._bodies = [self._json(bodies.body(j)) for j in range(self.n)]
+        self._bodies = (
+            bodies.plain_json() if plain else [to_json(bodies.body(j)) for j in range(self.n)]
+        )
         self._goals = goals.tolist()
         self._goal_motion = speed, heading
         self._obstacles = obstacle_json
@@ -256,16 +289,23 @@ class TickPayloads:
         """Robot i's Observation payload at index i."""
         sensed_obstacles, sensed_robots = self.world.sense_all()
         bodies, obstacles = self._bodies, self._obstacles
-        head = self._head
+        head, goal = self._head, self._goal
         join = b",".join
+        robot, goal_, obstacles_, neighbors, end = _OBSERVATION_PARTS
         return [
-            _OBSERVATION_TAIL
-            % (
-                head,
-                bodies[i],
-                self._goal(i),
-                join([obstacles[k] for k in sensed_obstacles[i]]),
-                join([bodies[j] for j in sensed_robots[i]]),
+            b"".join(
+                (
+                    head,
+                    robot,
+                    bodies[i],
+                    goal_,
+                    goal(i),
+                    obstacles_,
+                    join([obstacles[k] for k in sensed_obstacles[i]]),
+                    neighbors,
+                    join([bodies[j] for j in sensed_robots[i]]),
+                    end,
+                )
             )
             for i in range(self.n)
         ]
@@ -295,8 +335,9 @@ class TickPayloads:
         )
 
 
-_OBSERVATION_TAIL = b'%b,"robot":%b,"goal":%b,"obstacles":[%b],"neighbors":[%b]}'
-"""An Observation after its tick and stamp: robot, goal, obstacles, neighbours (JSON)."""
+_OBSERVATION_PARTS = (b',"robot":', b',"goal":', b',"obstacles":[', b'],"neighbors":[', b"]}")
+"""An Observation after its tick and stamp, around its robot, goal, obstacles and
+neighbours (JSON)."""
 
 
 def obstacle_json(world: World) -> list[bytes]:
