@@ -247,8 +247,20 @@ def _stamp(stamp_s: float) -> Json:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
+_COLORS: dict[tuple[float, float, float, float], Json] = {}
+MAX_COLORS = 256
+"""colors kept in `_COLORS` (the module's palette has a dozen)"""
+
+
 def _rgba(color: tuple[float, float, float, float]) -> Json:
-    return dict(zip("rgba", color, strict=True))
+    """The Color of `color`: one dict per color, shared by every primitive drawn in it (an
+    update is encoded, never changed in place)."""
+    found = _COLORS.get(color)
+    if found is None:
+        found = dict(zip("rgba", color, strict=True))
+        if len(_COLORS) < MAX_COLORS:
+            _COLORS[color] = found
+    return found
 
 
 def _pose_of(x: float, y: float, z: float = 0.0, theta: float = 0.0) -> Json:
