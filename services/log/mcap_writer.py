@@ -58,6 +58,8 @@ _ZSTD = struct.pack("<I", 4) + b"zstd"
 """The Chunk's compression field."""
 
 MAX_ID = 0xFFFF
+FIRST_CHUNK_BYTES = 1 << 16
+"""the open chunk's first buffer (it doubles as needed, and is kept)"""
 """Schema and channel ids are u16."""
 
 
@@ -69,6 +71,35 @@ def _string(text: str) -> bytes:
 def _string_map(data: Mapping[str, str]) -> bytes:
     body = b"".join(_string(k) + _string(v) for k, v in data.items())
     return struct.pack("<I", len(body)) + body
+
+
+class _Records:
+    """The open chunk's records, `size` bytes at the start of `buf`: a buffer that keeps its
+    memory from one chunk to the next. An emptied bytearray gives its memory back, and
+    filling a fresh one page-faults every page again: in a headless run, about a tenth of
+    the log's CPU."""
+
+    __slots__ = ("buf", "size")
+
+    def __init__(self) -> None:
+        self.buf = bytearray(FIRST_CHUNK_BYTES)
+        self.size = 0
+
+    def grow(self, need: int) -> bytearray:
+        """Room for `need` bytes (doubling); the buffer, to write to."""
+        self.buf.extend(bytes(max(need, 2 * len(self.buf)) - len(self.buf)))
+        return self.buf
+
+    def append(self, data: bytes) -> None:
+        end = self.size + len(data)
+        if end > len(self.buf):
+            self.grow(end)
+        self.buf[self.size : end] = data
+        self.size = end
+
+    def view(self) -> memoryview:
+        """The records (release the view before the next append: it pins the buffer)."""
+        return memoryview(self.buf)[: self.size]
 
 
 def _record(opcode: int, body: bytes) -> bytes:
@@ -104,7 +135,7 @@ class McapWriter:
             self._offset = 0
         self._compress = zstandard.ZstdCompressor(level=zstd_level).compress
         self._data_crc = 0
-        self._chunk = bytearray()
+        self._chunk = _Records()
         """The open chunk's records."""
         self._chunk_messages = 0
         self._chunk_start_ns = self._chunk_end_ns = 0
@@ -134,7 +165,7 @@ class McapWriter:
     @property
     def open_bytes(self) -> int:
         """Uncompressed bytes in the open chunk."""
-        return len(self._chunk)
+        return self._chunk.size
 
     @property
     def open_messages(self) -> int:
@@ -162,7 +193,7 @@ class McapWriter:
             + data,
         )
         self._schemas.append(record)
-        self._chunk += record
+        self._chunk.append(record)
         return schema_id
 
     def add_channel(
@@ -180,7 +211,7 @@ class McapWriter:
             + _string_map(metadata),
         )
         self._channels.append(record)
-        self._chunk += record
+        self._chunk.append(record)
         return channel_id
 
     def add_messages(
@@ -197,18 +228,29 @@ class McapWriter:
         `channels` maps a topic to its channel id; a topic missing there gets one from
         `new_channel(topic)` (which adds its records). The chunk is closed after any message
         that brings it to `chunk_size` uncompressed bytes or more."""
-        chunk = self._chunk
+        records = self._chunk
+        buf, size = records.buf, records.size
         index = self._index
-        pack = _MESSAGE_HEAD.pack
+        pack_into = _MESSAGE_HEAD.pack_into
+        head = _MESSAGE_HEAD.size
         sequence = self.message_count
         added = 0
         try:
             for topic, data in messages:
                 channel_id = channels.get(topic)
                 if channel_id is None:
+                    records.size = size
                     channel_id = new_channel(topic)
-                offset = len(chunk)
-                chunk += pack(
+                    buf, size = records.buf, records.size
+                if type(data) is not bytes and not isinstance(data, bytearray | memoryview):
+                    raise LogError(f"{topic}: a payload is bytes, not {type(data).__name__}")
+                offset = size
+                end = size + head + len(data)
+                if end > len(buf):
+                    buf = records.grow(end)
+                pack_into(
+                    buf,
+                    size,
                     _MESSAGE,
                     _MESSAGE_FIELDS + len(data),
                     channel_id,
@@ -216,13 +258,8 @@ class McapWriter:
                     log_time_ns,
                     publish_time_ns,
                 )
-                try:
-                    chunk += data
-                except TypeError:
-                    del chunk[offset:]  # no record head without its data
-                    raise LogError(
-                        f"{topic}: a payload is bytes, not {type(data).__name__}"
-                    ) from None
+                buf[size + head : end] = data
+                size = end
                 entries = index.get(channel_id)
                 if entries is None:
                     entries = index[channel_id] = []
@@ -230,12 +267,15 @@ class McapWriter:
                 entries.append(offset)
                 sequence += 1
                 added += 1
-                if len(chunk) >= chunk_size:
+                if size >= chunk_size:
+                    records.size = size
                     self._note_times(added, log_time_ns)
                     added = 0
                     self.message_count = sequence
                     self.close_chunk()  # empties the chunk and the index in place
+                    buf, size = records.buf, records.size
         finally:
+            records.size = size
             self._note_times(added, log_time_ns)
             self.message_count = sequence
 
@@ -267,17 +307,13 @@ class McapWriter:
         messages stays open (its schema and channel records go out with the next one)."""
         if not self._chunk_messages:
             return False
-        records = self._chunk
-        compressed = self._compress(records)
+        with self._chunk.view() as records:
+            compressed = self._compress(records)
+            size, crc = len(records), crc32(records)
         compression = _ZSTD
         body_length = 8 + 8 + 8 + 4 + len(compression) + 8 + len(compressed)
         head = _CHUNK_HEAD.pack(
-            _CHUNK,
-            body_length,
-            self._chunk_start_ns,
-            self._chunk_end_ns,
-            len(records),
-            crc32(records),
+            _CHUNK, body_length, self._chunk_start_ns, self._chunk_end_ns, size, crc
         )
         chunk_offset = self._offset
         chunk_record = b"".join([head, compression, struct.pack("<Q", len(compressed)), compressed])
@@ -308,14 +344,14 @@ class McapWriter:
                 + _id_map(offsets)
                 + struct.pack("<Q", at - index_offset)
                 + compression
-                + struct.pack("<QQ", len(compressed), len(records)),
+                + struct.pack("<QQ", len(compressed), size),
             )
         )
         self._put(chunk_record)
         self._put(b"".join(message_indexes))
         self.chunk_count += 1
         # Emptied in place: add_messages holds both while it fills them.
-        records.clear()
+        self._chunk.size = 0
         self._index.clear()
         self._chunk_messages = 0
         self._chunk_start_ns = self._chunk_end_ns = 0

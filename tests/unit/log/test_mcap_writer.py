@@ -22,7 +22,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from pursuit_msgs import keys
 from services.log.errors import LogError
-from services.log.mcap_writer import ZSTD_LEVEL, McapWriter
+from services.log.mcap_writer import FIRST_CHUNK_BYTES, ZSTD_LEVEL, McapWriter
 from services.log.writer import LogWriter
 from services.sim.command import simulate
 from services.sim.log_sink import SimLogSink
@@ -98,6 +98,21 @@ def _both(operations: list[Any]) -> tuple[bytes, bytes]:
 @given(st.lists(_operation, max_size=25))
 def test_the_bytes_of_mcaps_own_writer_for_the_same_calls(operations: list[Any]) -> None:
     # Times in any order, empty chunks, metadata between chunks, unicode and empty topics.
+    theirs, ours = _both(operations)
+    assert ours == theirs
+
+
+def test_the_same_bytes_with_messages_larger_than_the_chunk_buffer() -> None:
+    # The open chunk's buffer starts small, doubles, and is kept from one chunk to the next:
+    # a small chunk after a big one holds only its own records.
+    big, bigger = bytes(range(256)) * 300, b"x" * (3 * FIRST_CHUNK_BYTES + 5)
+    operations = [
+        ("messages", [("a", big), ("b", bigger), ("a", b"{}")], 10, 11),
+        ("close", None, 0, 0),
+        ("messages", [("b", b"[1]")], 20, 21),
+        ("close", None, 0, 0),
+        ("messages", [("pursuit/x", bigger + big), ("a", b"")], 30, 31),
+    ]
     theirs, ours = _both(operations)
     assert ours == theirs
 
