@@ -329,7 +329,10 @@ def test_an_agent_host_cannot_act_for_another_robot(
 
 @pytest.mark.e2e
 @pytest.mark.timeout(180)
-def test_pursuit_up_secure_tls_captures_as_pursuit_sim(tmp_path: Path) -> None:
+@pytest.mark.parametrize("hosts", [False, True], ids=["tls", "agent-hosts"])
+def test_pursuit_up_secure_tls_captures_as_pursuit_sim(tmp_path: Path, hosts: bool) -> None:
+    """Under the secure profile (with TLS; or with agent hosts, whose cmd keys get their
+    beacons only once the host is up) lockstep still captures as `pursuit sim`."""
     scenario = REPO / "tests" / "data" / "e2e-small.yaml"
     sim, up = tmp_path / "sim.json", tmp_path / "up.json"
     mcap = tmp_path / "run.mcap"
@@ -337,12 +340,13 @@ def test_pursuit_up_secure_tls_captures_as_pursuit_sim(tmp_path: Path) -> None:
                    capture_output=True, cwd=REPO)  # fmt: skip
     before = set(Path("/tmp").glob("pursuit-secure-*"))
     proc = subprocess.run(
-        pursuit_argv("up", str(scenario), "--port", "0", "--secure", "--tls", "--quiet",
+        pursuit_argv("up", str(scenario), "--port", "0", "--secure", "--quiet",
+                     *(["--agents-per-process", "2"] if hosts else ["--tls"]),
                      "--record", str(mcap), "--summary", str(up)),
         capture_output=True, text=True, cwd=REPO, timeout=150,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert "tls/127.0.0.1:" in proc.stderr
+    assert ("tcp/127.0.0.1:" if hosts else "tls/127.0.0.1:") in proc.stderr
     expected, got = json.loads(sim.read_text()), json.loads(up.read_text())
     # Lockstep reproduces the headless run to within one tick (as tests/e2e/test_lockstep.py).
     dt = load_scenario(scenario).dt
@@ -351,6 +355,9 @@ def test_pursuit_up_secure_tls_captures_as_pursuit_sim(tmp_path: Path) -> None:
     info = subprocess.run(pursuit_argv("log", "info", str(mcap)), capture_output=True,
                           text=True, cwd=REPO, check=True)  # fmt: skip
     for rid in ROBOTS:
-        for kind in ("obs", "cmd", "status"):
+        for kind in ("status",) if hosts else ("obs", "cmd", "status"):
             assert f"pursuit/default/robot/{rid}/{kind}" in info.stdout, info.stdout
+    if hosts:
+        for key in ("agents-0/obs", "agents-0/cmd", "agents-1/obs", "agents-1/cmd"):
+            assert f"pursuit/default/host/{key}" in info.stdout, info.stdout
     assert set(Path("/tmp").glob("pursuit-secure-*")) <= before  # its profile is gone
