@@ -11,7 +11,8 @@ on an idle machine the two agree.
 - `swarm-chase` (20 robots) headless: ticks/s, against the one-robot figure; and with
   `--guidance batch`, against the scalar run.
 - `swarm-chase` with its MCAP log (`pursuit sim --out`): messages/s of the log alone (the
-  run with the log minus the run without it).
+  CPU time of its calls), `LOG_RUNS` times: a run-to-run spread of 10 to 20 % on a shared
+  machine, so the median and the best are printed.
 - guidance per robot on the same perceptions: scalar `Pursuer` against `BatchPursuer`.
 - the compiled batch kernel's start-up: compiling it with an empty numba cache, and loading
   it from the cache, each in a fresh process (its first `BatchPursuer.step` pays one of the
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -42,6 +44,8 @@ from sim_world.scenario import Scenario, load_scenario
 from sim_world.world import World, load_step_kernel
 
 SIZES = (100, 1000, 5000)
+LOG_RUNS = 3
+"""runs of `swarm-chase` with its log"""
 
 
 @dataclass(frozen=True)
@@ -219,17 +223,24 @@ def bench(args: argparse.Namespace) -> int:
     )
     from services.sim.log_sink import SimLogSink
 
-    with tempfile.TemporaryDirectory() as tmp:
-        sink = TimedSink(SimLogSink(Path(tmp) / "chase.mcap", chase))
-        try:
-            logged, _ = _timed(chase, sink=sink)
-        finally:
-            sink.inner.close()
-        count = sink.inner.writer.message_count
+    rates = []
+    for run in range(LOG_RUNS):
+        with tempfile.TemporaryDirectory() as tmp:
+            sink = TimedSink(SimLogSink(Path(tmp) / "chase.mcap", chase))
+            try:
+                logged, _ = _timed(chase, sink=sink)
+            finally:
+                sink.inner.close()
+            count = sink.inner.writer.message_count
+        rates.append(count / sink.seconds)
+        print(
+            f"swarm-chase with its log, run {run + 1} of {LOG_RUNS}: {logged:.2f} s against "
+            f"{wall:.2f} s, {count} messages, {sink.seconds:.2f} s CPU of it writing the log: "
+            f"{rates[-1]:,.0f} messages/s"
+        )
     print(
-        f"swarm-chase with its log: {logged:.2f} s against {wall:.2f} s, {count} messages, "
-        f"{sink.seconds:.2f} s CPU of it writing the log: {count / sink.seconds:,.0f} messages/s "
-        "(target 150,000)"
+        f"swarm-chase log: median {statistics.median(rates):,.0f} messages/s, best "
+        f"{max(rates):,.0f} (target 150,000)"
     )
 
     world = World(big)

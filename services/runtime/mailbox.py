@@ -268,14 +268,32 @@ class FairInbox:
         """keys with something queued, in the order they got it (a dict keeps order)"""
         self._queued = 0
         self._wanted = 1
-        self.dropped: Counter[str | None] = Counter()
-        """samples dropped because their FIFO was full, per key (None: the shared FIFO)"""
-        self.oversized: Counter[str | None] = Counter()
-        """samples dropped unread because their payload was over their key's limit"""
-        self.arrived: Counter[str | None] = Counter()
-        """samples handed over per key (None: the shared FIFO), whatever became of them"""
+        self._dropped: Counter[str | None] = Counter()
+        self._oversized: Counter[str | None] = Counter()
+        self._arrived: Counter[str | None] = Counter()
         self.twice = HandedOverTwice()
         """samples handed over twice while subscribers overlap: one kept"""
+
+    # zenoh's threads add to the counts while the main loop reads them: each is read as a copy
+    # taken under the lock (iterating the live Counter while a new key comes in fails).
+
+    @property
+    def dropped(self) -> Counter[str | None]:
+        """Samples dropped because their FIFO was full, per key (None: the shared FIFO)."""
+        with self._cond:
+            return Counter(self._dropped)
+
+    @property
+    def oversized(self) -> Counter[str | None]:
+        """Samples dropped unread because their payload was over their key's limit."""
+        with self._cond:
+            return Counter(self._oversized)
+
+    @property
+    def arrived(self) -> Counter[str | None]:
+        """Samples handed over per key (None: the shared FIFO), whatever became of them."""
+        with self._cond:
+            return Counter(self._arrived)
 
     def open_key(self, key: str, capacity: int, max_bytes: int) -> None:
         """Give `key` a FIFO of its own from now on (`capacity` items, `max_bytes` bytes), if it
@@ -309,8 +327,8 @@ class FairInbox:
         if len(sample.payload) > self._max_payload(key):
             slot = self.slot_of(key)
             with self._cond:
-                self.arrived[slot] += 1
-                self.oversized[slot] += 1
+                self._arrived[slot] += 1
+                self._oversized[slot] += 1
             return
         self.push(received(sample))
 
@@ -318,10 +336,10 @@ class FairInbox:
         slot = self.slot_of(item.key)
         nbytes = len(item.payload)
         with self._cond:
-            self.arrived[slot] += 1
+            self._arrived[slot] += 1
             fifo = self._fifos[slot]
             if nbytes > fifo.max_bytes:
-                self.dropped[slot] += 1
+                self._dropped[slot] += 1
                 return
             while fifo.items and (
                 len(fifo.items) >= fifo.capacity or fifo.bytes + nbytes > fifo.max_bytes
@@ -329,7 +347,7 @@ class FairInbox:
                 old = fifo.items.popleft()
                 fifo.bytes -= len(old.payload)
                 self._queued -= 1
-                self.dropped[slot] += 1
+                self._dropped[slot] += 1
             fifo.items.append(item)
             fifo.bytes += nbytes
             self._queued += 1

@@ -4,6 +4,8 @@ losing what it holds."""
 
 from __future__ import annotations
 
+import threading
+
 from pursuit_msgs import keys
 from pursuit_msgs.codec import max_bytes_for_key
 from services.runtime.mailbox import FairInbox, Received
@@ -56,3 +58,30 @@ def test_a_closed_hosts_batches_are_still_drained_and_later_ones_share_the_fifo(
     fifo.open_key(H1, 3, 1 << 20)
     fifo.push(batch(H1, 4))
     assert [len(s.payload) - 15 for s in fifo.drain()] == [3, 4]
+
+
+def test_its_counts_can_be_read_while_zenohs_threads_add_keys_to_them() -> None:
+    # The world's loop reads the running counts while commands of robots it has not heard
+    # yet come in on zenoh's threads (100 agents joining): each read is a copy.
+    robots = [keys.cmd_key("default", f"r{i}") for i in range(3000)]
+    fifo = FairInbox(
+        robots, per_key=4, per_key_bytes=4096, other_capacity=2, max_payload=max_bytes_for_key
+    )
+    done = threading.Event()
+
+    def push() -> None:
+        for key in robots:
+            fifo.push(Received(key, b"{}", 0.0))
+        done.set()
+
+    thread = threading.Thread(target=push)
+    thread.start()
+    reads = 0
+    while not done.is_set():
+        for counts in (fifo.arrived, fifo.dropped, fifo.oversized):
+            for _key, _n in counts.items():
+                pass
+        reads += 1
+    thread.join()
+    assert reads > 0
+    assert sum(fifo.arrived.values()) == len(robots)
