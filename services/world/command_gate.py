@@ -94,7 +94,8 @@ class CommandGate:
     accepted: int = 0
     duplicates: int = 0
     """repeats of an answer already taken (lockstep re-sends, or one command handed over by
-    two subscribers while they overlap): dropped, not reported"""
+    two subscribers while they overlap) and commands superseded while they overlap: dropped,
+    not reported"""
 
     def __post_init__(self) -> None:
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
@@ -112,6 +113,15 @@ class CommandGate:
         self._taken_order: list[deque[int]] = [deque() for _ in self.robot_ids]
         self._held: set[int] = set()
         """robots quarantined: stopped, their commands dropped (`flood`)"""
+        self._reordered_until = float("-inf")
+        """wall s until which commands may come out of order (`expect_reordering`)"""
+
+    def expect_reordering(self, until: float) -> None:
+        """The world's cmd subscribers changed: until wall time `until`, the old and the new
+        one hand commands over on two threads, so a robot's command may come after a newer one
+        of its own was taken. Such a one is superseded, not stale: dropped and counted as a
+        duplicate, not reported."""
+        self._reordered_until = max(self._reordered_until, until)
 
     def hold(self, robot_id: str) -> None:
         """Stop robot `robot_id` from the next step on and drop its commands (`flood`) until
@@ -203,11 +213,13 @@ class CommandGate:
             return self._reject(rid, "future", f"tick {cmd.tick} > {newest_tick}", wall)
         latest = self._latest[index]
         floor = max(oldest_tick, latest.tick if latest is not None else 0)
-        if cmd.tick < floor and cmd.tick in self._taken[index]:
+        superseded = latest is not None and cmd.tick < latest.tick and wall < self._reordered_until
+        if cmd.tick < floor and (cmd.tick in self._taken[index] or superseded):
             # An answer to a tick already answered and stepped: the agent answered a re-sent
             # observation again, or two subscribers handed one command over while they
-            # overlapped. Not an input error: dropped and counted, not reported. (A repeat of
-            # the newest tick's answer, still to be stepped, replaces it.)
+            # overlapped (or one of theirs came after a newer one: `expect_reordering`). Not an
+            # input error: dropped and counted, not reported. (A repeat of the newest tick's
+            # answer, still to be stepped, replaces it.)
             self.duplicates += 1
             return "duplicate"
         if cmd.tick < floor:

@@ -29,6 +29,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import ENCODING, MAX_PAYLOAD_BYTES, max_bytes_for_key
 from services.runtime.closing import ClosedOnExit
 from services.runtime.mailbox import BoundedFifo, FairInbox, Received, received
+from services.world.port import SUBSCRIBER_OVERLAP_S
 
 QUERY_BACKLOG = 256
 COMMANDS_PER_ROBOT = 256
@@ -39,9 +40,6 @@ BYTES_PER_ROBOT = 64 * 1024
 """payload bytes one robot's FIFO holds: 256 commands of 256 bytes (a real one is about 110).
 With every robot's key flooded (no access control) the inbox holds at most 1000 x 64 KiB =
 64 MB; with one agent's login, 64 KiB."""
-SUBSCRIBER_OVERLAP_S = 1.0
-"""wall s after a change of the cmd subscribers during which a command handed over by both
-the old and the new one is kept once (samples still queued in the old one's hand-over)"""
 BATCHES_PER_HOST = 64
 """CommandBatches one agent host's FIFO holds between two drains (a host puts one a round)"""
 BYTES_PER_HOST = 2 * MAX_PAYLOAD_BYTES

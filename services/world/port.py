@@ -14,6 +14,12 @@ from services.runtime.mailbox import Received
 
 T_co = TypeVar("T_co", covariant=True)
 
+SUBSCRIBER_OVERLAP_S = 1.0
+"""wall s after a change of the cmd subscribers (`WorldPort.hear_commands_except`) during
+which a command handed over by both the old and the new one is kept once (samples still
+queued in the old one's hand-over), and one that comes after a newer one of its robot's is
+superseded, not stale (`CommandGate.expect_reordering`)"""
+
 
 class Inbox(Protocol[T_co]):
     """Items handed over by the network (a `BoundedFifo`)."""

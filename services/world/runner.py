@@ -45,7 +45,7 @@ from services.runtime.liveliness import (
 from services.runtime.progress import RunProgress
 from services.runtime.signals import StopFlag
 from services.world.command_gate import CommandGate, Notice
-from services.world.port import WorldPort
+from services.world.port import SUBSCRIBER_OVERLAP_S, WorldPort
 from services.world.quarantine import PER_OBSERVATION, Quarantine
 from services.world.responsiveness import Responsiveness
 from sim_world.world import World
@@ -326,6 +326,7 @@ class WorldRunner:
         for rid in readmitted:
             self.event("agent_readmitted", rid, "within its budget again: its commands are taken")
         if verdicts or probes:
+            self.gate.expect_reordering(time.monotonic() + SUBSCRIBER_OVERLAP_S)
             self.link.hear_commands_except(quarantine.quarantined)
 
     def _on_alive(self, change: Change) -> None:

@@ -110,6 +110,18 @@ def test_a_late_repeat_of_a_stepped_answer_is_a_duplicate_not_a_rejection() -> N
     assert next(n.detail for n in g.reports(0.0)).startswith("stale")
 
 
+def test_while_subscribers_overlap_an_older_command_is_superseded_not_stale() -> None:
+    # After a change of the world's cmd subscribers, the old one may hand a robot's command
+    # over after the new one handed over a newer command of the same robot.
+    g = gate()
+    assert g.offer(cmd("r0", 10, wall=5.0), newest_tick=10, oldest_tick=0) is None
+    g.expect_reordering(6.0)
+    assert g.offer(cmd("r0", 9, wall=5.5), newest_tick=10, oldest_tick=0) == "duplicate"
+    assert g.duplicates == 1 and g.rejected == {}
+    assert g.offer(cmd("r0", 8, wall=6.5), newest_tick=10, oldest_tick=0) == "stale"  # after it
+    assert g.velocities(5.2)[0][0] == 1.0  # tick 10's command stands
+
+
 def test_watchdog_stops_and_resumes_with_one_notice_each() -> None:
     g = gate(timeout=0.5)
     g.offer(cmd("r0", 0, wall=0.0), newest_tick=0, oldest_tick=0)
