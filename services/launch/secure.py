@@ -28,9 +28,10 @@ An agent also hears of no subscriber but those on the keys it may put on. zenoh'
 control lets a declaration through only to a user allowed its whole key expression, so the
 world's and the recorder's wildcard subscribers (`robot/*/cmd`, `pursuit/{w}/**`) are hidden
 from it, and the world declares a *beacon* on each key an agent puts on (a subscriber that keeps
-nothing, services/world/link.py). A client's zenoh sends a put only to a key it knows a
-subscriber for: an agent's commands on another robot's key then never leave its process,
-instead of costing the router a read, a refusal and a log line each (docs/ROBUSTNESS.md).
+nothing, services/world/link.py). A client's publisher sends only to a key it knows a
+subscriber for: an agent's publisher on another robot's key then sends nothing, instead of
+costing the router a read, a refusal and a log line a message. (zenoh-python's `session.put`
+without a publisher on its key is sent anyway, and refused by the router: docs/ROBUSTNESS.md.)
 
 With `tls`, every link is TLS (`tls/HOST:PORT`, plain TCP refused) with a certificate from a
 throw-away CA (services/launch/certs.py) that every client trusts. The files are written 0600 in a
@@ -136,7 +137,7 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
         return [
             ("ingress", ["put"], out_keys),
             # It hears of the subscribers on its own keys only (the world's beacons,
-            # services/world/link.py): its zenoh then sends nothing on another robot's keys.
+            # services/world/link.py): its publishers send nothing on another robot's keys.
             ("egress", ["declare_subscriber"], out_keys),
             ("egress", ["declare_queryable"], [map_key]),
             ("ingress", ["declare_subscriber"], in_keys),

@@ -5,8 +5,9 @@ The layout is the one mcap's own `Writer` gives with the options `LogWriter` use
 in the summary, statistics, summary offsets, CRCs): the same bytes for the same calls, with
 mcap's zstd level (tests/unit/log/test_mcap_writer.py checks it against mcap's `Writer`). What
 differs is the cost: mcap's `Writer` builds a dataclass and several struct calls per message
-(about 5 µs); here a message is one `struct.pack` and two appends to the open chunk's bytearray,
-and its message-index entry two list appends (about 0.6 µs).
+(about 5 µs); here a message is one `struct.pack_into` and one slice assignment into the open
+chunk's buffer (`_Records`, kept from one chunk to the next), and its message-index entry two
+list appends (about 0.5 µs).
 
 Record layouts follow the MCAP format specification (version 0):
 - the open chunk holds Schema, Channel and Message records; `close_chunk` writes it as one
@@ -58,9 +59,9 @@ _ZSTD = struct.pack("<I", 4) + b"zstd"
 """The Chunk's compression field."""
 
 MAX_ID = 0xFFFF
+"""Schema and channel ids are u16."""
 FIRST_CHUNK_BYTES = 1 << 16
 """the open chunk's first buffer (it doubles as needed, and is kept)"""
-"""Schema and channel ids are u16."""
 
 
 def _string(text: str) -> bytes:

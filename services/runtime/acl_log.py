@@ -18,14 +18,14 @@ lines that are not access decisions (zenoh's warnings and errors) are passed on 
 
 Costs (docs/ROBUSTNESS.md, "Refusals"): zenoh formats one log line per message it routes, the
 allowed ones included (its access-control decisions are all at trace level, under one target:
-no filter keeps only the refusals), and writes each with a system call of its own. A write to
-a file in memory costs it about half what a write to a pipe did (a refused put cost the
-router 3.0 to 3.2 us in all against 5.1 to 7.1 us through a pipe, and 0.6 to 0.8 us without
-the log). The reader takes what has gathered at most every `READ_PAUSE_S` (one read and one
-hold of the interpreter lock per pause, not one per line), frees the bytes it has read
-(`punch_hole`: the file's memory stays the size of one pause's lines), and counts with
-`bytes.find` from refusal to refusal rather than a regular expression over every line; lines
-are split one by one only around a caching line.
+no filter keeps only the refusals), and writes each with a system call of its own: a write to
+a file in memory costs it less than one into a pipe (a refused put cost the router 4.3 to 4.9
+us in all with this watch, 5.1 to 7.1 us through a pipe, and 0.6 to 0.8 us without the log).
+The reader takes what has gathered at most every `READ_PAUSE_S` (one read and one hold of
+the interpreter lock per pause, not one per line), frees the bytes it has read (`punch_hole`:
+the file's memory stays the size of one pause's lines), and counts the refusals a kind at a
+time (`_refusals`: a few passes of C over a read) rather than a regular expression over every
+line; lines are split one by one only around a caching line.
 """
 
 from __future__ import annotations

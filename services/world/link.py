@@ -46,9 +46,11 @@ BYTES_PER_HOST = 2 * MAX_PAYLOAD_BYTES
 """payload bytes one agent host's FIFO holds: two batches of the largest size. Only a host
 that drives robots has one (the runner adds and drops them), so with every key flooded the
 hosts' FIFOs hold at most one per robot."""
-Beacon = zenoh.Subscriber[zenoh.handlers.Handler[zenoh.Sample]]
 OTHER_KEYS_BACKLOG = 64
 """commands on cmd keys of no robot held for the gate to count (as unknown_robot)"""
+
+Beacon = zenoh.Subscriber[zenoh.handlers.Handler[zenoh.Sample]]
+"""a subscriber declared only to be known (the module docstring)"""
 
 
 class WorldLink(ClosedOnExit):
