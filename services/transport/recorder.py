@@ -221,8 +221,10 @@ def run(args: argparse.Namespace) -> int:
         try:
             subscribers = [session.declare_subscriber(e, on_sample) for e in exprs]
             unheard: frozenset[str] = frozenset()
-            token = session.liveliness().declare_token(token_key)
+            # the map first: whoever waits for the token to start publishing finds the map
+            # already first in the log
             _query_maps(session, exprs, world if args.world else "*", rec)
+            token = session.liveliness().declare_token(token_key)
             print(f"pursuit record: recording {' '.join(exprs)} -> {args.out}", file=sys.stderr)
             started = last = time.monotonic()
             count_before = 0

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from pursuit_msgs.models import WorldState
 from tests.support.bus import Bus, watching
 from tests.support.processes import REPO, Procs, wait_until
 
@@ -125,7 +126,11 @@ def test_a_killed_agent_host_stops_its_robots_and_a_restarted_one_takes_them_bac
             assert heard is not None, f"{robot} never stopped"
             assert heard.wall - killed <= COMMAND_TIMEOUT + SLACK, robot
         time.sleep(0.6)
-        last = bus.states_since(time.monotonic() - 0.3)[-1]
+        # the next state heard (on a loaded machine none may have arrived in the last 0.3 s)
+        heard_state = bus.wait_state(since=time.monotonic(), timeout=5.0)
+        assert heard_state is not None, "the world stopped publishing"
+        last = heard_state.message
+        assert isinstance(last, WorldState)
         moving = {r.id for r in last.robots if r.twist.v > 0.0}
         assert not moving & set(hosts["h0"]), moving
         assert moving & (set(hosts["h1"]) - set(last.captured_by)), "h1's robots stopped too"
