@@ -666,12 +666,12 @@ _DETOURS = frozenset(("left", "right"))
 def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_status(...))` without building the model when the numbers are
     finite and the robot id a valid one, as `command_payload`. Same bytes (tested)."""
-    size = abs(stamp) + abs(spec.alpha) + abs(d.range) + abs(d.los) + abs(d.los_rate)
-    size += abs(d.theta_star)
-    waypoint = d.waypoint
+    _, _, mode, theta_star, detour, waypoint, range_, los, los_rate, blocked = d  # no lookups
+    size = abs(stamp) + abs(spec.alpha) + abs(range_) + abs(los) + abs(los_rate)
+    size += abs(theta_star)
     if waypoint is not None:
         size += abs(waypoint[0]) + abs(waypoint[1])
-    for start, end in d.blocked:
+    for start, end in blocked:
         size += abs(start) + abs(end)
     if not _valid_id(spec.id):
         return encode(decision_to_status(spec, tick, stamp, d))
@@ -679,16 +679,16 @@ def status_payload(spec: RobotSpec, tick: int, stamp: float, d: Decision) -> byt
         spec.id,
         tick,
         stamp,
-        d.mode if d.mode in _MODES else "waiting",
+        mode if mode in _MODES else "waiting",
         spec.law,
         spec.alpha,
-        d.detour if d.detour in _DETOURS else None,
+        detour if detour in _DETOURS else None,
         waypoint,
-        max(0.0, d.range),
-        d.los,
-        d.los_rate,
-        d.theta_star,
-        d.blocked,
+        max(0.0, range_),
+        los,
+        los_rate,
+        theta_star,
+        blocked,
     )
     if size < SAME_JSON_BELOW:
         return _plain_json(fields)
