@@ -5,9 +5,9 @@ The layout is the one mcap's own `Writer` gives with the options `LogWriter` use
 in the summary, statistics, summary offsets, CRCs): the same bytes for the same calls, with
 mcap's zstd level (tests/unit/log/test_mcap_writer.py checks it against mcap's `Writer`). What
 differs is the cost: mcap's `Writer` builds a dataclass and several struct calls per message
-(about 5 µs); here a message is one `struct.pack_into` and one slice assignment into the open
-chunk's buffer (`_Records`, kept from one chunk to the next), and its message-index entry two
-list appends (about 0.5 µs).
+(about 5 µs); here a message is one `struct.pack` of its head and its index entry one list
+extend, and a call's records are joined and copied into the open chunk's buffer (`_Records`,
+kept from one chunk to the next) at once (about 0.5 µs a message).
 
 Record layouts follow the MCAP format specification (version 0):
 - the open chunk holds Schema, Channel and Message records; `close_chunk` writes it as one
@@ -230,9 +230,13 @@ class McapWriter:
         `new_channel(topic)` (which adds its records). The chunk is closed after any message
         that brings it to `chunk_size` uncompressed bytes or more."""
         records = self._chunk
-        buf, size = records.buf, records.size
+        size = records.size
+        """the open chunk's size with the records in `parts`"""
+        parts: list[bytes | bytearray | memoryview] = []
+        """records not yet in the chunk's buffer: one join and one copy a call (a copy per
+        message into the buffer costs twice as much)"""
         index = self._index
-        pack_into = _MESSAGE_HEAD.pack_into
+        pack = _MESSAGE_HEAD.pack
         head = _MESSAGE_HEAD.size
         sequence = self.message_count
         added = 0
@@ -240,43 +244,42 @@ class McapWriter:
             for topic, data in messages:
                 channel_id = channels.get(topic)
                 if channel_id is None:
-                    records.size = size
+                    records.append(b"".join(parts))  # the channel's records after them
+                    parts.clear()
                     channel_id = new_channel(topic)
-                    buf, size = records.buf, records.size
+                    size = records.size
                 if type(data) is not bytes and not isinstance(data, bytearray | memoryview):
                     raise LogError(f"{topic}: a payload is bytes, not {type(data).__name__}")
-                offset = size
-                end = size + head + len(data)
-                if end > len(buf):
-                    buf = records.grow(end)
-                pack_into(
-                    buf,
-                    size,
-                    _MESSAGE,
-                    _MESSAGE_FIELDS + len(data),
-                    channel_id,
-                    sequence & 0xFFFFFFFF,
-                    log_time_ns,
-                    publish_time_ns,
+                n = len(data)
+                parts.append(
+                    pack(
+                        _MESSAGE,
+                        _MESSAGE_FIELDS + n,
+                        channel_id,
+                        sequence & 0xFFFFFFFF,
+                        log_time_ns,
+                        publish_time_ns,
+                    )
                 )
-                buf[size + head : end] = data
-                size = end
+                parts.append(data)
                 entries = index.get(channel_id)
                 if entries is None:
                     entries = index[channel_id] = []
-                entries.append(log_time_ns)
-                entries.append(offset)
+                entries += (log_time_ns, size)
+                size += head + n
                 sequence += 1
                 added += 1
                 if size >= chunk_size:
-                    records.size = size
+                    records.append(b"".join(parts))
+                    parts.clear()
                     self._note_times(added, log_time_ns)
                     added = 0
                     self.message_count = sequence
                     self.close_chunk()  # empties the chunk and the index in place
-                    buf, size = records.buf, records.size
+                    size = records.size
         finally:
-            records.size = size
+            if parts:
+                records.append(b"".join(parts))
             self._note_times(added, log_time_ns)
             self.message_count = sequence
 
