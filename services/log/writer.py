@@ -357,6 +357,9 @@ class SplitLogWriter:
 
     @property
     def bytes_written(self) -> int:
+        """Bytes of every part so far (the open part's as `LogWriter.bytes_written`)."""
+        if self._writer.finished:  # already added by finish_part
+            return self.bytes_before
         return self.bytes_before + self._writer.bytes_written
 
     @property

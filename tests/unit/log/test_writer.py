@@ -13,7 +13,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.models import VelocityCommand
 from services.log.errors import LogError, NotALog
 from services.log.reader import LogReader
-from services.log.writer import LogWriter
+from services.log.writer import LogWriter, SplitLogWriter
 from tests.support.logs import FakeClock
 
 
@@ -109,3 +109,13 @@ def test_paths(tmp_path: Path) -> None:
         assert reader.info().message_count == 1
     with pytest.raises(LogError, match="cannot open"):
         LogReader(tmp_path / "missing.mcap")
+
+
+def test_a_split_writer_counts_each_parts_bytes_once(tmp_path: Path) -> None:
+    writer = SplitLogWriter(tmp_path / "rec.mcap", split_bytes=2_000)
+    for i in range(40):
+        writer.write("a", b'{"n":%d,"pad":"%s"}' % (i, b"x" * 200), i + 1, i + 1)
+    writer.finish()
+    on_disk = sum(p.stat().st_size for p in writer.paths)
+    assert len(writer.paths) > 1
+    assert writer.bytes_written == on_disk
