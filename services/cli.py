@@ -52,7 +52,11 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
-def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, ModuleType | None]:
+def build_parser(
+    argv: Sequence[str],
+) -> tuple[argparse.ArgumentParser, ModuleType | None, argparse.ArgumentParser | None]:
+    """The parser, the module of the command `argv` names and that command's parser (None,
+    None without a command)."""
     parser = OneLineParser(
         prog="pursuit",
         description="Networked multi-robot pursuit of a moving goal over Eclipse Zenoh.",
@@ -64,13 +68,28 @@ def build_parser(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, ModuleTy
         close = difflib.get_close_matches(wanted, list(COMMANDS), n=1, cutoff=0.6)
         hint = f"; did you mean {close[0]}?" if close else f"; the commands: {', '.join(COMMANDS)}"
         parser.error(f"no command {wanted}{hint}")
-    module = None
+    module = command = None
     for name, (module_name, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         if name == wanted:
             module = importlib.import_module(module_name)
             module.configure(p)
-    return parser, module
+            command = p
+    return parser, module, command
+
+
+def unrecognized(parser: argparse.ArgumentParser, extra: Sequence[str]) -> NoReturn:
+    """An error for arguments `parser` (a command's own, so its message names the command)
+    does not take, with the closest option it has for a mistyped one."""
+    options = [o for action in parser._actions for o in action.option_strings]
+    hint = ""
+    for arg in extra:
+        if arg.startswith("-"):
+            close = difflib.get_close_matches(arg.partition("=")[0], options, n=1, cutoff=0.6)
+            if close:
+                hint = f"; did you mean {close[0]}?"
+                break
+    parser.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
 
 
 def package_version() -> str:
@@ -83,8 +102,10 @@ def package_version() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        parser, module = build_parser(argv)
-        args = parser.parse_args(argv)
+        parser, module, command = build_parser(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:
+            unrecognized(command or parser, extra)
         if module is None:
             parser.print_help()
             return EXIT_USAGE
@@ -98,6 +119,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 130
     except BrokenPipeError:
         return closed_pipe()
+    except KeyboardInterrupt:  # while starting (imports, arguments): nothing ran yet
+        print("pursuit: interrupted", file=sys.stderr)
+        return 130
 
 
 def closed_pipe() -> int:

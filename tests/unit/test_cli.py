@@ -1,6 +1,6 @@
-"""The command line's edges, in process: --version, suggestions for a mistyped command or
-scenario field, a closed pipe, one wording for a missing file, no Python reprs at the end of
-a run."""
+"""The command line's edges, in process: --version, suggestions for a mistyped command,
+option or scenario field, an interrupt while starting, a closed pipe, one wording for a
+missing file, no Python reprs at the end of a run."""
 
 from __future__ import annotations
 
@@ -34,6 +34,34 @@ def test_a_mistyped_command_gets_a_suggestion(capsys: pytest.CaptureFixture[str]
     with pytest.raises(SystemExit):
         cli.main(["zzzz"])
     assert "the commands: sim, world, agent" in capsys.readouterr().err
+
+
+def test_a_mistyped_option_is_named_under_its_command(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["sim", str(SCENARIO), "--sumary", "x.json"])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == (
+        "pursuit sim: unrecognized arguments: --sumary x.json; did you mean --summary? "
+        "(see pursuit sim --help)\n"
+    )
+    with pytest.raises(SystemExit):
+        cli.main(["sim", str(SCENARIO), "--zzzz"])
+    assert capsys.readouterr().err == (
+        "pursuit sim: unrecognized arguments: --zzzz (see pursuit sim --help)\n"
+    )
+
+
+def test_an_interrupt_while_starting_is_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def interrupted(argv: Any) -> Any:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted)
+    assert cli.main(["sim", str(SCENARIO)]) == 130
+    assert capsys.readouterr().err == "pursuit: interrupted\n"
 
 
 def test_a_mistyped_scenario_field_gets_a_suggestion(
