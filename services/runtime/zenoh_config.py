@@ -50,6 +50,9 @@ KEEP_ALIVE = 4
 CONNECT_ATTEMPT_MS = 1000
 """A client's session opening gives up after this long; `open_session` tries again."""
 RETRY_PAUSE_S = 0.2
+WAIT_NOTE_AFTER_S = 3.0
+"""s a client waits for a router before it says so: processes started together (as
+`pursuit up` starts its world and the others) find the world within it, and say nothing"""
 
 RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
 """A client retries its router every 0.1 s, backing off to 0.5 s (zenoh's default backs off to
@@ -270,10 +273,12 @@ def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Se
     """`zenoh.open`, with its failure as a one-line SessionError. Use it in a `with` block.
 
     A client that finds no router tries again until one answers, so processes may start in
-    any order; SIGINT/SIGTERM (the `stop` flag, by default the innermost `stop_on_signals`
-    flag) ends the wait with SessionInterrupted."""
+    any order (it says what it waits for once it has waited `WAIT_NOTE_AFTER_S`);
+    SIGINT/SIGTERM (the `stop` flag, by default the innermost `stop_on_signals` flag) ends
+    the wait with SessionInterrupted."""
     flag = stop if stop is not None else current_stop_flag()
     waiting = False
+    note_at = time.monotonic() + WAIT_NOTE_AFTER_S
     while True:
         try:
             return zenoh.open(config)
@@ -281,7 +286,7 @@ def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Se
             reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source locations
             if "Unable to connect" not in reason:
                 raise SessionError(f"cannot open zenoh session: {reason}") from None
-        if not waiting:
+        if not waiting and time.monotonic() >= note_at:
             print(waiting_line(config), file=sys.stderr, flush=True)
             waiting = True
         if flag is None:
