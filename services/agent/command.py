@@ -37,6 +37,7 @@ from services.agent.core import (
 from services.agent.host import HostDecider
 from services.guidance import GuidanceError
 from services.guidance.engine import uses_batch
+from services.guidance.laws import check_deviation
 from services.runtime.interpreter import settle
 from services.runtime.mailbox import LatestSlot, Received, received
 from services.runtime.signals import exit_status, stop_on_signals
@@ -81,7 +82,8 @@ def options_from(args: argparse.Namespace) -> AgentOptions:
         robot=keys.check_chunk(args.robot, "robot id"),
         world=keys.check_chunk(args.world, "world name"),
         law=args.law,
-        alpha=args.alpha,
+        # checked now, not once a world answers
+        alpha=None if args.alpha is None else check_deviation(args.alpha),
         scenario=args.scenario,
         guidance=args.guidance,
         status_period=status_period(args.status_period),

@@ -148,3 +148,12 @@ def test_sim_and_world_end_a_run_in_the_same_words(capsys: pytest.CaptureFixture
     header, *rows = out[2:6]
     assert "r_start" in header and "path" not in header
     assert [row.split()[4] for row in rows] == ["18.03", "18.03", "20.00"]
+
+
+def test_an_agents_deviation_is_checked_before_it_looks_for_a_world(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # No router listens on this port: the check must come first, or this would wait.
+    argv = ["agent", "--robot", "v0", "--law", "dpgl", "--alpha", "5", "--connect"]
+    assert cli.main([*argv, "tcp/127.0.0.1:9"]) == 2
+    assert "alpha=5.0 rad is outside (-pi/2, pi/2)" in capsys.readouterr().err
