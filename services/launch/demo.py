@@ -64,7 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.scenario.stem
-    print(f"demo: world + one agent process per robot + recorder on {args.scenario}", flush=True)
+    print(
+        f"demo: world + one agent process per robot + recorder + viewer on {args.scenario}",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix=".demo-", dir=args.out) as work:
         staged = outputs(Path(work), stem)
         view = [] if args.no_view else view_flags()
