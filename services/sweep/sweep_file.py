@@ -26,6 +26,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from pursuit_msgs.errors import NO_SUCH_FILE
 from services.sweep.generator import GenerateSpec
 from services.sweep.parameters import BY_NAME, GENERATOR_PARAMETERS
 from sim_world.scenario import (
@@ -114,7 +115,7 @@ def load_sweep(path: str | Path) -> Sweep:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SweepError(source, "", "file not found") from None
+        raise SweepError(source, "", NO_SUCH_FILE) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise SweepError(source, "", f"cannot read: {exc}") from None
     try:

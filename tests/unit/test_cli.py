@@ -76,6 +76,7 @@ def test_a_closed_pipe_ends_a_command_quietly(
         ["log", "info", "{missing}"],
         ["replay", "{missing}"],
         ["up", "{missing}", "--port", "0"],
+        ["sweep", "run", "{missing}", "--out", "{missing}-out"],
     ],
 )
 def test_a_missing_file_has_one_wording(
