@@ -54,3 +54,9 @@ NO_SUCH_FILE = "no such file"
 def no_such_file(path: object) -> ConfigError:
     """The error for an input file that is not there (raise it)."""
     return ConfigError(f"{path}: {NO_SUCH_FILE}")
+
+
+def cannot_write(path: object, reason: str) -> ConfigError:
+    """The error for an output file that cannot be written: `{path}: cannot write: {reason}`,
+    the reason an OS error's own words (`Not a directory`)."""
+    return ConfigError(f"{path}: cannot write: {reason}")

@@ -33,13 +33,14 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.errors import ConfigError, DecodeError, no_such_file
+from pursuit_msgs.errors import ConfigError, DecodeError, cannot_write, no_such_file
 from pursuit_msgs.models import (
     AgentStatus,
     CircleObstacle,
     PolygonObstacle,
     WorldMap,
 )
+from services.runtime.output_file import check_writable
 
 Obstacle = CircleObstacle | PolygonObstacle
 BIN_RAD = math.radians(0.5)
@@ -553,9 +554,15 @@ def draw_trace(sim_trace: _SimTrace, world: Any, title: str, out: Path) -> None:
 
 
 def save(fig: Figure, out: Path) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    """Write `fig` to `out` (its folder created); raises `ConfigError` if `out` cannot be
+    written."""
+    try:
+        check_writable(out)
+        fig.savefig(out, dpi=120, bbox_inches="tight")
+    except OSError as exc:
+        raise cannot_write(out, exc.strerror or str(exc)) from None
+    finally:
+        plt.close(fig)
 
 
 def _sibling(out: Path, tag: str) -> Path:
@@ -593,6 +600,11 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.file.is_file():
         raise no_such_file(args.file)
+    outputs = [args.out]
+    outputs += [_sibling(args.out, "ranges")] if args.ranges else []
+    outputs += [_sibling(args.out, "polar")] if args.polar_at else []
+    for output in outputs:  # before reading the log, which can take long
+        check_writable(output)
     try:
         if args.run is not None and args.run < 1:
             raise ConfigError(f"--run counts from 1, not {args.run}")

@@ -29,6 +29,7 @@ from services.convert import (
 )
 from services.guidance import BatchPursuer, Decision, Pursuer
 from services.guidance.engine import BATCH_FROM, CHOICES, uses_batch
+from services.runtime.output_file import check_writable
 from services.runtime.progress import RunProgress
 from services.runtime.report import run_report
 from services.runtime.signals import stop_on_signals
@@ -179,6 +180,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, seed=args.seed)
+    for output in (args.out, args.summary, args.plot):
+        if output is not None:
+            check_writable(output)
     sink = None
     if args.out is not None:
         from services.sim.log_sink import SimLogSink
@@ -206,7 +210,6 @@ def run(args: argparse.Namespace) -> int:
         "interrupted" if stopped.is_set() else f"{world.end_reason} (t = {world.time:.2f} s)"
     )
     if args.summary is not None:
-        args.summary.parent.mkdir(parents=True, exist_ok=True)
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
     if args.plot is not None:
         from services.plot.command import draw_trace

@@ -141,6 +141,25 @@ def test_plot_command(tmp_path: Path) -> None:
     assert main(["plot", str(tmp_path / "missing.mcap"), "-o", str(out)]) == 2
 
 
+def test_plot_refuses_an_output_that_cannot_be_written_before_reading_the_log(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from services.cli import main
+
+    write_run(tmp_path / "run.mcap")
+    (tmp_path / "afile").touch()
+    out = tmp_path / "afile" / "run.png"
+    assert main(["plot", str(tmp_path / "run.mcap"), "-o", str(out)]) == 2
+    assert capsys.readouterr().err == f"pursuit plot: {out}: cannot write: Not a directory\n"
+    # a sibling figure's path too, before the first figure is written
+    out = tmp_path / "run.png"
+    (tmp_path / "run-ranges.png").mkdir()
+    assert main(["plot", str(tmp_path / "run.mcap"), "-o", str(out), "--ranges"]) == 2
+    ranges = tmp_path / "run-ranges.png"
+    assert capsys.readouterr().err == f"pursuit plot: {ranges}: cannot write: Is a directory\n"
+    assert not out.exists()
+
+
 def test_draw_trace_from_a_headless_run(tmp_path: Path) -> None:
     from services.sim.command import simulate
     from sim_world.scenario import parse_scenario

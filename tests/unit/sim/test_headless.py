@@ -162,6 +162,24 @@ def test_a_missing_scenario_exits_2(tmp_path: Path) -> None:
     assert main(["sim", str(tmp_path / "nope.yaml"), "--quiet"]) == 2
 
 
+@pytest.mark.parametrize("flag", ["--out", "--summary", "--plot"])
+def test_an_output_that_cannot_be_written_exits_2_before_the_run(
+    tmp_path: Path,
+    flag: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    def no_run(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr("services.sim.command.simulate", no_run)
+    (tmp_path / "afile").touch()
+    out = tmp_path / "afile" / "x"
+    argv = ["sim", str(SCENARIOS / "paper-s1.yaml"), "--quiet", flag, str(out)]
+    assert main(argv) == 2
+    assert capsys.readouterr().err == f"pursuit sim: {out}: cannot write: Not a directory\n"
+
+
 class ModeLog:
     """A TickSink keeping robot 0's mode and detour side at every tick."""
 
