@@ -565,6 +565,22 @@ def save(fig: Figure, out: Path) -> None:
         plt.close(fig)
 
 
+POLAR_TIME_SLACK = 0.005
+"""Sim s a `--polar-at` time may lie outside the log's span: half the 0.01 s the span is
+written with, so every time the refusal's message names is accepted."""
+
+
+def check_polar_times(times: Sequence[float], trace: Trace, source: object) -> None:
+    """Refuse (`ConfigError`) a polar-diagram time (sim s) outside the span of the log's world
+    states: the nearest status would be drawn, one of a time that was not asked for."""
+    start, end = float(trace.goal.times[0]), float(trace.goal.times[-1])
+    for t in times:
+        if not start - POLAR_TIME_SLACK <= t <= end + POLAR_TIME_SLACK:
+            raise ConfigError(
+                f"{source}: --polar-at {t:g}: the log spans sim time {start:.2f} to {end:.2f} s"
+            )
+
+
 def _sibling(out: Path, tag: str) -> Path:
     return out.with_name(f"{out.stem}-{tag}{out.suffix or '.png'}")
 
@@ -611,6 +627,8 @@ def run(args: argparse.Namespace) -> int:
         log = load_run(args.file, args.world, statuses=bool(args.polar_at), run=args.run)
     except LogError as exc:
         raise ConfigError(str(exc)) from None
+    if args.polar_at:
+        check_polar_times(args.polar_at, log.trace, args.file)
     written = [args.out]
     save(draw_trajectories(log.trace, title=args.title), args.out)
     if args.ranges:

@@ -160,6 +160,24 @@ def test_plot_refuses_an_output_that_cannot_be_written_before_reading_the_log(
     assert not out.exists()
 
 
+@pytest.mark.parametrize("t", [99999.0, -1.0, math.nan])
+def test_a_polar_time_outside_the_log_is_refused_naming_its_span(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], t: float
+) -> None:
+    from services.cli import main
+
+    write_run(tmp_path / "run.mcap")  # states from 0 to 9.95 s
+    out = tmp_path / "run.png"
+    argv = ["plot", str(tmp_path / "run.mcap"), "-o", str(out), "--polar-at", "1"]
+    assert main([*argv, "--polar-at", str(t)]) == 2
+    assert capsys.readouterr().err == (
+        f"pursuit plot: {tmp_path / 'run.mcap'}: --polar-at {t:g}: "
+        "the log spans sim time 0.00 to 9.95 s\n"
+    )
+    assert not out.exists()
+    assert main([*argv, "--polar-at", "9.95"]) == 0  # the end as the message writes it
+
+
 def test_draw_trace_from_a_headless_run(tmp_path: Path) -> None:
     from services.sim.command import simulate
     from sim_world.scenario import parse_scenario
