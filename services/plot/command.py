@@ -33,13 +33,14 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.errors import ConfigError, DecodeError, no_such_file
+from pursuit_msgs.errors import ConfigError, DecodeError, cannot_write, no_such_file
 from pursuit_msgs.models import (
     AgentStatus,
     CircleObstacle,
     PolygonObstacle,
     WorldMap,
 )
+from services.runtime.output_file import check_writable
 
 Obstacle = CircleObstacle | PolygonObstacle
 BIN_RAD = math.radians(0.5)
@@ -553,9 +554,31 @@ def draw_trace(sim_trace: _SimTrace, world: Any, title: str, out: Path) -> None:
 
 
 def save(fig: Figure, out: Path) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    """Write `fig` to `out` (its folder created); raises `ConfigError` if `out` cannot be
+    written."""
+    try:
+        check_writable(out)
+        fig.savefig(out, dpi=120, bbox_inches="tight")
+    except OSError as exc:
+        raise cannot_write(out, exc.strerror or str(exc)) from None
+    finally:
+        plt.close(fig)
+
+
+POLAR_TIME_SLACK = 0.005
+"""Sim s a `--polar-at` time may lie outside the log's span: half the 0.01 s the span is
+written with, so every time the refusal's message names is accepted."""
+
+
+def check_polar_times(times: Sequence[float], trace: Trace, source: object) -> None:
+    """Refuse (`ConfigError`) a polar-diagram time (sim s) outside the span of the log's world
+    states: the nearest status would be drawn, one of a time that was not asked for."""
+    start, end = float(trace.goal.times[0]), float(trace.goal.times[-1])
+    for t in times:
+        if not start - POLAR_TIME_SLACK <= t <= end + POLAR_TIME_SLACK:
+            raise ConfigError(
+                f"{source}: --polar-at {t:g}: the log spans sim time {start:.2f} to {end:.2f} s"
+            )
 
 
 def _sibling(out: Path, tag: str) -> Path:
@@ -593,12 +616,19 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.file.is_file():
         raise no_such_file(args.file)
+    outputs = [args.out]
+    outputs += [_sibling(args.out, "ranges")] if args.ranges else []
+    outputs += [_sibling(args.out, "polar")] if args.polar_at else []
+    for output in outputs:  # before reading the log, which can take long
+        check_writable(output)
     try:
         if args.run is not None and args.run < 1:
             raise ConfigError(f"--run counts from 1, not {args.run}")
         log = load_run(args.file, args.world, statuses=bool(args.polar_at), run=args.run)
     except LogError as exc:
         raise ConfigError(str(exc)) from None
+    if args.polar_at:
+        check_polar_times(args.polar_at, log.trace, args.file)
     written = [args.out]
     save(draw_trajectories(log.trace, title=args.title), args.out)
     if args.ranges:
