@@ -64,6 +64,7 @@ from services.guidance.engine import uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import LatestByKey, Received, received
+from services.runtime.output_file import check_writable
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
 from services.runtime.zenoh_config import options_from_args as zenoh_options
@@ -255,6 +256,8 @@ def run(args: argparse.Namespace) -> int:
 
 def serve(options: HostOptions) -> int:
     """Steer the robots of `options` until stopped; the exit status."""
+    if options.summary is not None:
+        check_writable(options.summary)  # now, not when the host stops
     log = Rejections(f"pursuit agents {options.host}", quiet=options.quiet)
     slots: LatestByKey[Received] = LatestByKey()
     world = options.world

@@ -38,6 +38,7 @@ from pathlib import Path
 from pursuit_msgs.errors import ConfigError
 from services.launch.secure import Profile, principals_for, temporary_profile
 from services.runtime.children import Child, Children, pursuit_argv
+from services.runtime.output_file import check_writable
 from services.runtime.signals import StopFlag, stop_on_signals
 from services.runtime.zenoh_config import DEFAULT_ENDPOINT, free_tcp_port, loopback_endpoint
 from services.view.options import ViewAddress, add_view_arguments, address_from_args, view_argv
@@ -169,6 +170,9 @@ def run(args: argparse.Namespace) -> int:
 def launch(opts: UpOptions) -> int:
     scenario = load_scenario(opts.run.scenario, seed=opts.run.seed)
     robot_ids = [r.id for r in scenario.robots]
+    for output in (opts.record, opts.run.summary):
+        if output is not None:
+            check_writable(output)  # before any child starts
     if opts.port:
         check_port_free(opts.port)
     endpoint = loopback_endpoint(opts.port or free_tcp_port())

@@ -40,6 +40,7 @@ from services.log import scene
 from services.log.writer import SplitLogWriter
 from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import HandedOverTwice
+from services.runtime.output_file import check_writable
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
 from services.transport.recording import (
@@ -166,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--keys: not a key expression: {reason}") from None
     config = config_from_args(args, mode="client")
     _check_allowed(config, args)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    check_writable(args.out)
     metadata = _start_metadata(args, exprs, ident)
 
     def open_log(number: int) -> SplitLogWriter:

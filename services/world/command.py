@@ -24,6 +24,7 @@ from pursuit_msgs.codec import MAX_PAYLOAD_BYTES, MAX_ROBOTS, encode
 from pursuit_msgs.errors import ConfigError
 from services.convert import guidance_params, map_from, world_state_payload
 from services.runtime.acl_log import DenialWatch, behind_access_control, has_access_control
+from services.runtime.output_file import check_writable
 from services.runtime.report import run_report
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import (
@@ -121,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
 def serve(command: WorldCommand) -> int:
     """Run the world of `command` to its end; the exit status."""
     opts = command.run
+    if opts.summary is not None:
+        check_writable(opts.summary)  # now, not at the run's end
     run_id = opts.run_id or new_run_id()
     options = run_options(command)
     scenario = load_scenario(opts.scenario, seed=opts.seed)

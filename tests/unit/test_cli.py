@@ -158,3 +158,26 @@ def test_an_agents_deviation_is_checked_before_it_looks_for_a_world(
     argv = ["agent", "--robot", "v0", "--law", "dpgl", "--alpha", "5", "--connect"]
     assert cli.main([*argv, "tcp/127.0.0.1:9"]) == 2
     assert "alpha=5.0 rad is outside (-pi/2, pi/2)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["record", "--out", "{bad}/x.mcap"],
+        ["world", str(SCENARIO), "--summary", "{bad}/s.json"],
+        ["up", str(SCENARIO), "--record", "{bad}/x.mcap"],
+        ["up", str(SCENARIO), "--summary", "{bad}/s.json"],
+        ["agents", "--all", "--summary", "{bad}/s.json"],
+        ["sweep", "run", str(REPO / "sweeps" / "smoke.yaml"), "--out", "{bad}/x"],
+    ],
+)
+def test_an_output_that_cannot_be_written_is_said_before_anything_starts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    bad = tmp_path / "a-file"
+    bad.write_text("")
+    args = [a.format(bad=bad) for a in argv]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pursuit {argv[0]}: {bad}/") and "cannot write: Not a directory" in err
+    assert err.count("\n") == 1, err
