@@ -301,25 +301,43 @@ def _circle_points(x: float, y: float, radius: float) -> list[Json]:
     ]
 
 
-def _entity(ident: str, stamp: Json, frame_id: str, **primitives: list[Json]) -> Json:
-    entity: Json = {
+def _entity(
+    ident: str,
+    stamp: Json,
+    frame_id: str,
+    *,
+    arrows: list[Json] | None = None,
+    spheres: list[Json] | None = None,
+    cylinders: list[Json] | None = None,
+    lines: list[Json] | None = None,
+    texts: list[Json] | None = None,
+) -> Json:
+    return {
         "timestamp": stamp,
         "frame_id": frame_id,
         "id": ident,
         "lifetime": {"sec": 0, "nsec": 0},
         "frame_locked": False,
         "metadata": [],
+        "arrows": arrows or [],
+        "cubes": [],
+        "spheres": spheres or [],
+        "cylinders": cylinders or [],
+        "lines": lines or [],
+        "triangles": [],
+        "texts": texts or [],
+        "models": [],
     }
-    for name in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts"):
-        entity[name] = primitives.get(name, [])
-    entity["models"] = []
-    return entity
 
 
-def _body_sphere(body: BodyState, color: tuple[float, float, float, float]) -> Json:
+def _body_sphere(
+    body: BodyState, color: tuple[float, float, float, float], pose: Json | None = None
+) -> Json:
+    """The body as a sphere (at `pose`, the body's own pose as `_pose_of` gives it, if the
+    caller has it already: an update is encoded, never changed, so primitives share it)."""
     diameter = 2 * max(body.radius, MIN_BODY_RADIUS)
     return {
-        "pose": _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta),
+        "pose": pose or _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta),
         "size": {"x": diameter, "y": diameter, "z": diameter},
         "color": _rgba(color),
     }
@@ -341,8 +359,9 @@ def _robot_entity(
         color = LAW_COLORS.get(status.law, ROBOT_COLOR)
         arrow_color = MODE_COLORS.get(status.mode, color)
     radius = max(body.radius, MIN_BODY_RADIUS)
+    pose = _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta)
     arrow = {
-        "pose": _pose_of(body.pose.x, body.pose.y, 0.0, body.pose.theta),
+        "pose": pose,
         "shaft_length": 3 * radius,
         "shaft_diameter": 0.4 * radius,
         "head_length": 1.2 * radius,
@@ -364,7 +383,7 @@ def _robot_entity(
         f"robot/{body.id}",
         stamp,
         frame_id,
-        spheres=[_body_sphere(body, color)],
+        spheres=[_body_sphere(body, color, pose)],
         arrows=[arrow],
         texts=[label],
         lines=lines,
