@@ -195,14 +195,19 @@ def run(args: argparse.Namespace) -> int:
         bar.update(world.time, world.tick)
 
     with stop_on_signals() as stopped, bar:
-        result = simulate(
-            scenario,
-            seed=args.seed,
-            guidance=args.guidance,
-            sink=sink,
-            progress=show,
-            should_stop=stopped.is_set,
-        )
+        try:
+            result = simulate(
+                scenario,
+                seed=args.seed,
+                guidance=args.guidance,
+                sink=sink,
+                progress=show,
+                should_stop=stopped.is_set,
+            )
+        except BaseException:
+            if sink is not None:  # a run that fails still leaves a finished log of its ticks
+                sink.close()
+            raise
         show(result.world)
     summary = result.summary
     world = result.world

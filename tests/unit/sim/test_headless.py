@@ -180,6 +180,30 @@ def test_an_output_that_cannot_be_written_exits_2_before_the_run(
     assert capsys.readouterr().err == f"pursuit sim: {out}: cannot write: Not a directory\n"
 
 
+def test_a_run_that_fails_leaves_a_finished_log_of_its_ticks(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls = 0
+
+    def fails_at_tick_50() -> bool:
+        nonlocal calls
+        calls += 1
+        if calls > 50:
+            raise RuntimeError("a fault in the run")
+        return False
+
+    def failing(*args: Any, **kwargs: Any) -> Any:
+        return simulate(*args, **{**kwargs, "should_stop": fails_at_tick_50})
+
+    monkeypatch.setattr("services.sim.command.simulate", failing)
+    out = tmp_path / "x.mcap"
+    with pytest.raises(RuntimeError, match="a fault in the run"):
+        main(["sim", str(SCENARIOS / "paper-s1.yaml"), "--quiet", "--out", str(out)])
+    info = LogReader(out).info()
+    assert info.finalized, info.stop_reason
+    assert info.channels["pursuit/default/state"].count == 50
+
+
 class ModeLog:
     """A TickSink keeping robot 0's mode and detour side at every tick."""
 
