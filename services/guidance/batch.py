@@ -180,6 +180,7 @@ class _StepContext:
         self._families = families
         self._pairs = pairs
         self._sets: tuple[_CircleSet, _CircleSet] | None = None
+        self._lists: list[tuple[list[int], list[Circle]]] | None = None
 
     @property
     def sets(self) -> tuple[_CircleSet, _CircleSet]:
@@ -194,32 +195,39 @@ class _StepContext:
             )
         return self._sets
 
-    def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
-        """Each row's enlarged circles (x, y, d) that may matter, static obstacles first."""
-        idx = np.unique(np.asarray(rows, dtype=np.int64))
-        enlarge = self.pursuer.enlarge
-        out: dict[int, list[Circle]] = {}
-        for cs in self.sets:
-            prow, pcol = cs.rows, cs.cols
-            if len(prow) == 0:
-                continue
-            starts = np.searchsorted(prow, idx, "left").tolist()
-            ends = np.searchsorted(prow, idx, "right").tolist()
-            vel = cs.velocity
-            for r, lo, hi in zip(idx.tolist(), starts, ends, strict=True):
-                if hi <= lo:
-                    continue
-                data = cs.circles[pcol[lo:hi]]
-                d = data[:, 2] + enlarge[r]
+    @property
+    def lists(self) -> list[tuple[list[int], list[Circle]]]:
+        """Per family (static obstacles, then robots): where each row's circles start in the
+        family's list (rows 0..N, and one past the last row) and that list, every pair's
+        enlarged circle in pair order: made once a step, from a few array operations, so
+        that each row's are a slice."""
+        if self._lists is None:
+            enlarge = self.pursuer.enlarge
+            self._lists = []
+            for cs in self.sets:
+                starts = np.searchsorted(cs.rows, np.arange(len(enlarge) + 1)).tolist()
+                data = cs.circles[cs.cols]
+                d = data[:, 2] + enlarge[cs.rows]
                 found: list[Circle] = list(
                     zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True)
                 )
-                if vel is not None:
+                if cs.velocity is not None:
                     # As `near_circles`: a moving neighbour carries its velocity.
-                    for k, (vx, vy) in enumerate(vel[pcol[lo:hi]].tolist()):
+                    for k, (vx, vy) in enumerate(cs.velocity[cs.cols].tolist()):
                         if vx != 0.0 or vy != 0.0:
                             found[k] = (*found[k], vx, vy)
-                out[r] = out[r] + found if r in out else found
+                self._lists.append((starts, found))
+        return self._lists
+
+    def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
+        """Each row's enlarged circles (x, y, d) that may matter, static obstacles first."""
+        wanted = sorted({int(r) for r in rows})
+        out: dict[int, list[Circle]] = {}
+        for starts, found in self.lists:
+            for r in wanted:
+                lo, hi = starts[r], starts[r + 1]
+                if hi > lo:
+                    out[r] = out[r] + found[lo:hi] if r in out else found[lo:hi]
         return out
 
     def assess(self, i: int, circles: list[Circle]) -> Assessment:
