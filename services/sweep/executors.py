@@ -190,7 +190,10 @@ class DaskCluster:
                         scheduler_port=0,
                         # None would still open an HTTP server on port 8787: pick a free one
                         dashboard_address=f"{LOOPBACK}:0",
-                        silence_logs=logging.ERROR,
+                        # A run's error comes back with its row; below CRITICAL the workers
+                        # would also print, as tracebacks, the heartbeats that race the
+                        # scheduler's shutdown on Ctrl-C.
+                        silence_logs=logging.CRITICAL,
                         preload=[WORKER_PRELOAD],
                     )
                 )
