@@ -1,5 +1,6 @@
 """`pursuit bench sim`: the headless engine's throughput, each figure beside a baseline
-measured in the same run (the machine may be loaded: read the ratios). Times are the
+measured in the same run (the machine may be loaded: read the ratios), between two timings
+of a fixed Python loop (`machine_probe`: how fast the machine ran). Times are the
 process's CPU time, which a machine shared with other jobs skews far less than wall time;
 on an idle machine the two agree.
 
@@ -162,6 +163,28 @@ class TimedSink:
         self._call("on_end", world, summary)
 
 
+PROBE_ADDITIONS = 5_000_000
+
+
+def machine_probe() -> float:
+    """CPU s of a fixed pure-Python loop of `PROBE_ADDITIONS` additions: the machine's speed
+    at that moment. A virtual machine's speed drifts, and every figure with it: on the
+    project's 2-core machine this loop took from 0.55 s to 1.08 s within one hour, while the
+    bench's throughputs fell to a third. The bench prints it at its start and its end."""
+    t0 = time.process_time()
+    total = 0
+    for i in range(PROBE_ADDITIONS):
+        total += i
+    return time.process_time() - t0
+
+
+def _probe_line(when: str) -> str:
+    return (
+        f"machine, {when}: a fixed Python loop of {PROBE_ADDITIONS:,} additions took "
+        f"{machine_probe():.2f} s of CPU (the figures move with it)"
+    )
+
+
 def _timed(scenario: Scenario, **kw: Any) -> tuple[float, dict[str, Any]]:
     t0 = time.process_time()
     summary = simulate(scenario, trace_every=10**9, **kw).summary
@@ -170,6 +193,7 @@ def _timed(scenario: Scenario, **kw: Any) -> tuple[float, dict[str, Any]]:
 
 def bench(args: argparse.Namespace) -> int:
     options = SimBenchOptions(args.scenarios, args.seconds, args.quick)
+    print(_probe_line("at the start"), flush=True)
     s2 = load_scenario(options.scenarios / "paper-s2.yaml")
     data = s2.model_dump(by_alias=True)
     data["robots"] = data["robots"][:1]
@@ -277,4 +301,5 @@ def bench(args: argparse.Namespace) -> int:
         f"batch kernel start-up, CPU: {compiled:.2f} s compiling (empty cache), "
         f"{cached:.2f} s loading it from the cache"
     )
+    print(_probe_line("at the end"))
     return 0
