@@ -170,9 +170,7 @@ def run(args: argparse.Namespace) -> int:
 def launch(opts: UpOptions) -> int:
     scenario = load_scenario(opts.run.scenario, seed=opts.run.seed)
     robot_ids = [r.id for r in scenario.robots]
-    for output in (opts.record, opts.run.summary):
-        if output is not None:
-            check_writable(output)  # before any child starts
+    check_writable(opts.record, opts.run.summary)  # before any child starts
     if opts.port:
         check_port_free(opts.port)
     endpoint = loopback_endpoint(opts.port or free_tcp_port())

@@ -33,14 +33,14 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.errors import ConfigError, DecodeError, cannot_write, no_such_file
+from pursuit_msgs.errors import ConfigError, DecodeError, no_such_file
 from pursuit_msgs.models import (
     AgentStatus,
     CircleObstacle,
     PolygonObstacle,
     WorldMap,
 )
-from services.runtime.output_file import check_writable
+from services.runtime.output_file import check_writable, writing
 
 Obstacle = CircleObstacle | PolygonObstacle
 BIN_RAD = math.radians(0.5)
@@ -557,10 +557,9 @@ def save(fig: Figure, out: Path) -> None:
     """Write `fig` to `out` (its folder created); raises `ConfigError` if `out` cannot be
     written."""
     try:
-        check_writable(out)
-        fig.savefig(out, dpi=120, bbox_inches="tight")
-    except OSError as exc:
-        raise cannot_write(out, exc.strerror or str(exc)) from None
+        with writing(out):
+            out.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(out, dpi=120, bbox_inches="tight")
     finally:
         plt.close(fig)
 
@@ -616,11 +615,11 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.file.is_file():
         raise no_such_file(args.file)
-    outputs = [args.out]
-    outputs += [_sibling(args.out, "ranges")] if args.ranges else []
-    outputs += [_sibling(args.out, "polar")] if args.polar_at else []
-    for output in outputs:  # before reading the log, which can take long
-        check_writable(output)
+    check_writable(  # before reading the log, which can take long
+        args.out,
+        _sibling(args.out, "ranges") if args.ranges else None,
+        _sibling(args.out, "polar") if args.polar_at else None,
+    )
     try:
         if args.run is not None and args.run < 1:
             raise ConfigError(f"--run counts from 1, not {args.run}")

@@ -180,9 +180,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, seed=args.seed)
-    for output in (args.out, args.summary, args.plot):
-        if output is not None:
-            check_writable(output)
+    check_writable(args.out, args.summary, args.plot)
     sink = None
     if args.out is not None:
         from services.sim.log_sink import SimLogSink

@@ -12,7 +12,6 @@ Columns (units): see `SCHEMA`. Times in s, lengths in m, speeds in m/s, angles i
 
 from __future__ import annotations
 
-import errno
 import json
 import os
 import time
@@ -23,8 +22,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pursuit_msgs.errors import cannot_write
 from services.runtime.closing import ClosedOnExit
+from services.runtime.output_file import writing
 from services.sweep.sweep_file import SweepError
 
 Row = dict[str, Any]
@@ -109,15 +108,11 @@ def prepare(out: Path, name: str, sweep_text: str, resume: bool) -> None:
             raise SweepError(str(out), "", f"holds the results of sweep {owner!r}, not {name!r}")
         if not resume and read_rows(out):
             raise SweepError(str(out), "", "already holds results: --resume, or another --out")
-    try:
+    with writing(out):
         out.mkdir(parents=True, exist_ok=True)
         (out / RUNS).mkdir(exist_ok=True)
         manifest.write_text(json.dumps({"name": name}) + "\n")
         (out / f"{name}.yaml").write_text(sweep_text)
-    except FileExistsError:  # a file where a folder should be
-        raise cannot_write(out, os.strerror(errno.ENOTDIR)) from None
-    except OSError as exc:
-        raise cannot_write(out, exc.strerror or str(exc)) from None
 
 
 class ResultWriter(ClosedOnExit):
