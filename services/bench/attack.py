@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import signal
 import socket
@@ -39,7 +40,8 @@ import statistics
 import sys
 import tempfile
 import time
-from contextlib import ExitStack
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +69,23 @@ IDLE_CONNECTIONS = 150
 FLOOD_RATE = 20_000.0
 """commands/s of the own-cmd flood by default: the attacker's own CPU for it stays small"""
 ATTACKS = (*attacker.ATTACKS, "idle")
+
+
+HONEST_CPU, ATTACKER_CPU = 0, 1
+"""with `--pin`: the world, the recorder and r1's and r2's agents on one core, r0's login (its
+honest agent in the baseline, the attacker in the attacked run) on the other: a machine of its
+own for each side, in both runs"""
+
+
+@contextmanager
+def pinned_to(cpu: int) -> Iterator[None]:
+    """This process, and every child it starts meanwhile, on `cpu` alone; as before after."""
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
 
 
 def _cpu_s(pid: int) -> float | None:
@@ -109,6 +128,7 @@ class Run:
         self.nice = False
         self.phase_s: float | None = None
         self.sink = False
+        self.pin = False
         self.cpu: dict[str, float] = {}
 
     def start(self, children: Children, name: str, *argv: str) -> Child:
@@ -126,6 +146,8 @@ class Run:
     def go(self) -> dict[str, Any]:
         principals = principals_for(list(ROBOTS))
         with ExitStack() as stack:
+            if self.pin:
+                stack.enter_context(pinned_to(HONEST_CPU))
             profile = stack.enter_context(temporary_profile("default", principals))
             endpoint = profile.endpoint("127.0.0.1", self.port)
             children = stack.enter_context(Children(grace=10.0))
@@ -141,18 +163,26 @@ class Run:
                 "--world", "default", "--connect", endpoint,
                 "--zenoh-config", str(profile.configs["recorder"]), "--progress", "0",
             )  # fmt: skip
-            agents = ROBOTS if not self.attacked else HONEST
-            for rid in agents:
-                self.start(
-                    children, f"agent-{rid}", "agent", "--robot", rid, "--connect", endpoint,
-                    "--zenoh-config", str(profile.configs[f"agent-{rid}"]), "--quiet",
-                )  # fmt: skip
+            for rid in HONEST:
+                self.start_agent(children, rid, endpoint, profile)
             intruder = None
+            if self.pin:
+                # r0's login (its honest agent in the baseline, the attacker in the attacked
+                # run) and this bench (its sink, its timed login) on the other core.
+                os.sched_setaffinity(0, {ATTACKER_CPU})
             if self.attacked:
                 intruder = self.start_attacker(children, endpoint, profile)
+            else:
+                self.start_agent(children, "r0", endpoint, profile)
                 if self.sink:
                     self.open_sink(stack, profile, endpoint)
             return self._measure(world, recorder, intruder, profile, endpoint)
+
+    def start_agent(self, children: Children, rid: str, endpoint: str, profile: Profile) -> None:
+        self.start(
+            children, f"agent-{rid}", "agent", "--robot", rid, "--connect", endpoint,
+            "--zenoh-config", str(profile.configs[f"agent-{rid}"]), "--quiet",
+        )  # fmt: skip
 
     def open_sink(self, stack: ExitStack, profile: Profile, endpoint: str) -> None:
         """A subscriber to r0's cmd key that never reads (a ring of one, in zenoh): zenoh
@@ -372,10 +402,20 @@ def main(argv: list[str] | None = None) -> int:
         "is routed even while the world and the recorder do not hear r0's key (a client "
         "whose zenoh sends it anyway)",
     )
+    parser.add_argument(
+        "--pin",
+        action="store_true",
+        help=f"the world, the recorder and r1's and r2's agents on CPU {HONEST_CPU}, r0's login "
+        f"(its agent in the baseline, the attacker in the attacked run) and the bench on CPU "
+        f"{ATTACKER_CPU}: the attacker as if on a machine of its own, its CPU not the honest "
+        "loop's loss",
+    )
     args = parser.parse_args(argv)
+    if args.pin and len(os.sched_getaffinity(0)) < 2:
+        parser.error("--pin needs two CPUs")
     modes = ("lockstep", "realtime") if args.mode == "both" else (args.mode,)
     only = tuple(a for a in args.only.split(",") if a)
-    out: dict[str, Any] = {"max_message_bytes": MAX_MESSAGE_BYTES}
+    out: dict[str, Any] = {"max_message_bytes": MAX_MESSAGE_BYTES, "pinned": args.pin}
     with tempfile.TemporaryDirectory(prefix="pursuit-attack-") as tmp:
         for mode in modes:
             runs = {}
@@ -390,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
                 run.nice = args.nice
                 run.phase_s = args.phases
                 run.sink = args.sink
+                run.pin = args.pin
                 runs["attacked" if attacked else "baseline"] = run.go()
             base, hit = runs["baseline"], runs["attacked"]
             runs["ratios"] = {
