@@ -274,6 +274,12 @@ class AgentIO(ClosedOnExit):
         """sim s between AgentStatus puts (0: every tick); a mode or detour change is put at
         once"""
         self._last_status: dict[str, tuple[float, str, str | None]] = {}
+        self._status_phase = {
+            spec.id: status_period * k / len(specs) for k, spec in enumerate(specs)
+        }
+        """sim s that the robot's first status counts as already past: a host's robots then
+        put theirs spread over the period, not all on the same tick (a burst of full
+        Decisions that would delay every process sharing the CPU)"""
         self._due: list[tuple[RobotSpec, int, float, Decision, Callable[[], Decision] | None]] = []
         """statuses due in this round, put by `send_statuses`"""
         self._stack = ExitStack()
@@ -523,7 +529,8 @@ class AgentIO(ClosedOnExit):
             or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
         ):
             self._due.append((spec, obs.tick, obs.stamp, decision, full))
-            self._last_status[spec.id] = (obs.stamp, decision.mode, decision.detour)
+            phase = self._status_phase.get(spec.id, 0.0) if last is None else 0.0
+            self._last_status[spec.id] = (obs.stamp - phase, decision.mode, decision.detour)
         self.encode_s += time.perf_counter() - t0
 
     def send_commands(self) -> None:

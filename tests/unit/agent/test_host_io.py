@@ -3,6 +3,7 @@ is dropped alone, counted under its reason, and the sound ones of the same batch
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 
@@ -95,4 +96,48 @@ def test_a_round_gathers_the_batches_of_a_tick_and_keeps_each_robots_newest(
         assert {r: o.tick for r, o in got.items()} == {"r0": 6, "r1": 5}
         assert GATHER_S * 0.9 <= waited < 1.0  # r2's did not come: the round waited for it
         assert time.monotonic() - t0 < 1.0
+    assert dict(log.counts) == {}
+
+
+def test_a_hosts_statuses_come_every_period_for_each_robot_spread_over_its_ticks(
+    endpoint: str,
+) -> None:
+    """A status is a full Decision (a polar diagram a row): a host's robots put theirs on
+    different ticks of the period, not all on one, and each robot still gets one a period."""
+    robots = ("r0", "r1", "r2", "r3")
+    specs = [RobotSpec(id=r, law="vpgl", speed=1.25) for r in robots]
+    log = Rejections("test", quiet=True)
+    pursuing = Decision(1.0, 0.5, "pursuit", 0.0, None, None, 5.0, 0.1, 0.0, ())
+    heard: BoundedFifo[bytes] = BoundedFifo(1000)
+    config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
+    ticks = 26  # 0.02 s apart: a status period of 0.1 s is 5 ticks
+    with (
+        open_session(config) as session,
+        AgentIO(session, W, specs, host="h0", status_period=0.1) as io,
+        session.declare_subscriber(
+            keys.all_status_keys(W), lambda s: heard.push(s.payload.to_bytes())
+        ),
+    ):
+        for tick in range(ticks):
+            payload = b'{"observations":[' + b",".join(item(r, tick) for r in robots) + b"]}"
+            got = io.accept_batch(Received("k", payload, 0.0), log)
+            for spec, obs in zip(specs, got, strict=True):
+                io.answer(spec, obs, pursuing)
+            io.send_commands()
+            io.send_statuses()
+        expected = len(robots) * (1 + (ticks - 1) // 5)  # one at once, then one a period
+        statuses: list[dict[str, object]] = []
+        deadline = time.monotonic() + 5.0
+        while len(statuses) < expected and time.monotonic() < deadline:
+            statuses += [json.loads(b) for b in heard.drain(timeout=0.2)]
+    assert len(statuses) == expected
+    by_tick: dict[int, list[str]] = {}
+    for status in statuses:
+        by_tick.setdefault(int(str(status["tick"])), []).append(str(status["robot_id"]))
+    assert sorted(by_tick.pop(0)) == list(robots)  # each robot's first status at once
+    assert all(len(ids) == 1 for ids in by_tick.values()), by_tick  # then spread out
+    for rid in robots:
+        mine = [0, *sorted(t for t, ids in by_tick.items() if rid in ids)]
+        assert all(0 < b - a <= 5 for a, b in itertools.pairwise(mine)), (rid, mine)
+        assert ticks - 1 - mine[-1] < 5, (rid, mine)
     assert dict(log.counts) == {}
