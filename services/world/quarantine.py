@@ -71,6 +71,7 @@ class Quarantine:
         self._quarantined: frozenset[str] = frozenset()
         self._probing: set[str] = set()
         """robots heard again whose probe window is under way"""
+        self._known = frozenset(self.robot_ids)
         self._window_start: float | None = None
         self._commands_at_start: dict[str, int] = {}
         self._observations_at_start: dict[str, int] = {}
@@ -89,11 +90,13 @@ class Quarantine:
         if self._window_start is None:
             self._start_window(commands, observations, now)
             return [], []
-        elapsed = now - self._window_start
-        if elapsed < self.window_s:
+        if not self.window_over(now):
             return [], []
+        elapsed = now - self._window_start
         verdicts = []
-        for rid in self.robot_ids:
+        # Only a robot heard on its own key can be over its budget (never below `slack`): the
+        # others are not looked at (a host's robots, 1000 of them, answer on the host's key).
+        for rid in [r for r in commands if r in self._known]:
             if rid in self._until:
                 continue
             sent = commands.get(rid, 0) - self._commands_at_start.get(rid, 0)
@@ -109,6 +112,11 @@ class Quarantine:
         self._probing.clear()
         self._start_window(commands, observations, now)
         return verdicts, readmitted
+
+    def window_over(self, now: float) -> bool:
+        """Whether `judge` at `now` would hold a window against the budgets (if not, it
+        returns at once, and its totals need not be made)."""
+        return self._window_start is None or now - self._window_start >= self.window_s
 
     def probes_due(self, now: float) -> list[str]:
         """Quarantined robots whose probation is over at wall time `now`: heard again from

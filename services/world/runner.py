@@ -55,6 +55,8 @@ RESEND_INTERVAL = 0.1
 MAP_REPEAT = 2.0
 """wall s between re-puts of the map while waiting for agents"""
 MAX_LATENCY_SAMPLES = 1_000_000
+LATE_TICKS_KEPT = 20
+"""real time: how many of the ticks whose commands were not all in time the summary names"""
 WAIT_NOTE_INTERVAL = 3.0
 """wall s between two lines saying who the world still waits for"""
 COST_PARTS = ("encode", "send", "intake", "physics")
@@ -92,6 +94,8 @@ class LinkStats:
     waits_timed_out: int = 0
     realtime_ticks: int = 0
     realtime_ticks_all_in_time: int = 0
+    realtime_late_ticks: list[int] = field(default_factory=list)
+    """the first `LATE_TICKS_KEPT` ticks whose commands were not all in time"""
     realtime_overruns: int = 0
     agents_joined: Counter[str] = field(default_factory=Counter)
     agents_lost: Counter[str] = field(default_factory=Counter)
@@ -140,6 +144,8 @@ class WorldRunner:
         self.responsive = Responsiveness(options.command_timeout)
         self.quarantine = Quarantine(self.ids, per_observation=options.flood_budget)
         self._next_judgement = 0.0 if options.flood_budget > 0 else float("inf")
+        self._robot_of_key: dict[str | None, str | None] = {}
+        """the robot of each cmd key the inbox counts (its known keys, and None for the rest)"""
         self.denials = denials
         """the router's access-control refusals, when it has access control"""
         self._map_payload = map_payload
@@ -308,9 +314,14 @@ class WorldRunner:
         quarantine = self.quarantine
         self._next_judgement = now + quarantine.window_s / 4
         probes = quarantine.probes_due(now)
+        if not probes and not quarantine.window_over(now):
+            return
         commands: Counter[str] = Counter()
+        robot_of = self._robot_of_key
         for key, n in self.link.commands.arrived.items():
-            rid = keys.robot_id_of(key) if key is not None else None
+            if key not in robot_of:
+                robot_of[key] = keys.robot_id_of(key) if key is not None else None
+            rid = robot_of[key]
             if rid is not None:
                 commands[rid] += n
         published = self.stats.ticks_published
@@ -496,6 +507,8 @@ class WorldRunner:
             # timer did).
             if self._in_time >= self.alive.driven_robots():
                 self.stats.realtime_ticks_all_in_time += 1
+            elif len(self.stats.realtime_late_ticks) < LATE_TICKS_KEPT:
+                self.stats.realtime_late_ticks.append(world.tick)
             v, w, notices = self.gate.velocities(now)
             self.notices(notices)
             for _ in range(self.steps_per_tick):
@@ -595,6 +608,7 @@ class WorldRunner:
                 steps_per_tick=self.steps_per_tick,
                 realtime_ticks=s.realtime_ticks,
                 realtime_ticks_all_in_time=s.realtime_ticks_all_in_time,
+                realtime_late_ticks=list(s.realtime_late_ticks),
                 realtime_overruns=s.realtime_overruns,
                 realtime_wake_late_ms=latency_figures(s.wake_late),
             )

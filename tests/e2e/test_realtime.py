@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from services.world.runner import LATE_TICKS_KEPT
 from tests.support.processes import REPO, Observers, Procs, wait_until
 
 pytestmark = pytest.mark.e2e
@@ -79,7 +80,13 @@ def test_killed_agent_stops_its_robot_and_the_others_go_on(
     r0 = next(r for r in got["robots"] if r["id"] == "r0")
     r1 = next(r for r in got["robots"] if r["id"] == "r1")
     assert r0["path_length"] < r1["path_length"]  # r0 stood still since the kill
-    assert got["network"]["agents_lost"] == {"agent": 1}
+    net = got["network"]
+    assert net["agents_lost"] == {"agent": 1}
+    # The ticks not all in time are named (the first LATE_TICKS_KEPT), in order.
+    late = net["realtime_ticks"] - net["realtime_ticks_all_in_time"]
+    named = net["realtime_late_ticks"]
+    assert len(named) == min(late, LATE_TICKS_KEPT)
+    assert named == sorted(set(named)) and all(0 <= t <= net["ticks_published"] for t in named)
 
 
 def test_late_agent_gets_the_map_and_steers(

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from pursuit_msgs import keys
 from services.runtime.signals import StopFlag
-from services.world.quarantine import PER_OBSERVATION, SLACK, Quarantine
+from services.world.quarantine import PER_OBSERVATION, SLACK, WINDOW_S, Quarantine
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 from tests.support.world_port import FakePort, runner_for
@@ -100,6 +100,19 @@ def test_honest_answers_to_every_observation_and_resend_stay_within_budget() -> 
     # one per observation, every observation answered twice (a re-sent one), and a burst
     assert q.judge({"a": 2 * 10 + SLACK}, {"a": 10}, 1.0) == ([], [])
     assert q.quarantined == frozenset()
+
+
+def test_a_robot_that_starts_flooding_later_is_caught_and_windows_end_on_time() -> None:
+    """Only robots heard on their own keys are looked at: one first heard in a later window
+    is held against the observations put to it in that window."""
+    q = Quarantine(["a", "b"])
+    assert q.window_over(0.0)  # nothing judged yet
+    q.judge({}, {"a": 0, "b": 0}, 0.0)
+    assert not q.window_over(0.2) and q.window_over(WINDOW_S)
+    assert q.judge({}, {"a": 10, "b": 10}, WINDOW_S) == ([], [])
+    over = int(PER_OBSERVATION * 10) + SLACK + 1  # 10 observations put to b in the window
+    verdicts, _ = q.judge({"b": over}, {"a": 20, "b": 20}, 2 * WINDOW_S)
+    assert [v.robot_id for v in verdicts] == ["b"] and q.quarantined == frozenset({"b"})
 
 
 def test_lockstep_with_one_agent_flooding_quarantines_it_and_no_other_command_is_lost() -> None:
