@@ -172,10 +172,10 @@ class Run:
                 os.sched_setaffinity(0, {ATTACKER_CPU})
             if self.attacked:
                 intruder = self.start_attacker(children, endpoint, profile)
-            else:
-                self.start_agent(children, "r0", endpoint, profile)
                 if self.sink:
                     self.open_sink(stack, profile, endpoint)
+            else:
+                self.start_agent(children, "r0", endpoint, profile)
             return self._measure(world, recorder, intruder, profile, endpoint)
 
     def start_agent(self, children: Children, rid: str, endpoint: str, profile: Profile) -> None:

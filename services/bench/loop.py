@@ -434,10 +434,12 @@ def _realtime_line(who: str, result: LoopResult) -> str:
     share = net["realtime_ticks_all_in_time"] / max(1, net["realtime_ticks"])
     late = net["realtime_ticks"] - net["realtime_ticks_all_in_time"]
     named = net.get("realtime_late_ticks", [])
-    which = f": tick {', '.join(map(str, named))}{' ...' if late > len(named) else ''}"
+    which = ""
+    if named:
+        which = f": tick {', '.join(map(str, named))}{' ...' if late > len(named) else ''}"
     return (
         f"realtime {net['rate_hz']:g} Hz, {who}: {100 * share:6.2f} % of "
-        f"{net['realtime_ticks']} ticks complete ({late} not{which if named else ''}), "
+        f"{net['realtime_ticks']} ticks complete ({late} not{which}), "
         f"{net['realtime_overruns']} overruns; "
         f"latency {_ms(net['loop_latency_ms'])}; world wakes late by "
         f"{_ms(net['realtime_wake_late_ms'])}; machine CPU busy "

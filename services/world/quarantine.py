@@ -99,7 +99,7 @@ class Quarantine:
         for rid in [r for r in commands if r in self._known]:
             if rid in self._until:
                 continue
-            sent = commands.get(rid, 0) - self._commands_at_start.get(rid, 0)
+            sent = commands[rid] - self._commands_at_start.get(rid, 0)
             put = observations.get(rid, 0) - self._observations_at_start.get(rid, 0)
             budget = self.per_observation * put + self.slack * elapsed / self.window_s
             if sent > budget:
