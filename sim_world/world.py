@@ -743,20 +743,26 @@ def _split(rows: IntArray, cols: IntArray, n: int) -> list[list[int]]:
     return [values[a:b] for a, b in itertools.pairwise(cut)]
 
 
-def load_step_kernel() -> None:
+def load_step_kernel(scenario: Scenario | None = None) -> None:
     """Compile `step_kernel` (or load it from numba's cache) now rather than in the first
-    step of a world of several robots: two robots and an obstacle, stepped once."""
+    step of a world: a throwaway world of `scenario` stepped once (by default two robots and
+    an obstacle). numba loads a cached kernel on its first call in a process: the first step
+    of a dense 100-robot world took 27 ms that way instead of 0.1 ms, which a real-time
+    world's first tick at 50 Hz cannot spare; the world loads them before its clock starts
+    with its own scenario (the kernels its steps call)."""
     from sim_world.scenario import parse_scenario
 
-    scenario = parse_scenario(
-        {
-            "name": "kernel",
-            "goal": {"start": [10.0, 0.0]},
-            "robots": [
-                {"id": "a", "start": [0.0, 0.0], "speed": 1.0, "law": "vpgl"},
-                {"id": "b", "start": [0.0, 2.0], "speed": 1.0, "law": "vpgl"},
-            ],
-            "obstacles": [{"kind": "circle", "center": [5.0, 0.0], "radius": 1.0}],
-        }
-    )
-    World(scenario).step(np.ones(2), np.zeros(2))
+    if scenario is None:
+        scenario = parse_scenario(
+            {
+                "name": "kernel",
+                "goal": {"start": [10.0, 0.0]},
+                "robots": [
+                    {"id": "a", "start": [0.0, 0.0], "speed": 1.0, "law": "vpgl"},
+                    {"id": "b", "start": [0.0, 2.0], "speed": 1.0, "law": "vpgl"},
+                ],
+                "obstacles": [{"kind": "circle", "center": [5.0, 0.0], "radius": 1.0}],
+            }
+        )
+    spare = World(scenario)
+    spare.step(np.ones(spare.n), np.zeros(spare.n))

@@ -48,7 +48,7 @@ from services.world.command_gate import CommandGate, Notice
 from services.world.port import SUBSCRIBER_OVERLAP_S, WorldPort
 from services.world.quarantine import PER_OBSERVATION, Quarantine
 from services.world.responsiveness import Responsiveness
-from sim_world.world import World
+from sim_world.world import World, load_step_kernel
 
 RESEND_INTERVAL = 0.1
 """wall s between re-puts of an unanswered observation (lockstep, and while waiting)"""
@@ -445,6 +445,7 @@ class WorldRunner:
 
     def run(self, stop: StopFlag) -> str:
         """Step until the scenario ends or `stop` is set; the reason it ended."""
+        load_step_kernel(self.world.scenario)  # before the clock: the first step's 27 ms
         self.wait_for_agents(stop)
         settle()
         with RunProgress(self.world.max_time, desc="world", enabled=self.options.progress) as bar:

@@ -3,7 +3,11 @@ pymunk step on every tick, every close robot pair listed."""
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -156,3 +160,40 @@ def test_the_nearest_pursuer_is_numpys_argmin_of_squared_distances() -> None:
             d2 = (xy[:, 0] - gx) ** 2 + (xy[:, 1] - gy) ** 2
             k, got = step_kernel.nearest(xy, gx, gy)
             assert (k, got) == (int(d2.argmin()), float(d2.min()))
+
+
+_LOADED_KERNELS = """
+import json, sys
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from sim_world import step_kernel
+from sim_world.scenario import load_scenario
+from sim_world.world import World, load_step_kernel
+
+def loaded():
+    return {name: len(f.signatures) for name, f in vars(step_kernel).items()
+            if isinstance(f, CPUDispatcher)}
+
+scenario = load_scenario(sys.argv[1])
+load_step_kernel(scenario)
+before = loaded()
+world = World(scenario)
+rng = np.random.default_rng(0)
+for _ in range(30):
+    world.step(rng.uniform(0, 2, world.n), rng.uniform(-1, 1, world.n))
+print(json.dumps([before, loaded()]))
+"""
+
+
+@pytest.mark.parametrize("name", ["dense-100", "paper-s2"])
+def test_loading_the_kernel_for_a_scenario_leaves_its_steps_nothing_to_load(name: str) -> None:
+    """A fresh process: after `load_step_kernel(scenario)`, the scenario's world steps with
+    the kernels already loaded (no first-step load inside a real-time world's clock)."""
+    scenario = Path(__file__).parents[3] / "scenarios" / f"{name}.yaml"
+    out = subprocess.run(
+        [sys.executable, "-c", _LOADED_KERNELS, str(scenario)],
+        capture_output=True, text=True, check=True, timeout=120,
+    )  # fmt: skip
+    before, after = json.loads(out.stdout)
+    assert any(before.values())
+    assert after == before
