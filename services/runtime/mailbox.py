@@ -271,6 +271,9 @@ class FairInbox:
         self._dropped: Counter[str | None] = Counter()
         self._oversized: Counter[str | None] = Counter()
         self._arrived: Counter[str | None] = Counter()
+        self.losses = 0
+        """samples dropped so far, full FIFOs and oversized alike: a reader sees with one int
+        whether `dropped` or `oversized` changed"""
         self.twice = HandedOverTwice()
         """samples handed over twice while subscribers overlap: one kept"""
 
@@ -329,6 +332,7 @@ class FairInbox:
             with self._cond:
                 self._arrived[slot] += 1
                 self._oversized[slot] += 1
+                self.losses += 1
             return
         self.push(received(sample))
 
@@ -340,6 +344,7 @@ class FairInbox:
             fifo = self._fifos[slot]
             if nbytes > fifo.max_bytes:
                 self._dropped[slot] += 1
+                self.losses += 1
                 return
             while fifo.items and (
                 len(fifo.items) >= fifo.capacity or fifo.bytes + nbytes > fifo.max_bytes
@@ -348,6 +353,7 @@ class FairInbox:
                 fifo.bytes -= len(old.payload)
                 self._queued -= 1
                 self._dropped[slot] += 1
+                self.losses += 1
             fifo.items.append(item)
             fifo.bytes += nbytes
             self._queued += 1

@@ -53,6 +53,12 @@ class CommandInbox(Protocol):
         """Commands handed over per key, whatever became of them."""
         ...
 
+    @property
+    def losses(self) -> int:
+        """Commands dropped so far, full FIFOs and oversized alike (one int to read each
+        intake: `dropped` and `oversized` are copies taken under the inbox's lock)."""
+        ...
+
     def drain(self, timeout: float = 0.0, at_least: int = 1) -> Sequence[Received]:
         """Everything queued; waits up to `timeout` s for `at_least` items when fewer are."""
         ...

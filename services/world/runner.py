@@ -144,6 +144,8 @@ class WorldRunner:
         self.responsive = Responsiveness(options.command_timeout)
         self.quarantine = Quarantine(self.ids, per_observation=options.flood_budget)
         self._next_judgement = 0.0 if options.flood_budget > 0 else float("inf")
+        self._losses_noted = 0
+        """the inbox's `losses` when its drops were last accounted for"""
         self._robot_of_key: dict[str | None, str | None] = {}
         """the robot of each cmd key the inbox counts (its known keys, and None for the rest)"""
         self.denials = denials
@@ -299,7 +301,9 @@ class WorldRunner:
                     if latency <= self.period:
                         self._in_time.add(rid)
         inbox = self.link.commands
-        self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
+        if inbox.losses != self._losses_noted:
+            self._losses_noted = inbox.losses
+            self.gate.note_inbox_drops(inbox.dropped, inbox.oversized, now)
         if now >= self._next_judgement:
             self._judge_floods(now)
         self.notices(self.gate.reports(now))
@@ -488,7 +492,6 @@ class WorldRunner:
             v, w, notices = self.gate.velocities(time.monotonic(), require_tick=world.tick)
             self.notices(notices)
             self._step(v, w)
-            self.take_inputs(0.0)
             self.check_returning()
 
     def _realtime(self, stop: StopFlag) -> None:

@@ -220,6 +220,7 @@ def test_a_flood_on_one_key_drops_no_command_of_another() -> None:
     assert inbox.dropped[keys.cmd_key("default", "r1")] == 0
     assert inbox.dropped[keys.cmd_key("default", "r0")] == 5000 - 4
     assert inbox.dropped[None] == 5000 - 8
+    assert inbox.losses == (5000 - 4) + (5000 - 8)  # one int the world reads each intake
     assert inbox.queued_bytes() < 16 * 1024
     r1 = [s for s in inbox.drain() if s.key.endswith("/r1/cmd")]
     assert len(r1) == 4  # every one of its commands
@@ -233,6 +234,7 @@ def test_byte_bounds() -> None:
     assert [len(s.payload) for s in inbox.drain()] == [3000]
     inbox.push(raw("r0", b"x" * 5000))  # alone over the bound: dropped
     assert inbox.drain() == [] and inbox.dropped[keys.cmd_key("default", "r0")] == 2
+    assert inbox.losses == 2
     fifo: BoundedFifo[bytes] = BoundedFifo(100, max_bytes=10, size=len)
     assert fifo.push(b"12345") and fifo.push(b"12345") and not fifo.push(b"1")
     assert fifo.dropped == 1 and fifo.bytes == 10

@@ -5,6 +5,7 @@ losing what it holds."""
 from __future__ import annotations
 
 import threading
+import time
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import max_bytes_for_key
@@ -67,15 +68,19 @@ def test_its_counts_can_be_read_while_zenohs_threads_add_keys_to_them() -> None:
     fifo = FairInbox(
         robots, per_key=4, per_key_bytes=4096, other_capacity=2, max_payload=max_bytes_for_key
     )
-    done = threading.Event()
+    done, reading = threading.Event(), threading.Event()
 
     def push() -> None:
-        for key in robots:
+        reading.wait(10)
+        for k, key in enumerate(robots):
             fifo.push(Received(key, b"{}", 0.0))
+            if k % 50 == 0:
+                time.sleep(0)  # let the reader in: 3000 pushes fit in one GIL switch interval
         done.set()
 
     thread = threading.Thread(target=push)
     thread.start()
+    reading.set()
     reads = 0
     while not done.is_set():
         for counts in (fifo.arrived, fifo.dropped, fifo.oversized):
