@@ -474,6 +474,19 @@ def _usage_line(result: LoopResult, ticks_per_s: float, period: float | None) ->
     return text
 
 
+def _floor_line(result: LoopResult, ticks_per_s: float, target_ms: float) -> str:
+    """The agents' CPU a tick shared by the machine's cores: the soonest the last of a tick's
+    commands can come after its observations are put, whatever the network does."""
+    cores = os.cpu_count() or 1
+    agents = [n for n in result.usage.cpu_s if n != "world"]
+    total = sum(result.cpu_per_tick(n, ticks_per_s) for n in agents)
+    return (
+        f"    the agents' CPU a tick, {1e3 * total:.2f} ms over {cores} cores: a tick's last "
+        f"command comes at least {1e3 * total / cores:.2f} ms after its observations "
+        f"(3 x round trip p99: {target_ms:.2f} ms)"
+    )
+
+
 def _costs_line(result: LoopResult) -> str:
     world = result.net["cost_us_per_robot_tick"]
     parts = ", ".join(f"{k} {v:.2f}" for k, v in world.items())
@@ -525,6 +538,15 @@ def run_bench(options: LoopBenchOptions) -> int:
                 f"of 1 / round trip p50 ({ideal:.0f}/s; target >= 50 %); "
                 f"obs put -> cmd {_ms(one.net['loop_latency_ms'])}"
             )
+            _out(_costs_line(one))
+            _out(_usage_line(one, rate, None))
+            turn = sum(one.cpu_per_tick(n, rate) for n in one.usage.cpu_s)
+            _out(
+                f"    the world and the agent take turns in lockstep: their CPU a tick, "
+                f"{1e3 * turn:.3f} ms (zenoh's threads included), allows "
+                f"{1 / turn:.0f} ticks/s = {100 / turn / ideal:.0f} % of 1 / round trip p50 "
+                "if none of it overlapped"
+            )
         if "ten" in points:
             ten = loop_run(LoopSetup(ring_scenario(10, work), "lockstep", seconds), work)
             p99 = ten.net["loop_latency_ms"]["p99"]
@@ -533,6 +555,8 @@ def run_bench(options: LoopBenchOptions) -> int:
                 f"obs put -> cmd {_ms(ten.net['loop_latency_ms'])}; p99 = "
                 f"{p99 / rtt['p99']:.1f} x round trip p99 (target <= 3)"
             )
+            _out(_usage_line(ten, ten.ticks_per_s(seconds), None))
+            _out(_floor_line(ten, ten.ticks_per_s(seconds), 3 * rtt["p99"]))
             rt = loop_run(LoopSetup(ring_scenario(10, work), "realtime", seconds), work)
             _out(_realtime_line("10 agent processes", rt))
         dense100 = dense_scenario(100, options.scenarios, work)
