@@ -575,6 +575,13 @@ def run_bench(options: LoopBenchOptions) -> int:
             )
             _out(_costs_line(lock))
             _out(_usage_line(lock, rate, None))
+            cores = os.cpu_count() or 1
+            cpu_all = sum(lock.cpu_per_tick(n, rate) for n in lock.usage.cpu_s)
+            _out(
+                f"    all processes' CPU a tick, {1e3 * cpu_all:.2f} ms over {cores} cores, allows "
+                f"at most {cores / cpu_all:.0f} ticks/s = {100 * cores / cpu_all / headless:.1f} % "
+                f"of headless; 15 % needs {1e3 * cores / (0.15 * headless):.2f} ms a tick"
+            )
             rt = loop_run(LoopSetup(dense100, "realtime", seconds, 100 // HOSTS), work)
             _out(_realtime_line(f"100 dense robots in {HOSTS} hosts", rt) + " (target 99.9 %)")
             _out(_usage_line(rt, 50.0, 1 / 50.0))

@@ -3,7 +3,10 @@ from the summaries the world and `pursuit agents --summary` write."""
 
 from __future__ import annotations
 
+import pytest
+
 from services.agent.host import HostCosts
+from services.bench import loop
 from services.bench.loop import LoopResult, Usage, _costs_line
 
 
@@ -18,3 +21,16 @@ def test_the_cost_line_names_the_hosts_engine_and_averages_their_parts() -> None
     line = _costs_line(LoopResult(world=world, hosts=hosts, usage=Usage()))
     assert "encode 1.00, send 2.00; total 3.00" in line
     assert "decode 10.00, guidance 30.00, encode 10.00 (batch guidance)" in line
+
+
+def test_the_floor_line_shares_the_agents_cpu_a_tick_among_the_cores(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # 10 agents of 0.2 ms a tick each over 2 cores: the last command at least 1 ms after the
+    # observations; the world's own CPU is not counted.
+    monkeypatch.setattr(loop.os, "cpu_count", lambda: 2)
+    cpu = {f"agent-{k}": 0.2 for k in range(10)} | {"world": 5.0}
+    usage = Usage(window_s=1.0, cpu_s=cpu)
+    line = loop._floor_line(LoopResult(world={}, hosts=[], usage=usage), 1000.0, 0.9)
+    assert "2.00 ms over 2 cores" in line
+    assert "at least 1.00 ms after its observations (3 x round trip p99: 0.90 ms)" in line
