@@ -10,6 +10,14 @@ when no one else subscribes, a client's zenoh does not even send it). Every floo
 would otherwise cost CPU at each step of the way: the router, the hand-over into Python, the
 decode; with the key unheard, it costs the world nothing.
 
+A flood does not wait for its window's end: a robot that has already sent `EARLY` times what
+its window would allow were no further observation put to it (`PER_OBSERVATION` per
+observation put so far, plus the whole `SLACK`) is quarantined at the next judgement, within
+a quarter of a window (a flood of 20 000 commands/s passes that bound within 20 ms of a
+window's start, and would otherwise reach the world's Python for a whole window). The factor
+keeps the early verdict at least as lenient as the end's for an honest agent whose late
+answers arrive in one burst.
+
 After its probation (`PROBATION_S` the first time, twice as long at each new quarantine, at
 most `MAX_PROBATION_S`) the world hears the key again: the *probe*. A robot over budget in the
 probe's first window is quarantined again at once, with the longer probation; one within it is
@@ -33,6 +41,8 @@ PER_OBSERVATION = 4.0
 SLACK = 25
 """commands a window may carry beyond that: an agent that just joined, or a burst of late
 answers"""
+EARLY = 2.0
+"""within a window, a robot over this many times its budget so far is quarantined at once"""
 PROBATION_S = 5.0
 """wall s a robot stays quarantined the first time"""
 MAX_PROBATION_S = 300.0
@@ -47,11 +57,16 @@ class Verdict:
     """commands the window allowed"""
     window_s: float
     probation_s: float
+    early: bool = False
+    """judged before its window's end: over `EARLY` times `budget`"""
 
     def detail(self) -> str:
+        over = f"{EARLY:g} x budget {self.budget:.0f} so far" if self.early else "budget"
+        if not self.early:
+            over += f" {self.budget:.0f}"
         return (
-            f"flood: {self.commands} commands in {self.window_s:.1f} s, budget "
-            f"{self.budget:.0f}; its cmd key is not heard for {self.probation_s:g} s"
+            f"flood: {self.commands} commands in {self.window_s:.2f} s, over {over}; its cmd "
+            f"key is not heard for {self.probation_s:g} s"
         )
 
 
@@ -86,13 +101,12 @@ class Quarantine:
     ) -> tuple[list[Verdict], list[str]]:
         """At wall time `now`, given each robot's running totals of commands heard on its key
         and of observations put to it: the robots quarantined now, and the probed ones
-        readmitted now (once a window; nothing in between)."""
+        readmitted now (readmissions once a window; within one, only the `EARLY` verdicts)."""
         if self._window_start is None:
             self._start_window(commands, observations, now)
             return [], []
-        if not self.window_over(now):
-            return [], []
         elapsed = now - self._window_start
+        over = self.window_over(now)
         verdicts = []
         # Only a robot heard on its own key can be over its budget (never below `slack`): the
         # others are not looked at (a host's robots, 1000 of them, answer on the host's key).
@@ -101,13 +115,20 @@ class Quarantine:
                 continue
             sent = commands[rid] - self._commands_at_start.get(rid, 0)
             put = observations.get(rid, 0) - self._observations_at_start.get(rid, 0)
-            budget = self.per_observation * put + self.slack * elapsed / self.window_s
-            if sent > budget:
+            if over:
+                budget = self.per_observation * put + self.slack * elapsed / self.window_s
+                flooding = sent > budget
+            else:
+                budget = self.per_observation * put + self.slack
+                flooding = sent > EARLY * budget
+            if flooding:
                 self.times[rid] += 1
                 probation = min(self.probation_s * 2 ** (self.times[rid] - 1), MAX_PROBATION_S)
                 self._until[rid] = now + probation
-                verdicts.append(Verdict(rid, sent, budget, elapsed, probation))
+                verdicts.append(Verdict(rid, sent, budget, elapsed, probation, early=not over))
         self._quarantined = frozenset(self._until)
+        if not over:
+            return verdicts, []
         readmitted = [rid for rid in self._probing if rid not in self._until]
         self._probing.clear()
         self._start_window(commands, observations, now)

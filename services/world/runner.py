@@ -318,8 +318,6 @@ class WorldRunner:
         quarantine = self.quarantine
         self._next_judgement = now + quarantine.window_s / 4
         probes = quarantine.probes_due(now)
-        if not probes and not quarantine.window_over(now):
-            return
         commands: Counter[str] = Counter()
         robot_of = self._robot_of_key
         for key, n in self.link.commands.arrived.items():

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from pursuit_msgs import keys
 from services.runtime.signals import StopFlag
-from services.world.quarantine import PER_OBSERVATION, SLACK, WINDOW_S, Quarantine
+from services.world.quarantine import EARLY, PER_OBSERVATION, SLACK, WINDOW_S, Quarantine
 from sim_world.scenario import load_scenario
 from sim_world.world import World
 from tests.support.world_port import FakePort, runner_for
@@ -70,10 +70,11 @@ def test_over_budget_is_quarantined_with_a_doubling_probation_and_readmitted_aft
     obs = {"a": 0, "b": 0}
     cmds = {"a": 0, "b": 0}
     assert q.judge(cmds, obs, 0.0) == ([], [])
+    # Half a window: a over its budget so far (4 x 50 + 25) but under twice it: not yet.
+    assert q.judge({"a": 400, "b": 50}, {"a": 50, "b": 50}, 0.5) == ([], [])
     # One second: 100 observations each; b answers each once, a sends 5000.
     obs = {"a": 100, "b": 100}
     cmds = {"a": 5000, "b": 100}
-    assert q.judge(cmds, obs, 0.5) == ([], [])  # not a whole window yet
     verdicts, back = q.judge(cmds, obs, 1.0)
     assert [v.robot_id for v in verdicts] == ["a"] and back == []
     assert verdicts[0].budget == PER_OBSERVATION * 100 + SLACK
@@ -92,6 +93,31 @@ def test_over_budget_is_quarantined_with_a_doubling_probation_and_readmitted_aft
     cmds = {"a": 9100, "b": 500}
     assert q.judge(cmds, obs, 8.2) == ([], ["a"])
     assert q.times == {"a": 2}
+
+
+def test_a_flood_is_quarantined_before_its_window_ends() -> None:
+    q = Quarantine(["a", "b"], window_s=1.0, probation_s=2.0)
+    q.judge({"a": 0, "b": 0}, {"a": 0, "b": 0}, 0.0)
+    # A quarter of a window: 25 observations each; a has sent 20 000/s, b one per observation.
+    verdicts, back = q.judge({"a": 5000, "b": 25}, {"a": 25, "b": 25}, 0.25)
+    assert [v.robot_id for v in verdicts] == ["a"] and back == []
+    assert verdicts[0].early and verdicts[0].budget == PER_OBSERVATION * 25 + SLACK
+    assert f"over {EARLY:g} x budget 125 so far" in verdicts[0].detail()
+    assert q.quarantined == {"a"}
+    # The window goes on to its end: b within its budget, a not judged twice.
+    assert q.judge({"a": 9000, "b": 100}, {"a": 100, "b": 100}, 1.0) == ([], [])
+    assert q.times == {"a": 1} and q.probes_due(2.25) == ["a"]
+
+
+def test_a_burst_of_late_answers_early_in_a_window_is_not_a_flood() -> None:
+    """An honest agent's answers that queued in a stall arrive at once: what the end of the
+    window allows, the early verdict allows too."""
+    q = Quarantine(["a"], window_s=1.0)
+    q.judge({"a": 0}, {"a": 0}, 0.0)
+    burst = int(EARLY * SLACK)  # answers to observations put before the window, and one
+    assert q.judge({"a": burst}, {"a": 1}, 0.1) == ([], [])
+    assert q.judge({"a": burst + 10}, {"a": 11}, 1.0) == ([], [])
+    assert q.quarantined == frozenset()
 
 
 def test_honest_answers_to_every_observation_and_resend_stay_within_budget() -> None:
