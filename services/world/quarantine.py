@@ -61,9 +61,8 @@ class Verdict:
     """judged before its window's end: over `EARLY` times `budget`"""
 
     def detail(self) -> str:
-        over = f"{EARLY:g} x budget {self.budget:.0f} so far" if self.early else "budget"
-        if not self.early:
-            over += f" {self.budget:.0f}"
+        budget = f"budget {self.budget:.0f}"
+        over = f"{EARLY:g} x {budget} so far" if self.early else budget
         return (
             f"flood: {self.commands} commands in {self.window_s:.2f} s, over {over}; its cmd "
             f"key is not heard for {self.probation_s:g} s"
