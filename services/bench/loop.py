@@ -293,6 +293,11 @@ class LoopResult:
             return float("nan")
         return cpu / self.usage.window_s / max(1e-9, ticks_per_s)
 
+    def cpu_per_tick_of_all(self, ticks_per_s: float, *, agents_only: bool = False) -> float:
+        """CPU s per tick of every process (or of every agent process) together."""
+        names = [n for n in self.usage.cpu_s if not (agents_only and n == "world")]
+        return sum(self.cpu_per_tick(n, ticks_per_s) for n in names)
+
 
 def loop_run(setup: LoopSetup, workdir: Path) -> LoopResult:
     """One world and its agent processes for `setup.seconds` of stepping."""
@@ -478,8 +483,7 @@ def _floor_line(result: LoopResult, ticks_per_s: float, target_ms: float) -> str
     """The agents' CPU a tick shared by the machine's cores: the soonest the last of a tick's
     commands can come after its observations are put, whatever the network does."""
     cores = os.cpu_count() or 1
-    agents = [n for n in result.usage.cpu_s if n != "world"]
-    total = sum(result.cpu_per_tick(n, ticks_per_s) for n in agents)
+    total = result.cpu_per_tick_of_all(ticks_per_s, agents_only=True)
     return (
         f"    the agents' CPU a tick, {1e3 * total:.2f} ms over {cores} cores: a tick's last "
         f"command comes at least {1e3 * total / cores:.2f} ms after its observations "
@@ -540,7 +544,7 @@ def run_bench(options: LoopBenchOptions) -> int:
             )
             _out(_costs_line(one))
             _out(_usage_line(one, rate, None))
-            turn = sum(one.cpu_per_tick(n, rate) for n in one.usage.cpu_s)
+            turn = one.cpu_per_tick_of_all(rate)
             _out(
                 f"    the world and the agent take turns in lockstep: their CPU a tick, "
                 f"{1e3 * turn:.3f} ms (zenoh's threads included), allows "
@@ -575,8 +579,7 @@ def run_bench(options: LoopBenchOptions) -> int:
             )
             _out(_costs_line(lock))
             _out(_usage_line(lock, rate, None))
-            cores = os.cpu_count() or 1
-            cpu_all = sum(lock.cpu_per_tick(n, rate) for n in lock.usage.cpu_s)
+            cpu_all = lock.cpu_per_tick_of_all(rate)
             _out(
                 f"    all processes' CPU a tick, {1e3 * cpu_all:.2f} ms over {cores} cores, allows "
                 f"at most {cores / cpu_all:.0f} ticks/s = {100 * cores / cpu_all / headless:.1f} % "

@@ -134,8 +134,8 @@ class Quarantine:
         return verdicts, readmitted
 
     def window_over(self, now: float) -> bool:
-        """Whether `judge` at `now` would hold a window against the budgets (if not, it
-        returns at once, and its totals need not be made)."""
+        """Whether `judge` at `now` would hold a whole window against the budgets, and start
+        the next (if not, it gives only the `EARLY` verdicts)."""
         return self._window_start is None or now - self._window_start >= self.window_s
 
     def probes_due(self, now: float) -> list[str]:
