@@ -147,6 +147,21 @@ class _CircleSet:
         self.velocity = velocity
 
 
+def _row_circles(cs: _CircleSet, lo: int, hi: int, enlarge: float) -> list[Circle]:
+    """Pairs lo..hi of `cs` (one row's) as enlarged circles (x, y, d[, vx, vy])."""
+    cols = cs.cols[lo:hi]
+    data = cs.circles[cols]
+    d = data[:, 2] + enlarge
+    found: list[Circle] = list(
+        zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True)
+    )
+    if cs.velocity is not None:
+        for k, (vx, vy) in enumerate(cs.velocity[cols].tolist()):
+            if vx != 0.0 or vy != 0.0:
+                found[k] = (*found[k], vx, vy)
+    return found
+
+
 class _StepContext:
     """What one step saw, kept so that rows' circles and scalar assessments (for
     `BatchDecision.decision`) can be made after the step. `side` is the committed side
@@ -180,7 +195,6 @@ class _StepContext:
         self._families = families
         self._pairs = pairs
         self._sets: tuple[_CircleSet, _CircleSet] | None = None
-        self._lists: list[tuple[list[int], list[Circle]]] | None = None
 
     @property
     def sets(self) -> tuple[_CircleSet, _CircleSet]:
@@ -195,39 +209,19 @@ class _StepContext:
             )
         return self._sets
 
-    @property
-    def lists(self) -> list[tuple[list[int], list[Circle]]]:
-        """Per family (static obstacles, then robots): where each row's circles start in the
-        family's list (rows 0..N, and one past the last row) and that list, every pair's
-        enlarged circle in pair order: made once a step, from a few array operations, so
-        that each row's are a slice."""
-        if self._lists is None:
-            enlarge = self.pursuer.enlarge
-            self._lists = []
-            for cs in self.sets:
-                starts = np.searchsorted(cs.rows, np.arange(len(enlarge) + 1)).tolist()
-                data = cs.circles[cs.cols]
-                d = data[:, 2] + enlarge[cs.rows]
-                found: list[Circle] = list(
-                    zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True)
-                )
-                if cs.velocity is not None:
-                    # As `near_circles`: a moving neighbour carries its velocity.
-                    for k, (vx, vy) in enumerate(cs.velocity[cs.cols].tolist()):
-                        if vx != 0.0 or vy != 0.0:
-                            found[k] = (*found[k], vx, vy)
-                self._lists.append((starts, found))
-        return self._lists
-
     def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
-        """Each row's enlarged circles (x, y, d) that may matter, static obstacles first."""
+        """Each row's enlarged circles (x, y, d) that may matter, static obstacles first, in
+        pair order; a moving neighbour's carry its velocity, as `near_circles` gives them.
+        Made for the rows asked only: a status is due for a few rows a step."""
         wanted = sorted({int(r) for r in rows})
+        enlarge = self.pursuer.enlarge
         out: dict[int, list[Circle]] = {}
-        for starts, found in self.lists:
-            for r in wanted:
-                lo, hi = starts[r], starts[r + 1]
+        for cs in self.sets:
+            bounds = np.searchsorted(cs.rows, [b for r in wanted for b in (r, r + 1)]).tolist()
+            for r, lo, hi in zip(wanted, bounds[::2], bounds[1::2], strict=True):
                 if hi > lo:
-                    out[r] = out[r] + found[lo:hi] if r in out else found[lo:hi]
+                    found = _row_circles(cs, lo, hi, float(enlarge[r]))
+                    out[r] = out[r] + found if r in out else found
         return out
 
     def assess(self, i: int, circles: list[Circle]) -> Assessment:
