@@ -14,9 +14,9 @@ from pursuit_msgs.models import (
     AgentStatus,
     CommandBatch,
     Event,
+    HostObservation,
     Map,
     Observation,
-    ObservationBatch,
     VelocityCommand,
     WorldState,
 )
@@ -42,9 +42,10 @@ MAX_BYTES: dict[type[BaseModel], int] = {
     VelocityCommand: 1024,  # about 110 bytes; 64-character id and long floats: 250
     AgentStatus: 64 * 1024,  # blocked sectors: at most one per obstacle, about 60 bytes each
     Event: 16 * 1024,  # details are cut to a few hundred characters
-    # A host's batches: the world splits a larger one into several (services/convert.py
-    # `batches`); 1000 commands of a host are 110 KB (250 KB at worst).
-    ObservationBatch: MAX_PAYLOAD_BYTES,
+    # A host's messages: the world splits a larger one into several (services/convert.py
+    # `host_observations`, `command_batches`); 1000 commands of a host are 110 KB (250 KB at
+    # worst).
+    HostObservation: MAX_PAYLOAD_BYTES,
     CommandBatch: MAX_PAYLOAD_BYTES,
 }
 """Byte limit of each message type's payload: a receiver drops a larger one unread."""
@@ -58,7 +59,7 @@ MODEL_BY_KIND: dict[str, type[BaseModel]] = {
     "obs": Observation,
     "cmd": VelocityCommand,
     "status": AgentStatus,
-    "host_obs": ObservationBatch,
+    "host_obs": HostObservation,
     "host_cmd": CommandBatch,
 }
 

@@ -50,7 +50,7 @@ def status_key(world: str, robot_id: str) -> str:
 
 
 def host_obs_key(world: str, host: str) -> str:
-    """The ObservationBatch of agent host `host`: its robots' observations of one tick."""
+    """The HostObservation of agent host `host`: its robots' observations of one tick."""
     return f"{_base(world)}/host/{check_chunk(host, 'host id')}/obs"
 
 

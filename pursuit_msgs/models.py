@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
 ROBOT_ID_PATTERN = r"^[A-Za-z0-9_\-]{1,64}$"
 """Robot ids are key-expression chunks: no '/', '*', '$', '?', '#' or spaces."""
@@ -128,11 +128,116 @@ class VelocityCommand(_Message):
     w: Finite = Field(description="turn rate, rad/s")
 
 
-class ObservationBatch(_Message):
-    """The observations an agent host's robots get in one put (`host/{host}/obs`): one tick's,
-    at most one per robot."""
+class BodyTable(_Message):
+    """Bodies as columns: row k is body `id[k]` at (`x[k]`, `y[k]`, heading `theta[k]`),
+    moving at `v[k]` m/s and turning at `w[k]` rad/s, of radius `radius[k]`; each list as
+    long as `id`."""
 
-    observations: list[Observation]
+    id: list[RobotId]
+    x: list[Finite] = Field(description="m")
+    y: list[Finite] = Field(description="m")
+    theta: list[Finite] = Field(description="heading, rad")
+    v: list[Finite] = Field(description="forward speed, m/s")
+    w: list[Finite] = Field(description="turn rate, rad/s")
+    radius: list[Length] = Field(description="m")
+
+    @model_validator(mode="after")
+    def _columns_alike(self) -> BodyTable:
+        _same_lengths(self, ("id", "x", "y", "theta", "v", "w", "radius"))
+        return self
+
+
+class CircleTable(_Message):
+    """Obstacles' enclosing circles as columns: row k is obstacle `id[k]` centred at
+    (`x[k]`, `y[k]`) of radius `radius[k]`."""
+
+    id: list[str]
+    x: list[Finite] = Field(description="centre x, m")
+    y: list[Finite] = Field(description="centre y, m")
+    radius: list[Length] = Field(description="m")
+
+    @model_validator(mode="after")
+    def _columns_alike(self) -> CircleTable:
+        _same_lengths(self, ("id", "x", "y", "radius"))
+        return self
+
+
+def _same_lengths(table: BaseModel, fields: tuple[str, ...]) -> None:
+    lengths = {f: len(getattr(table, f)) for f in fields}
+    if len(set(lengths.values())) > 1:
+        raise ValueError(f"columns of unequal lengths: {lengths}")
+
+
+class HostObservation(_Message):
+    """What an agent host's robots observe at one tick, in one put on `host/{host}/obs`
+    (docs/INTERFACES.md §1): the Observations of the robots in the first rows of `bodies`,
+    each body and obstacle written once however many of them sense it.
+
+    Robot k (k < len(sensed_robots)) is row k of `bodies`; it sees the goal at
+    (`goal_x[k]`, `goal_y[k]`), moving at `goal_speed` on `goal_heading`; the robots it
+    senses are the rows `sensed_robots[k]` of `bodies` and the obstacles it senses the rows
+    `sensed_obstacles[k]` of `obstacles`, both in the order its own Observation lists them.
+    The rows of `bodies` after the observed robots are the other robots that one of them
+    senses."""
+
+    tick: Tick
+    stamp: Stamp
+    bodies: BodyTable
+    goal_x: list[Finite] = Field(description="the goal as each observed robot sees it, m")
+    goal_y: list[Finite] = Field(description="m")
+    goal_speed: Finite = Field(description="m/s")
+    goal_heading: Finite = Field(description="rad")
+    obstacles: CircleTable
+    sensed_robots: list[list[Annotated[int, Field(ge=0)]]]
+    sensed_obstacles: list[list[Annotated[int, Field(ge=0)]]]
+
+    @model_validator(mode="after")
+    def _rows_exist(self) -> HostObservation:
+        observed = len(self.sensed_robots)
+        _same_lengths(self, ("sensed_robots", "sensed_obstacles", "goal_x", "goal_y"))
+        if observed > len(self.bodies.id):
+            raise ValueError(f"{observed} observed robots but {len(self.bodies.id)} bodies")
+        for rows, limit, what in (
+            (self.sensed_robots, len(self.bodies.id), "bodies"),
+            (self.sensed_obstacles, len(self.obstacles.id), "obstacles"),
+        ):
+            if any(j >= limit for row in rows for j in row):
+                raise ValueError(f"a sensed row past the {limit} rows of {what}")
+        if any(k in row for k, row in enumerate(self.sensed_robots)):
+            raise ValueError("an observed robot senses itself")
+        return self
+
+    def observations(self) -> list[Observation]:
+        """Each observed robot's Observation, in row order."""
+        t, o = self.bodies, self.obstacles
+        bodies = [
+            BodyState(id=i, pose=Pose2D(x=x, y=y, theta=th), twist=Twist2D(v=v, w=w), radius=r)
+            for i, x, y, th, v, w, r in zip(
+                t.id, t.x, t.y, t.theta, t.v, t.w, t.radius, strict=True
+            )
+        ]
+        circles = [
+            CircleObstacle(id=i, x=x, y=y, radius=r)
+            for i, x, y, r in zip(o.id, o.x, o.y, o.radius, strict=True)
+        ]
+        motion = Twist2D(v=self.goal_speed)
+        return [
+            Observation(
+                tick=self.tick,
+                stamp=self.stamp,
+                robot=bodies[k],
+                goal=BodyState(
+                    id="goal", pose=Pose2D(x=gx, y=gy, theta=self.goal_heading), twist=motion
+                ),
+                obstacles=[circles[j] for j in sensed_o],
+                neighbors=[bodies[j] for j in sensed_r],
+            )
+            for k, (gx, gy, sensed_r, sensed_o) in enumerate(
+                zip(
+                    self.goal_x, self.goal_y, self.sensed_robots, self.sensed_obstacles, strict=True
+                )
+            )
+        ]
 
 
 class CommandBatch(_Message):

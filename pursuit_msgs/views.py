@@ -10,13 +10,15 @@ model, which has the last word: what it accepts is accepted (converted to the vi
 it rejects is rejected with its error. So a view accepts exactly what its model accepts, with
 the same values (tested against the models on hostile and sound payloads).
 
-An agent host's batches (`ObservationBatch`, `CommandBatch`) decode item by item
-(`decode_observation_batch`, `decode_command_batch`): a bad item is rejected alone, with its
-model's reason, and the others are kept.
+An agent host's HostObservation decodes whole into tables (`HostObservationView`, its
+columns ready for numpy); `observations_in` gives each robot's Observation from it. A
+CommandBatch decodes item by item (`decode_command_batch`): a bad item is rejected alone,
+with its model's reason, and the others are kept.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Annotated, Literal, NamedTuple, TypeVar
 
@@ -28,8 +30,8 @@ from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import (
     ROBOT_ID_PATTERN,
     CommandBatch,
+    HostObservation,
     Observation,
-    ObservationBatch,
     VelocityCommand,
 )
 
@@ -85,34 +87,96 @@ class CommandView(msgspec.Struct, frozen=True, kw_only=True):
     w: float
 
 
-class _ObservationBatchView(msgspec.Struct, frozen=True):
-    observations: list[ObservationView]
+_ROBOT_IDS = re.compile(f"(?:{ROBOT_ID_PATTERN.removeprefix('^').removesuffix('$')}\n)*")
+"""Robot ids (`ROBOT_ID_PATTERN`), each followed by a newline: a table's ids checked in one
+match, not one constraint per id"""
+
+
+class BodyTableView(msgspec.Struct, frozen=True, kw_only=True):
+    """`models.BodyTable` as msgspec decodes it."""
+
+    id: list[str]
+    x: list[float]
+    y: list[float]
+    theta: list[float]
+    v: list[float]
+    w: list[float]
+    radius: list[float]
+
+    def __post_init__(self) -> None:
+        n = len(self.id)
+        if not (
+            len(self.x) == len(self.y) == len(self.theta) == n
+            and len(self.v) == len(self.w) == len(self.radius) == n
+        ):
+            raise ValueError("columns of unequal lengths")
+        if not _ROBOT_IDS.fullmatch("".join([i + "\n" for i in self.id])):
+            raise ValueError("a robot id not of the pattern")
+        if min(self.radius, default=0.0) < 0.0:
+            raise ValueError("a negative radius")
+
+
+class CircleTableView(msgspec.Struct, frozen=True, kw_only=True):
+    """`models.CircleTable` as msgspec decodes it."""
+
+    id: list[str]
+    x: list[float]
+    y: list[float]
+    radius: list[float]
+
+    def __post_init__(self) -> None:
+        if not len(self.x) == len(self.y) == len(self.radius) == len(self.id):
+            raise ValueError("columns of unequal lengths")
+        if min(self.radius, default=0.0) < 0.0:
+            raise ValueError("a negative radius")
+
+
+class HostObservationView(msgspec.Struct, frozen=True, kw_only=True):
+    """`models.HostObservation` as msgspec decodes it: same fields, units and checks."""
+
+    tick: Annotated[int, msgspec.Meta(ge=0, lt=2**53)]
+    stamp: NonNegative
+    bodies: BodyTableView
+    goal_x: list[float]
+    goal_y: list[float]
+    goal_speed: float
+    goal_heading: float
+    obstacles: CircleTableView
+    sensed_robots: list[list[int]]
+    sensed_obstacles: list[list[int]]
+
+    def __post_init__(self) -> None:
+        m = len(self.sensed_robots)
+        bodies, obstacles = len(self.bodies.id), len(self.obstacles.id)
+        if not (len(self.sensed_obstacles) == len(self.goal_x) == len(self.goal_y) == m):
+            raise ValueError("columns of unequal lengths")
+        if m > bodies:
+            raise ValueError("more observed robots than bodies")
+        for rows, limit in ((self.sensed_robots, bodies), (self.sensed_obstacles, obstacles)):
+            filled = list(filter(None, rows))
+            if min(map(min, filled), default=0) < 0 or max(map(max, filled), default=-1) >= limit:
+                raise ValueError("a sensed row outside the table")
+        if any(k in row for k, row in enumerate(self.sensed_robots)):
+            raise ValueError("an observed robot senses itself")
+
+    @property
+    def observed(self) -> list[str]:
+        """The observed robots' ids, in row order."""
+        return self.bodies.id[: len(self.sensed_robots)]
 
 
 class _CommandBatchView(msgspec.Struct, frozen=True):
     commands: list[CommandView]
 
 
-class _ObservationItems(msgspec.Struct, frozen=True):
+class _CommandItems(msgspec.Struct, frozen=True):
     """A batch split into its items, each left undecoded."""
 
-    observations: list[msgspec.Raw]
-
-
-class _CommandItems(msgspec.Struct, frozen=True):
     commands: list[msgspec.Raw]
 
 
 class _Named(msgspec.Struct, frozen=True):
     robot_id: str
-
-
-class _Robot(msgspec.Struct, frozen=True):
-    id: str
-
-
-class _Observed(msgspec.Struct, frozen=True):
-    robot: _Robot
 
 
 class BadItem(NamedTuple):
@@ -127,12 +191,10 @@ V = TypeVar("V", bound=msgspec.Struct)
 
 _OBSERVATIONS = msgspec.json.Decoder(ObservationView)
 _COMMANDS = msgspec.json.Decoder(CommandView)
-_OBSERVATION_BATCH = msgspec.json.Decoder(_ObservationBatchView)
+_HOST_OBSERVATION = msgspec.json.Decoder(HostObservationView)
 _COMMAND_BATCH = msgspec.json.Decoder(_CommandBatchView)
-_OBSERVATION_ITEMS = msgspec.json.Decoder(_ObservationItems)
 _COMMAND_ITEMS = msgspec.json.Decoder(_CommandItems)
 _NAMED = msgspec.json.Decoder(_Named)
-_OBSERVED = msgspec.json.Decoder(_Observed)
 
 
 def _decode(
@@ -174,15 +236,40 @@ def decode_command_batch(payload: bytes) -> list[CommandView | BadItem]:
     return _one_by_one(items, decode_command, _named_robot)
 
 
-def decode_observation_batch(payload: bytes) -> list[ObservationView | BadItem]:
-    """The observations of an ObservationBatch, as `decode_command_batch` decodes commands."""
-    if len(payload) <= max_bytes(ObservationBatch):
-        try:
-            return list(_OBSERVATION_BATCH.decode(payload).observations)
-        except (msgspec.ValidationError, msgspec.DecodeError):
-            pass
-    items = _items(_OBSERVATION_ITEMS, ObservationBatch, payload).observations
-    return _one_by_one(items, decode_observation, _observed_robot)
+def decode_host_observation(payload: bytes) -> HostObservationView:
+    """Parse and validate a HostObservation; raise DecodeError (of the model's category)."""
+    return _decode(_HOST_OBSERVATION, HostObservationView, HostObservation, payload)
+
+
+def observations_in(host: HostObservationView) -> list[ObservationView]:
+    """The Observation of each robot observed in `host`, in row order: the same fields and
+    floats as the world's Observation of that robot (tested)."""
+    t = host.bodies
+    bodies = [
+        BodyView(id=i, pose=PoseView(x=x, y=y, theta=th), twist=TwistView(v=v, w=w), radius=r)
+        for i, x, y, th, v, w, r in zip(t.id, t.x, t.y, t.theta, t.v, t.w, t.radius, strict=True)
+    ]
+    o = host.obstacles
+    circles = [
+        CircleView(id=i, x=x, y=y, radius=r)
+        for i, x, y, r in zip(o.id, o.x, o.y, o.radius, strict=True)
+    ]
+    motion = TwistView(v=host.goal_speed, w=0.0)
+    return [
+        ObservationView(
+            tick=host.tick,
+            stamp=host.stamp,
+            robot=bodies[k],
+            goal=BodyView(
+                id="goal", pose=PoseView(x=gx, y=gy, theta=host.goal_heading), twist=motion
+            ),
+            obstacles=[circles[j] for j in sensed_o],
+            neighbors=[bodies[j] for j in sensed_r],
+        )
+        for k, (gx, gy, sensed_r, sensed_o) in enumerate(
+            zip(host.goal_x, host.goal_y, host.sensed_robots, host.sensed_obstacles, strict=True)
+        )
+    ]
 
 
 def _one_by_one(
@@ -207,17 +294,9 @@ def _named_robot(item: msgspec.Raw) -> str | None:
         return None
 
 
-def _observed_robot(item: msgspec.Raw) -> str | None:
-    try:
-        return _OBSERVED.decode(item).robot.id
-    except (msgspec.ValidationError, msgspec.DecodeError):
-        return None
-
-
-Items = TypeVar("Items", _ObservationItems, _CommandItems)
-
-
-def _items(decoder: msgspec.json.Decoder[Items], model: type[BaseModel], payload: bytes) -> Items:
+def _items(
+    decoder: msgspec.json.Decoder[_CommandItems], model: type[BaseModel], payload: bytes
+) -> _CommandItems:
     """The batch's items undecoded; when it does not split, the model rejects it (its reason),
     or, if the model takes it after all, the model's items re-encoded."""
     if len(payload) <= max_bytes(model):

@@ -41,8 +41,8 @@ from pursuit_msgs.models import (
     CommandBatch,
     Event,
     EventKind,
+    HostObservation,
     Observation,
-    ObservationBatch,
     PolygonObstacle,
     RobotInfo,
     VelocityCommand,
@@ -279,8 +279,11 @@ class TickPayloads:
         self._bodies = (
             bodies.plain_json() if plain else [to_json(bodies.body(j)) for j in range(self.n)]
         )
+        self._numbers = bodies.numbers
+        self._goal_array = goals
         self._goals = goals.tolist()
         self._goal_motion = speed, heading
+        self._obstacle_ids = [str(o.id) for o in world.obstacles]
         self._obstacles = obstacle_json
         self._goal_json: dict[tuple[float, float], bytes] = {}
         self._head = _open({"tick": int(world.tick), "stamp": float(world.time)})
@@ -310,6 +313,68 @@ class TickPayloads:
             for i in range(self.n)
         ]
 
+    def host_observations(self, rows: Sequence[int]) -> list[bytes]:
+        """The HostObservation payload of robots `rows` (ascending world indices), or a few
+        of them, each of a part of the rows, when one would be over its byte limit: each
+        robot's Observation as `observations()` has it, every body and obstacle in it once
+        (`observations_in` gives them back, tested). Tables from the world's arrays and its
+        sensed pairs, a few array operations for all the rows."""
+        payload = self._host_observation(np.asarray(rows, dtype=np.intp))
+        if len(payload) <= max_bytes(HostObservation) or len(rows) == 1:
+            return [payload]  # a single robot's too large is the host's to refuse
+        half = len(rows) // 2
+        return self.host_observations(rows[:half]) + self.host_observations(rows[half:])
+
+    def _host_observation(self, rows: npt.NDArray[np.intp]) -> bytes:
+        world = self.world
+        pairs = world.sensed_pairs()
+        observed = np.zeros(self.n, dtype=bool)
+        observed[rows] = True
+        sensed = observed[pairs.robot_rows]
+        robot_cols, robot_rows = pairs.robot_cols[sensed], pairs.robot_rows[sensed]
+        sensed = observed[pairs.obstacle_rows]
+        obstacle_cols, obstacle_rows = pairs.obstacle_cols[sensed], pairs.obstacle_rows[sensed]
+        others = np.unique(robot_cols[~observed[robot_cols]])
+        table = np.concatenate([rows, others])
+        row_of = np.empty(self.n, dtype=np.intp)
+        row_of[table] = np.arange(len(table))
+        circles = np.unique(obstacle_cols)
+        circle_of = np.empty(len(world.obstacles), dtype=np.intp)
+        circle_of[circles] = np.arange(len(circles))
+        poses, twists, radii = self._numbers
+        x, y, theta = poses[table].T.tolist()
+        v, w = twists[table].T.tolist()
+        cx, cy, cr = world.obstacle_circles()[circles].T.reshape(3, -1).tolist()
+        ids, obstacle_ids = world.robot_ids, self._obstacle_ids
+        goals = self._goal_array[rows]
+        speed, heading = self._goal_motion
+        data = {
+            "tick": int(world.tick),
+            "stamp": float(world.time),
+            "bodies": {
+                "id": [ids[j] for j in table.tolist()],
+                "x": x,
+                "y": y,
+                "theta": theta,
+                "v": v,
+                "w": w,
+                "radius": radii[table].tolist(),
+            },
+            "goal_x": goals[:, 0].tolist(),
+            "goal_y": goals[:, 1].tolist(),
+            "goal_speed": speed,
+            "goal_heading": heading,
+            "obstacles": {
+                "id": [obstacle_ids[k] for k in circles.tolist()],
+                "x": cx,
+                "y": cy,
+                "radius": cr,
+            },
+            "sensed_robots": _per_row(rows, robot_rows, row_of[robot_cols]),
+            "sensed_obstacles": _per_row(rows, obstacle_rows, circle_of[obstacle_cols]),
+        }
+        return _MSGSPEC_JSON(data)
+
     def _goal(self, i: int) -> bytes:
         gx, gy = self._goals[i]
         key = (gx, gy)
@@ -333,6 +398,17 @@ class TickPayloads:
                 b"}",
             ]
         )
+
+
+def _per_row(
+    rows: npt.NDArray[np.intp], owners: npt.NDArray[np.intp], values: npt.NDArray[np.intp]
+) -> list[list[int]]:
+    """`values` as one list per robot of `rows` (ascending; `owners` ascending too: the
+    robot each value belongs to)."""
+    starts = np.searchsorted(owners, rows).tolist()
+    ends = np.searchsorted(owners, rows, side="right").tolist()
+    flat = values.tolist()
+    return [flat[a:b] for a, b in zip(starts, ends, strict=True)]
 
 
 _OBSERVATION_PARTS = (b',"robot":', b',"goal":', b',"obstacles":[', b'],"neighbors":[', b"]}")
@@ -586,16 +662,9 @@ def _number(field: str, value: float | str) -> float:
 # -- an agent host's batches ---------------------------------------------------------------
 
 
-def observation_batches(observations: Sequence[bytes]) -> list[bytes]:
-    """ObservationBatch payloads holding `observations` (Observation payloads), in order, as
-    few as keep each within its byte limit: the bytes of `encode(ObservationBatch(...))`
-    (tested)."""
-    return _batches(b'{"observations":[', observations, max_bytes(ObservationBatch))
-
-
 def command_batches(commands: Sequence[bytes]) -> list[bytes]:
-    """CommandBatch payloads holding `commands` (VelocityCommand payloads), as
-    `observation_batches`."""
+    """CommandBatch payloads holding `commands` (VelocityCommand payloads), in order, as few
+    as keep each within its byte limit: the bytes of `encode(CommandBatch(...))` (tested)."""
     return _batches(b'{"commands":[', commands, max_bytes(CommandBatch))
 
 

@@ -141,11 +141,11 @@ def serve(options: AgentOptions) -> int:
                     obs = io.accept(sample, log)
                     if obs is None:
                         continue
-                    if io.is_repeat(obs):
+                    if io.is_repeat(obs.robot.id, obs.tick):
                         io.repeat(spec.id)
                         io.send_commands()
                         continue
-                    if io.restarted(obs):
+                    if io.restarted():
                         # The new run may be another scenario: its map says what to steer.
                         new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
                         if new_map is None:

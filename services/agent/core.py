@@ -32,6 +32,7 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
+from typing import NamedTuple
 
 import zenoh
 
@@ -40,10 +41,10 @@ from pursuit_msgs.codec import ENCODING, decode, encode
 from pursuit_msgs.errors import ConfigError, DecodeError
 from pursuit_msgs.models import Event, WorldMap
 from pursuit_msgs.views import (
-    BadItem,
+    HostObservationView,
     ObservationView,
+    decode_host_observation,
     decode_observation,
-    decode_observation_batch,
 )
 from services.convert import (
     command_batches,
@@ -101,6 +102,33 @@ def _observation_in_range(obs: ObservationView) -> bool:
         ):
             return False
     return all(-lim <= o.x <= lim and -lim <= o.y <= lim and o.radius <= lim for o in obs.obstacles)
+
+
+def _host_observation_in_range(message: HostObservationView) -> bool:
+    """`_observation_in_range` of every Observation in `message`, over its columns at once
+    (a sensed row's numbers are in the tables too)."""
+    lim = OBS_LIMIT
+    if message.stamp > lim * 1e3 or not -lim <= message.goal_speed <= lim:
+        return False
+    if not -lim <= message.goal_heading <= lim:
+        return False
+    b, o = message.bodies, message.obstacles
+    columns = (b.x, b.y, b.theta, b.v, b.w, b.radius, message.goal_x, message.goal_y)
+    for column in (*columns, o.x, o.y, o.radius):
+        if column and not (-lim <= min(column) and max(column) <= lim):
+            return False
+    return True
+
+
+class HostRow(NamedTuple):
+    """Row `k` of a HostObservation: the Observation of robot `message.observed[k]`."""
+
+    message: HostObservationView
+    k: int
+
+    @property
+    def robot_id(self) -> str:
+        return self.message.bodies.id[self.k]
 
 
 def _decision_finite(d: Decision) -> bool:
@@ -358,48 +386,54 @@ class AgentIO(ClosedOnExit):
             return None
         return obs if self._sound(obs, log) else None
 
-    def accept_batch(self, sample: Received, log: Rejections) -> list[ObservationView]:
-        """The sound observations of the ObservationBatch in `sample` (on the host's obs key);
-        each bad one is dropped alone (counted and reported), and so is a second one of a
-        robot in the batch (`repeated`)."""
+    def accept_host(self, sample: Received, log: Rejections) -> list[HostRow]:
+        """The sound rows of the HostObservation in `sample` (on the host's obs key), each
+        (the message, the row of an observed robot of this process). A message that does not
+        decode, or with a magnitude out of range, is dropped whole; a row of a robot not ours,
+        named twice, or older than its last answer is dropped alone (each counted and
+        reported)."""
         if sample.oversized:
-            self.reject(log, None, "oversized", f"observation batch of {sample.oversized} bytes")
+            self.reject(log, None, "oversized", f"host observation of {sample.oversized} bytes")
             return []
         try:
-            items = decode_observation_batch(sample.payload)
+            message = decode_host_observation(sample.payload)
         except DecodeError as exc:
             self.reject(log, None, exc.category, exc.reason)
             return []
-        out: list[ObservationView] = []
+        if not _host_observation_in_range(message):
+            self.reject(
+                log, None, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {message.tick}"
+            )
+            return []
+        out: list[HostRow] = []
         named: set[str] = set()
-        for obs in items:
-            if isinstance(obs, BadItem):
-                rid = obs.robot_id if obs.robot_id in self.robots else None
-                self.reject(log, rid, obs.error.category, obs.error.reason)
-                continue
-            rid = obs.robot.id
+        for k, rid in enumerate(message.observed):
             if rid in self.refused:
                 continue  # another agent steers it
             if rid in named:
-                self.reject(log, rid, "repeated", f"{rid!r} twice in one batch")
-            elif self._sound(obs, log):
+                self.reject(log, rid, "repeated", f"{rid!r} twice in one message")
+            elif self._current(rid, message.tick, log):
                 named.add(rid)
-                out.append(obs)
+                out.append(HostRow(message, k))
         return out
 
     def _sound(self, obs: ObservationView, log: Rejections) -> bool:
-        """The checks after decoding: one of this process's robots, magnitudes in range, not
-        older than its last answer unless the world restarted."""
+        """The checks after decoding: magnitudes in range, and `_current`."""
         rid = obs.robot.id
-        if rid not in self.robots:
-            self.reject(log, rid, "wrong_robot", f"observation of {rid!r}, not one of ours")
-            return False
         if not _observation_in_range(obs):
             self.reject(log, rid, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {obs.tick}")
             return False
+        return self._current(rid, obs.tick, log)
+
+    def _current(self, rid: str, tick: int, log: Rejections) -> bool:
+        """`rid` is one of this process's robots and `tick` not older than its last answer
+        unless the world restarted (else counted and reported)."""
+        if rid not in self.robots:
+            self.reject(log, rid, "wrong_robot", f"observation of {rid!r}, not one of ours")
+            return False
         last = self.last_tick.get(rid)
-        if last is not None and obs.tick < last and not self._world_restarted_since(rid):
-            self.reject(log, rid, "stale", f"tick {obs.tick} < {last}, world not restarted")
+        if last is not None and tick < last and not self._world_restarted_since(rid):
+            self.reject(log, rid, "stale", f"tick {tick} < {last}, world not restarted")
             return False
         return True
 
@@ -482,17 +516,17 @@ class AgentIO(ClosedOnExit):
         )
         self._events.put(encode(event))
 
-    def is_repeat(self, obs: ObservationView) -> bool:
-        """The world put this tick again (it waits for our answer): answer it again."""
-        return self.last_tick.get(obs.robot.id) == obs.tick and obs.robot.id in self._last_cmd
+    def is_repeat(self, robot_id: str, tick: int) -> bool:
+        """The world put this tick of `robot_id` again (it waits for our answer): answer it
+        again."""
+        return self.last_tick.get(robot_id) == tick and robot_id in self._last_cmd
 
     def repeat(self, robot_id: str) -> None:
         """Answer again with the last command (put by `send_commands`)."""
         self._round.append((robot_id, self._last_cmd[robot_id]))
 
-    def restarted(self, obs: ObservationView) -> bool:
-        """A new run started since the last call (guidance must reset once); `obs` is the
-        first observation taken since."""
+    def restarted(self) -> bool:
+        """A new run started since the last call (guidance must reset once)."""
         with self._epoch_lock:
             new, self._new_run = self._new_run, False
         return new
@@ -504,33 +538,35 @@ class AgentIO(ClosedOnExit):
     def answer(
         self,
         spec: RobotSpec,
-        obs: ObservationView,
+        tick: int,
+        stamp: float,
         decision: Decision,
         full: Callable[[], Decision] | None = None,
     ) -> None:
-        """Note the command of `decision` for `send_commands`; when its status is due
+        """Note the command of `decision`, answering observation `tick` (sim time `stamp`),
+        for `send_commands`; when its status is due
         (`status_period`, or a change of mode or detour side) note it for `send_statuses`,
         which makes it from `full()` if given (the same decision with its blocked sectors and
         point A, made only then); UnusableDecisionError if not finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
         t0 = time.perf_counter()
-        payload = command_payload(spec.id, obs.tick, obs.stamp, decision)
+        payload = command_payload(spec.id, tick, stamp, decision)
         self._round.append((spec.id, payload))
         self._last_cmd[spec.id] = payload
-        self.last_tick[spec.id] = obs.tick
-        self.last_stamp[spec.id] = obs.stamp
+        self.last_tick[spec.id] = tick
+        self.last_stamp[spec.id] = stamp
         with self._epoch_lock:
             self._epoch_of_answer[spec.id] = self._world_epoch
         last = self._last_status.get(spec.id)
         if (
             last is None
             or (decision.mode, decision.detour) != last[1:]
-            or not 0.0 <= obs.stamp - last[0] < self.status_period - 1e-9
+            or not 0.0 <= stamp - last[0] < self.status_period - 1e-9
         ):
-            self._due.append((spec, obs.tick, obs.stamp, decision, full))
+            self._due.append((spec, tick, stamp, decision, full))
             phase = self._status_phase.get(spec.id, 0.0) if last is None else 0.0
-            self._last_status[spec.id] = (obs.stamp - phase, decision.mode, decision.detour)
+            self._last_status[spec.id] = (stamp - phase, decision.mode, decision.detour)
         self.encode_s += time.perf_counter() - t0
 
     def send_commands(self) -> None:

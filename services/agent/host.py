@@ -1,8 +1,8 @@
 """`pursuit agents --robots ID,ID... | --all`: an agent host, many pursuers in one process.
 
-One session, one subscription: the host's ObservationBatches on `host/{host}/obs`, in which
-the world puts the observations of every robot the host drives, one put a tick (a few when one
-would be over its byte limit); the host answers a round with one CommandBatch on
+One session, one subscription: the host's HostObservations on `host/{host}/obs`, in which
+the world puts the observations of every robot the host drives as tables, one put a tick (a
+few when one would be over its byte limit); the host answers a round with one CommandBatch on
 `host/{host}/cmd` (docs/INTERFACES.md §1). Observations that arrive together are decided
 together: when a round's batches do not cover every robot, the host waits a moment
 (`GATHER_S`) after the first one for the others (the newest of each robot is kept).
@@ -25,23 +25,27 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
+from itertools import chain
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 import zenoh
 
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
-from pursuit_msgs.views import ObservationView
+from pursuit_msgs.views import HostObservationView, ObservationView, observations_in
 from services.agent.core import (
     AgentIO,
+    HostRow,
     Rejections,
     add_agent_arguments,
     fetch_map,
@@ -59,7 +63,7 @@ from services.guidance import (
     Pursuer,
     RobotSpec,
 )
-from services.guidance.batch import load_kernel
+from services.guidance.batch import BatchDecision, load_kernel
 from services.guidance.engine import uses_batch
 from services.runtime.interpreter import settle
 from services.runtime.liveliness import process_ident
@@ -134,14 +138,15 @@ def _robot_ids(text: str) -> list[str]:
 class Answers(Protocol):
     """What the decider needs of the host's I/O (an `AgentIO`)."""
 
-    def restarted(self, obs: ObservationView) -> bool: ...
+    def restarted(self) -> bool: ...
 
     def perception(self, obs: ObservationView) -> Perception: ...
 
     def answer(
         self,
         spec: RobotSpec,
-        obs: ObservationView,
+        tick: int,
+        stamp: float,
         decision: Decision,
         full: Callable[[], Decision] | None = None,
     ) -> None: ...
@@ -169,22 +174,108 @@ class HostDecider:
         self.radii = np.array([s.radius for s in specs], dtype=float)
 
     def decide(self, observations: list[ObservationView], io: Answers, log: Rejections) -> None:
-        if any(io.restarted(obs) for obs in observations):
-            log.say("a new run: guidance reset")
-            for pursuer in self.scalar:
-                pursuer.reset()
-            if self.batch is not None:
-                self.batch.reset()
+        self._reset_if_restarted(io, log)
         if self.batch is None:
             for obs in observations:
                 i = self.index[obs.robot.id]
-                io.answer(self.specs[i], obs, self.scalar[i].step(io.perception(obs)))
+                step = self.scalar[i].step(io.perception(obs))
+                io.answer(self.specs[i], obs.tick, obs.stamp, step)
             return
         by_tick: dict[int, list[ObservationView]] = defaultdict(list)
         for obs in observations:
             by_tick[obs.tick].append(obs)
         for tick in sorted(by_tick):
             self._batch_step(self.batch, by_tick[tick], io)
+
+    def _reset_if_restarted(self, io: Answers, log: Rejections) -> None:
+        if io.restarted():
+            log.say("a new run: guidance reset")
+            for pursuer in self.scalar:
+                pursuer.reset()
+            if self.batch is not None:
+                self.batch.reset()
+
+    def decide_rows(self, rows: list[HostRow], io: Answers, log: Rejections) -> None:
+        """`decide` of the Observations in `rows` (of HostObservations), the batch engine
+        reading the messages' columns straight into its arrays."""
+        if self.batch is None:
+            expanded: dict[int, list[ObservationView]] = {}
+            for row in rows:
+                key = id(row.message)
+                if key not in expanded:
+                    expanded[key] = observations_in(row.message)
+            self.decide([expanded[id(r.message)][r.k] for r in rows], io, log)
+            return
+        self._reset_if_restarted(io, log)
+        by_tick: dict[int, list[HostRow]] = defaultdict(list)
+        for row in rows:
+            by_tick[row.message.tick].append(row)
+        for tick in sorted(by_tick):
+            self._table_step(self.batch, by_tick[tick], io)
+
+    def _table_step(self, batch: BatchPursuer, group: list[HostRow], io: Answers) -> None:
+        # As `_batch_step`, from each message's columns: the round's robots, then the other
+        # robots they sense (the host's robots outside the round at this tick's pose), then
+        # the obstacles they sense.
+        n = len(self.specs)
+        active = np.zeros(n, dtype=bool)
+        by_message: dict[int, tuple[HostObservationView, list[int]]] = {}
+        for row in group:
+            by_message.setdefault(id(row.message), (row.message, []))[1].append(row.k)
+        in_group = {row.robot_id for row in group}
+        neighbours: list[npt.NDArray[np.float64]] = []  # (J, 5): x, y, radius, speed, heading
+        circles: list[npt.NDArray[np.float64]] = []
+        seen: set[str] = set()
+        seen_circles: set[str] = set()
+        several = len(by_message) > 1
+        for message, ks in by_message.values():
+            t = message.bodies
+            table = np.array([t.x, t.y, t.theta, t.v, t.radius], dtype=np.float64)
+            mine = np.array(ks, dtype=np.intp)
+            i = [self.index[t.id[k]] for k in ks]
+            active[i] = True
+            self.poses[i] = table[:3, mine].T
+            self.goals[i, 0] = np.take(message.goal_x, mine)
+            self.goals[i, 1] = np.take(message.goal_y, mine)
+            speed, heading = message.goal_speed, message.goal_heading
+            self.goal_velocity[i] = (speed * math.cos(heading), speed * math.sin(heading))
+            self.speed[i] = table[3, mine]
+            sensed = [j for j in _rows_in(message.sensed_robots, ks) if t.id[j] not in in_group]
+            sensed_o = _rows_in(message.sensed_obstacles, ks)
+            if several:  # each body and obstacle once, however many messages carry it
+                sensed = _first_seen(sensed, t.id, seen)
+                sensed_o = _first_seen(sensed_o, message.obstacles.id, seen_circles)
+            neighbours.append(table[[0, 1, 4, 3, 2]][:, sensed].T)
+            o = message.obstacles
+            circles.append(
+                np.array([o.x, o.y, o.radius], dtype=np.float64).reshape(3, -1)[:, sensed_o].T
+            )
+        rows = np.flatnonzero(active)
+        self_index = np.full(n, -1)
+        self_index[rows] = np.arange(len(rows))
+        own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
+        sensed_bodies = np.vstack(neighbours)
+        others = np.vstack([own, sensed_bodies[:, :3]])
+        velocity = np.vstack(
+            [
+                velocity_vectors(self.speed[rows], self.poses[rows, 2]),
+                velocity_vectors(sensed_bodies[:, 3], sensed_bodies[:, 4]),
+            ]
+        )
+        out = batch.step(
+            group[0].message.stamp,
+            self.poses,
+            self.goals,
+            np.vstack(circles),
+            others,
+            self_index,
+            goal_velocity=self.goal_velocity,
+            active=active,
+            other_velocity=velocity,
+        )
+        self._answer(
+            out, [(row.robot_id, row.message.tick, row.message.stamp) for row in group], io
+        )
 
     def _batch_step(self, batch: BatchPursuer, group: list[ObservationView], io: Answers) -> None:
         # The rows' numbers straight from the observations, the floats
@@ -237,17 +328,39 @@ class HostDecider:
             active=active,
             other_velocity=velocity,
         )
+        self._answer(out, [(obs.robot.id, obs.tick, obs.stamp) for obs in group], io)
+
+    def _answer(
+        self, out: BatchDecision, answered: list[tuple[str, int, float]], io: Answers
+    ) -> None:
+        """Answer each (robot, tick, stamp) with its row of `out`."""
         # The command needs the row's numbers only; its full Decision (blocked sectors and
         # point A, one polar diagram per row: most of the step's cost) only when a status is
         # due (`full`).
         v, w, ts = out.v.tolist(), out.w.tolist(), out.theta_star.tolist()
         r, los, rate = out.range.tolist(), out.los.tolist(), out.los_rate.tolist()
         modes, sides = out.mode.tolist(), out.detour_code.tolist()
-        for obs in group:
-            i = self.index[obs.robot.id]
+        for rid, tick, stamp in answered:
+            i = self.index[rid]
             side = {1: "left", -1: "right"}.get(sides[i]) if modes[i] == "avoidance" else None
             brief = Decision(v[i], w[i], modes[i], ts[i], side, None, r[i], los[i], rate[i], ())
-            io.answer(self.specs[i], obs, brief, full=partial(out.decision, i))
+            io.answer(self.specs[i], tick, stamp, brief, full=partial(out.decision, i))
+
+
+def _rows_in(lists: list[list[int]], ks: list[int]) -> list[int]:
+    """The rows listed in `lists[k]` for any k of `ks`, ascending, each once."""
+    return sorted(set(chain.from_iterable(lists[k] for k in ks)))
+
+
+def _first_seen(rows: list[int], ids: list[str], seen: set[str]) -> list[int]:
+    """The rows whose id is not in `seen` yet (and, of two with one id, the first); `seen`
+    gains their ids."""
+    out = []
+    for j in rows:
+        if ids[j] not in seen:
+            seen.add(ids[j])
+            out.append(j)
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -296,12 +409,12 @@ def serve(options: HostOptions) -> int:
                 t0 = time.perf_counter()
                 round_, waited = gather(slots, io, log, n)
                 fresh = []
-                for obs in round_.values():
-                    if io.is_repeat(obs):
-                        io.repeat(obs.robot.id)
+                for rid, row in round_.items():
+                    if io.is_repeat(rid, row.message.tick):
+                        io.repeat(rid)
                     else:
-                        fresh.append(obs)
-                if fresh and io.restarted(fresh[0]):
+                        fresh.append(row)
+                if fresh and io.restarted():
                     # The new run may be another scenario: its map says what to steer.
                     new_map = fetch_map(session, world, stop, log, run_id=io.run_id)
                     if new_map is None:
@@ -318,7 +431,7 @@ def serve(options: HostOptions) -> int:
                 encoded = io.encode_s
                 if fresh:
                     try:
-                        decider.decide(fresh, io, log)
+                        decider.decide_rows(fresh, io, log)
                     except GuidanceError as exc:  # finite but unusable: drop the round
                         io.reject(log, None, "unusable", str(exc))
                     io.send_commands()  # the round's answers, repeats included, in one put
@@ -341,18 +454,19 @@ def serve(options: HostOptions) -> int:
 
 def gather(
     slots: LatestByKey[Received], io: AgentHostIO, log: Rejections, robots: int
-) -> tuple[dict[str, ObservationView], float]:
-    """One round: the sound observations of the batches in `slots`, the newest of each robot
-    (the later batch's), waiting up to `GATHER_S` after the first batch for the batches that
+) -> tuple[dict[str, HostRow], float]:
+    """One round: the sound rows of the HostObservations in `slots`, the newest of each robot
+    (the later message's), waiting up to `GATHER_S` after the first message for the ones that
     bring the rest of the `robots` robots; and the wall s spent waiting."""
     deadline = time.monotonic() + GATHER_S
-    round_: dict[str, ObservationView] = {}
+    round_: dict[str, HostRow] = {}
     waited = 0.0
     while True:
         for sample in slots.take_all(0.0).values():  # in arrival order
-            for obs in io.accept_batch(sample, log):
-                round_.pop(obs.robot.id, None)
-                round_[obs.robot.id] = obs
+            for row in io.accept_host(sample, log):
+                rid = row.robot_id
+                round_.pop(rid, None)
+                round_[rid] = row
         left = deadline - time.monotonic()
         if len(round_) >= robots or left <= 0:
             return round_, waited
@@ -404,7 +518,7 @@ class HostCosts:
 
 
 BATCH_RING = 64
-"""ObservationBatches held for the host's loop: a ring (the oldest is overwritten, counted)"""
+"""HostObservations held for the host's loop: a ring (the oldest is overwritten, counted)"""
 
 
 def _into(slots: LatestByKey[Received]) -> Callable[[zenoh.Sample], None]:
@@ -419,7 +533,7 @@ def _into(slots: LatestByKey[Received]) -> Callable[[zenoh.Sample], None]:
 
 
 class AgentHostIO(AgentIO):
-    """AgentIO plus the subscription to the host's ObservationBatches, declared before the
+    """AgentIO plus the subscription to the host's HostObservations, declared before the
     tokens."""
 
     def __init__(

@@ -31,7 +31,7 @@ from typing import Any
 from pursuit_msgs import keys
 from pursuit_msgs.codec import encode
 from pursuit_msgs.models import Event
-from services.convert import TickPayloads, event_from, observation_batches, obstacle_json
+from services.convert import TickPayloads, event_from, obstacle_json
 from services.runtime.acl_log import DenialWatch
 from services.runtime.interpreter import settle
 from services.runtime.latency import latency_figures
@@ -154,6 +154,8 @@ class WorldRunner:
         self._obstacle_json = obstacle_json(world)
         self._obs_tick = -1
         self._obs_payloads: list[bytes] = []
+        self._payloads: TickPayloads | None = None
+        """the current tick's payloads (`publish_tick`)"""
         self._obs_wall = 0.0
         self._in_time: set[str] = set()
         """robots whose answer to the newest observation came within a period (realtime)"""
@@ -181,11 +183,13 @@ class WorldRunner:
             t0 = time.perf_counter()
             goals = world.observed_goals()  # draws the goal noise: once per tick
             payloads = TickPayloads(world, goals, self._obstacle_json)
-            self._obs_payloads = payloads.observations()
+            # Each robot's own Observation only when a robot goes alone (`routes`).
+            self._payloads = payloads
+            self._obs_payloads = payloads.observations() if self.routes()[0] else []
             t1 = time.perf_counter()
             self._obs_tick = world.tick
             self._obs_wall = time.monotonic()
-            self._put_observations(range(len(self.ids)))
+            host_encode_s = self._put_observations(range(len(self.ids)))
             # After the observations, made and put while the agents decide: the state is for
             # the record, not for the loop.
             t2 = time.perf_counter()
@@ -193,8 +197,8 @@ class WorldRunner:
             t3 = time.perf_counter()
             self.link.put_state(state)
             t4 = time.perf_counter()
-            costs["encode"] += (t1 - t0) + (t3 - t2)
-            costs["send"] += (t2 - t1) + (t4 - t3)
+            costs["encode"] += (t1 - t0) + host_encode_s + (t3 - t2)
+            costs["send"] += (t2 - t1) - host_encode_s + (t4 - t3)
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:
@@ -203,12 +207,17 @@ class WorldRunner:
             self.stats.resent_by_robot[self.ids[i]] += 1
         self.stats.resends += len(indices)
 
-    def _put_observations(self, indices: Iterable[int]) -> None:
+    def _put_observations(self, indices: Iterable[int]) -> float:
         """Put the current observations of robots `indices`: one by one for a single agent's
-        robot (or a robot without an agent), in one ObservationBatch (or a few, when one would
-        be over its byte limit) per agent host for the host's robots."""
+        robot (or a robot without an agent), in one HostObservation (or a few, when one would
+        be over its byte limit) per agent host for the host's robots; the wall s spent
+        encoding the hosts' messages."""
         alone, by_host = self.routes()
         wanted = set(indices)
+        tick = self._payloads
+        assert tick is not None, "publish_tick makes the tick's payloads first"
+        if alone and not self._obs_payloads:  # a robot went alone since the tick was made
+            self._obs_payloads = tick.observations()
         payloads, ids = self._obs_payloads, self.ids
         put = self.link.put_obs
         puts = 0
@@ -216,11 +225,19 @@ class WorldRunner:
             if i in wanted:
                 put(ids[i], payloads[i])
                 puts += 1
+        encode_s = 0.0
         for host, rows in by_host.items():
-            for batch in observation_batches([payloads[i] for i in rows if i in wanted]):
+            picked = [i for i in rows if i in wanted]
+            if not picked:
+                continue
+            t0 = time.perf_counter()
+            batches = tick.host_observations(picked)
+            encode_s += time.perf_counter() - t0
+            for batch in batches:
                 self.link.put_host_obs(host, batch)
                 puts += 1
         self.stats.observation_puts += puts
+        return encode_s
 
     def answers(self, waiting: list[int]) -> int:
         """How many puts answer the robots `waiting`: one per robot of a single agent, one per

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.models import CommandBatch, ObservationBatch
+from pursuit_msgs.models import CommandBatch, HostObservation
 from services.sim.command import SimResult, simulate
 from sim_world.scenario import load_scenario
 from tests.support.processes import REPO, Procs
@@ -101,7 +101,8 @@ def test_the_log_has_every_message_the_world_reports(
             elif kind == "cmd":
                 cmds[data["robot_id"]] += 1
             elif kind == "host_obs":
-                obs.update(o["robot"]["id"] for o in data["observations"])
+                observed = len(data["sensed_robots"])
+                obs.update(data["bodies"]["id"][:observed])
             else:
                 cmds.update(c["robot_id"] for c in data["commands"])
         schemas = reader.schemas()
@@ -117,7 +118,7 @@ def test_the_log_has_every_message_the_world_reports(
         assert len(batches) == 4  # two hosts, obs and cmd each
         for topic in batches:
             model = codec.model_for_key(topic)
-            assert model in (ObservationBatch, CommandBatch)
+            assert model in (HostObservation, CommandBatch)
             assert schemas[topic] == codec.json_schema(model)
         # one put per host and tick (and re-send), not one per robot; but tick 0's first
         # put, before the world knew of the hosts

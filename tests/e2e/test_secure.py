@@ -17,7 +17,7 @@ import pytest
 import zenoh
 
 from pursuit_msgs import codec, keys
-from pursuit_msgs.models import Observation, ObservationBatch
+from pursuit_msgs.models import HostObservation, Observation
 from services.launch.secure import (
     Profile,
     access_control,
@@ -159,8 +159,8 @@ class Heard:
             if key == keys.obs_key("default", "r2"):
                 self.latest_obs = codec.decode(Observation, sample.payload.to_bytes())
             elif key == keys.host_obs_key("default", "agents-1"):
-                batch = codec.decode(ObservationBatch, sample.payload.to_bytes())
-                self.latest_obs = batch.observations[-1]
+                batch = codec.decode(HostObservation, sample.payload.to_bytes())
+                self.latest_obs = batch.observations()[-1]
 
 
 @pytest.mark.e2e

@@ -16,14 +16,15 @@ from pursuit_msgs.codec import decode, encode
 from pursuit_msgs.models import (
     AgentStatus,
     CommandBatch,
+    HostObservation,
     Observation,
-    ObservationBatch,
     VelocityCommand,
     WorldMap,
     WorldState,
 )
 from services.convert import (
     SAME_JSON_BELOW,
+    TickPayloads,
     _plain_json,
     _same_json,
     command_batches,
@@ -33,9 +34,9 @@ from services.convert import (
     event_from,
     guidance_params,
     map_from,
-    observation_batches,
     observation_for,
     observation_payload,
+    obstacle_json,
     params_from_map,
     perception_for,
     perception_from_observation,
@@ -198,29 +199,48 @@ def test_command_and_status_payloads_are_the_models_bytes() -> None:
     assert "avoidance" in modes
 
 
-def test_a_hosts_batches_are_the_models_bytes_and_split_below_the_limit() -> None:
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.integers(0, 60), st.sets(st.integers(0, 19), min_size=1))
+def test_a_host_observation_holds_each_robots_observation(
+    seed: int, ticks: int, rows: set[int]
+) -> None:
+    world = stepped_swarm(seed, ticks)
+    goals = world.observed_goals()
+    tick = TickPayloads(world, goals, obstacle_json(world))
+    picked = sorted(i for i in rows if i < world.n)
+    (payload,) = tick.host_observations(picked)
+    host = codec.decode(HostObservation, payload)
+    assert host.observations() == [
+        decode(Observation, observation_payload(world, i, goals[i], world.tick, world.time))
+        for i in picked
+    ]
+    # each body and obstacle once; the observed robots first, in the order asked
+    assert len(set(host.bodies.id)) == len(host.bodies.id)
+    assert host.bodies.id[: len(picked)] == [world.robot_ids[i] for i in picked]
+    assert len(set(host.obstacles.id)) == len(host.obstacles.id)
+
+
+def test_a_host_observation_over_its_limit_is_split_by_robots(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     world = stepped_swarm(3, 20)
     goals = world.observed_goals()
-    payloads = [
-        observation_payload(world, i, goals[i], world.tick, world.time) for i in range(world.n)
-    ]
-    (batch,) = observation_batches(payloads)
-    models = [codec.decode(Observation, p) for p in payloads]
-    assert batch == encode(ObservationBatch(observations=models))
+    tick = TickPayloads(world, goals, obstacle_json(world))
+    rows = list(range(world.n))
+    (whole,) = tick.host_observations(rows)
+    expected = codec.decode(HostObservation, whole).observations()
+    monkeypatch.setitem(codec.MAX_BYTES, HostObservation, len(whole) // 3)
+    parts = tick.host_observations(rows)
+    assert len(parts) > 3
+    assert all(len(p) <= len(whole) // 3 for p in parts)
+    again = [o for p in parts for o in codec.decode(HostObservation, p).observations()]
+    assert again == expected
     commands = [f'{{"robot_id":"r{i}","tick":1,"stamp":0.01,"v":1.0,"w":0.0}}'.encode()
                 for i in range(3)]  # fmt: skip
     (joined,) = command_batches(commands)
     cmds = [codec.decode(VelocityCommand, c) for c in commands]
     assert joined == encode(CommandBatch(commands=cmds))
-    assert observation_batches([]) == command_batches([]) == []
-    # Over the byte limit: as few batches as keep each within it, every item once, in order.
-    limit = codec.max_bytes(ObservationBatch)
-    big = payloads * (2 * limit // sum(map(len, payloads)) + 1)
-    parts = observation_batches(big)
-    assert len(parts) == 3
-    assert all(len(p) <= limit for p in parts)
-    again = [o for p in parts for o in codec.decode(ObservationBatch, p).observations]
-    assert again == [codec.decode(Observation, p) for p in big]
+    assert command_batches([]) == []
 
 
 _plain_floats = st.floats(

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pursuit_msgs.views import ObservationView, decode_observation
-from services.agent.core import Rejections
+from pursuit_msgs.views import ObservationView, decode_host_observation, decode_observation
+from services.agent.core import HostRow, Rejections
 from services.agent.host import HostDecider
 from services.convert import (
     TickPayloads,
@@ -36,10 +36,11 @@ class FakeIO:
     def __init__(self) -> None:
         self.answers: list[tuple[str, int, Decision]] = []
         self.last_tick: dict[str, int] = {}
+        self.new_run = False
 
-    def restarted(self, obs: ObservationView) -> bool:
-        last = self.last_tick.get(obs.robot.id)
-        return last is not None and obs.tick < last
+    def restarted(self) -> bool:
+        new, self.new_run = self.new_run, False
+        return new
 
     def perception(self, obs: ObservationView) -> Perception:
         return perception_from_observation(obs)
@@ -47,7 +48,8 @@ class FakeIO:
     def answer(
         self,
         spec: RobotSpec,
-        obs: ObservationView,
+        tick: int,
+        stamp: float,
         decision: Decision,
         full: Callable[[], Decision] | None = None,
     ) -> None:
@@ -55,8 +57,8 @@ class FakeIO:
             whole = full()
             assert (whole.v, whole.w, whole.mode) == (decision.v, decision.w, decision.mode)
             assert whole.detour == decision.detour or decision.mode != "avoidance"
-        self.answers.append((spec.id, obs.tick, decision))
-        self.last_tick[spec.id] = obs.tick
+        self.answers.append((spec.id, tick, decision))
+        self.last_tick[spec.id] = tick
 
 
 class QuickIO(FakeIO):
@@ -65,16 +67,29 @@ class QuickIO(FakeIO):
     def answer(
         self,
         spec: RobotSpec,
-        obs: ObservationView,
+        tick: int,
+        stamp: float,
         decision: Decision,
         full: Callable[[], Decision] | None = None,
     ) -> None:
-        super().answer(spec, obs, decision)
+        super().answer(spec, tick, stamp, decision)
 
 
 def observations(world: World) -> list[ObservationView]:
     payloads = TickPayloads(world, world.observed_goals(), obstacle_json(world)).observations()
     return [decode_observation(p) for p in payloads]
+
+
+def host_rows(world: World, parts: list[list[int]]) -> list[list[HostRow]]:
+    """The rows of robots `parts` (world indices), each part in a HostObservation of its own
+    (as a host gets them when the world splits a tick's, or puts some again)."""
+    tick = TickPayloads(world, world.observed_goals(), obstacle_json(world))
+    out = []
+    for part in parts:
+        (payload,) = tick.host_observations(part)
+        message = decode_host_observation(payload)
+        out.append([HostRow(message, k) for k in range(len(part))])
+    return out
 
 
 @pytest.mark.parametrize("batch", [False, True])
@@ -119,19 +134,22 @@ def test_a_tick_that_goes_back_resets_guidance() -> None:
     world.step(np.full(world.n, 1.0), np.zeros(world.n))
     decider.decide(observations(world)[:3], io, log)
     io.answers.clear()
+    io.new_run = True
     decider.decide(first, io, log)  # tick 0 again: a new run
     assert [d for _, _, d in io.answers] == start
 
 
+@pytest.mark.parametrize("how", ["observations", "tables", "tables in one round"])
 @pytest.mark.parametrize(
     ("split", "rounds"), [((30,), 1), ((15, 15), 1), ((7, 11, 12), 1), ((1,) * 30, 1), ((30,), 3)]
 )
 def test_batch_hosts_however_split_have_the_headless_batch_trajectories(
-    split: tuple[int, ...], rounds: int
+    split: tuple[int, ...], rounds: int, how: str
 ) -> None:
     # The engine is chosen from the run's robot count, so every split of a batch run must
     # compute the floats of `pursuit sim --guidance batch`: the same poses, not close ones;
-    # also when a tick's observations reach a host in several rounds.
+    # also when a tick's observations reach a host in several rounds, and from its
+    # HostObservations (`decide_rows`), in several messages, decided apart or in one round.
     scenario = load_scenario(DATA / "dense-small.yaml")
     reference = simulate(scenario, guidance="batch", trace_every=1)
     world = World(scenario)
@@ -148,8 +166,16 @@ def test_batch_hosts_however_split_have_the_headless_batch_trajectories(
         for a, decider in hosts:
             io = QuickIO()
             mine = seen[a : a + len(decider.specs)]
-            for part in np.array_split(np.arange(len(mine)), rounds):
-                decider.decide([mine[k] for k in part], io, log)
+            parts = [p.tolist() for p in np.array_split(np.arange(len(mine)), rounds)]
+            messages = host_rows(world, [[a + k for k in part] for part in parts])
+            if how == "observations":
+                for part in parts:
+                    decider.decide([mine[k] for k in part], io, log)
+            elif how == "tables":
+                for rows in messages:
+                    decider.decide_rows(rows, io, log)
+            else:
+                decider.decide_rows([r for rows in messages for r in rows], io, log)
             for k, (_, _, d) in enumerate(io.answers):
                 v[a + k], w[a + k] = d.v, d.w
         world.step(v, w)

@@ -1,5 +1,6 @@
-"""An agent host's intake of ObservationBatches (`AgentIO.accept_batch`): each bad observation
-is dropped alone, counted under its reason, and the sound ones of the same batch are kept."""
+"""An agent host's intake of HostObservations (`AgentIO.accept_host`): a message that does not
+decode or is out of range is dropped whole, a bad robot row alone, each counted under its
+reason, and the sound rows of the same message are kept."""
 
 from __future__ import annotations
 
@@ -15,52 +16,65 @@ from services.agent.host import GATHER_S, AgentHostIO, gather
 from services.guidance import Decision, RobotSpec
 from services.runtime.mailbox import BoundedFifo, LatestByKey, Received
 from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
-from tests.support.hostile import observation_fields
 
 W = "hostio"
 
 
-def item(robot: str, tick: int, **changes: object) -> bytes:
-    return json.dumps({**observation_fields(robot, tick), **changes}).encode()
+def host_fields(tick: int, robots: list[str]) -> dict[str, object]:
+    """A HostObservation of `robots`, none sensing anything."""
+    n = len(robots)
+    bodies = {"id": robots, "x": [float(k) for k in range(n)], "y": [0.0] * n,
+              "theta": [0.0] * n, "v": [1.0] * n, "w": [0.0] * n, "radius": [0.3] * n}  # fmt: skip
+    return {
+        "tick": tick, "stamp": tick * 0.02, "bodies": bodies,
+        "goal_x": [20.0] * n, "goal_y": [0.0] * n, "goal_speed": 0.0, "goal_heading": 0.0,
+        "obstacles": {"id": [], "x": [], "y": [], "radius": []},
+        "sensed_robots": [[] for _ in robots], "sensed_obstacles": [[] for _ in robots],
+    }  # fmt: skip
 
 
-def test_a_batch_keeps_its_sound_observations_and_counts_each_bad_one(endpoint: str) -> None:
+def message(tick: int, *robots: str, **changes: object) -> Received:
+    fields = {**host_fields(tick, list(robots)), **changes}
+    return Received("k", json.dumps(fields).encode(), 0.0)
+
+
+def test_a_message_keeps_its_sound_rows_and_counts_each_bad_one(endpoint: str) -> None:
     specs = [RobotSpec(id=r, law="vpgl", speed=1.25) for r in ("r0", "r1", "r2")]
     log = Rejections("test", quiet=True)
-    huge = observation_fields("r2", 4)
-    huge["robot"]["twist"]["v"] = 1e9  # m/s: more than any world gives
-    non_finite = json.dumps(dict(observation_fields("r1", 4), stamp="@")).replace('"@"', "1e999")
-    items = [
-        item("r0", 4),
-        item("r1", 4),
-        item("r1", 4),  # twice in one batch: repeated
-        item("r9", 4),  # not one of the host's robots: wrong_robot
-        non_finite.encode(),  # its robot named: non_finite
-        json.dumps(huge).encode(),  # out_of_range
-        b'{"tick": 4}',  # invalid
-    ]
-    payload = b'{"observations":[' + b",".join(items) + b"]}"
     config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
     with open_session(config) as session, AgentIO(session, W, specs, host="h0") as io:
-        got = io.accept_batch(Received("k", payload, 0.0), log)
-        assert [o.robot.id for o in got] == ["r0", "r1"]
+        # r1 twice in one message (repeated), r9 not the host's (wrong_robot)
+        got = io.accept_host(message(4, "r0", "r1", "r1", "r9"), log)
+        assert [(row.robot_id, row.k) for row in got] == [("r0", 0), ("r1", 1)]
+        assert dict(log.counts) == {"repeated": 1, "wrong_robot": 1}
+        huge = host_fields(4, ["r0", "r2"])
+        huge["bodies"] = {**huge["bodies"], "v": [1.0, 1e9]}  # type: ignore[dict-item]
+        non_finite = json.dumps(dict(host_fields(4, ["r0"]), stamp="@")).replace('"@"', "1e999")
+        for whole in (
+            Received("k", json.dumps(huge).encode(), 0.0),  # m/s: more than any world gives
+            Received("k", non_finite.encode(), 0.0),
+            Received("k", b'{"tick": 4}', 0.0),
+            Received("k", b"[1, 2]", 0.0),
+            Received("k", b"", 0.0, oversized=10**7),
+        ):
+            assert io.accept_host(whole, log) == []
         assert dict(log.counts) == {
-            "repeated": 1, "wrong_robot": 1, "non_finite": 1, "out_of_range": 1, "invalid": 1,
+            "repeated": 1, "wrong_robot": 1, "out_of_range": 1, "non_finite": 1, "invalid": 2,
+            "oversized": 1,
         }  # fmt: skip
-        assert io.accept_batch(Received("k", b"[1, 2]", 0.0), log) == []
-        assert io.accept_batch(Received("k", b"", 0.0, oversized=10**7), log) == []
-        assert log.counts["invalid"] == 2 and log.counts["oversized"] == 1
+        # A row older than the robot's last answer: stale.
         # Its commands of a round leave in one CommandBatch on its host key.
         heard: BoundedFifo[bytes] = BoundedFifo(10)
         with session.declare_subscriber(
             keys.host_cmd_key(W, "h0"), lambda s: heard.push(s.payload.to_bytes())
         ):
-            for spec, obs in zip(specs, got, strict=False):
-                io.answer(
-                    spec, obs, Decision(1.0, 0.5, "pursuit", 0.0, None, None, 5.0, 0.1, 0.0, ())
-                )
+            for spec, row in zip(specs, got, strict=False):
+                pursuing = Decision(1.0, 0.5, "pursuit", 0.0, None, None, 5.0, 0.1, 0.0, ())
+                io.answer(spec, row.message.tick, row.message.stamp, pursuing)
             io.send_commands()
             (batch,) = heard.drain(timeout=5.0)
+        assert io.accept_host(message(3, "r0", "r2"), log)[0].robot_id == "r2"
+        assert log.counts["stale"] == 1
     commands = decode(CommandBatch, batch).commands
     assert [(c.robot_id, c.tick, c.v, c.w) for c in commands] == [
         ("r0", 4, 1.0, 0.5),
@@ -68,14 +82,11 @@ def test_a_batch_keeps_its_sound_observations_and_counts_each_bad_one(endpoint: 
     ]
 
 
-def test_a_round_gathers_the_batches_of_a_tick_and_keeps_each_robots_newest(
+def test_a_round_gathers_the_messages_of_a_tick_and_keeps_each_robots_newest(
     endpoint: str,
 ) -> None:
     specs = [RobotSpec(id=r, law="vpgl") for r in ("r0", "r1", "r2")]
     log = Rejections("test", quiet=True)
-
-    def batch(*items: bytes) -> Received:
-        return Received("k", b'{"observations":[' + b",".join(items) + b"]}", 0.0)
 
     config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
     with (
@@ -83,17 +94,17 @@ def test_a_round_gathers_the_batches_of_a_tick_and_keeps_each_robots_newest(
         AgentHostIO(session, W, specs, "h0", LatestByKey(), 0.1) as io,
     ):
         slots: LatestByKey[Received] = LatestByKey()
-        # Two batches make the tick (a host's batch split at the byte limit): no wait.
-        slots.push("00", batch(item("r0", 4), item("r1", 4)))
-        slots.push("01", batch(item("r2", 4)))
+        # Two messages make the tick (a host's split at the byte limit): no wait.
+        slots.push("00", message(4, "r0", "r1"))
+        slots.push("01", message(4, "r2"))
         t0 = time.monotonic()
         got, waited = gather(slots, io, log, 3)
         assert sorted(got) == ["r0", "r1", "r2"] and waited == 0.0
-        # A robot in two batches: the later one's observation.
-        slots.push("02", batch(item("r0", 5), item("r1", 5)))
-        slots.push("03", batch(item("r0", 6)))
+        # A robot in two messages: the later one's observation.
+        slots.push("02", message(5, "r0", "r1"))
+        slots.push("03", message(6, "r0"))
         got, waited = gather(slots, io, log, 3)
-        assert {r: o.tick for r, o in got.items()} == {"r0": 6, "r1": 5}
+        assert {r: row.message.tick for r, row in got.items()} == {"r0": 6, "r1": 5}
         assert GATHER_S * 0.9 <= waited < 1.0  # r2's did not come: the round waited for it
         assert time.monotonic() - t0 < 1.0
     assert dict(log.counts) == {}
@@ -119,10 +130,9 @@ def test_a_hosts_statuses_come_every_period_for_each_robot_spread_over_its_ticks
         ),
     ):
         for tick in range(ticks):
-            payload = b'{"observations":[' + b",".join(item(r, tick) for r in robots) + b"]}"
-            got = io.accept_batch(Received("k", payload, 0.0), log)
-            for spec, obs in zip(specs, got, strict=True):
-                io.answer(spec, obs, pursuing)
+            got = io.accept_host(message(tick, *robots), log)
+            for spec, row in zip(specs, got, strict=True):
+                io.answer(spec, tick, row.message.stamp, pursuing)
             io.send_commands()
             io.send_statuses()
         expected = len(robots) * (1 + (ticks - 1) // 5)  # one at once, then one a period

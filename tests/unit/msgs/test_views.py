@@ -12,14 +12,15 @@ from hypothesis import strategies as st
 
 from pursuit_msgs import codec
 from pursuit_msgs.errors import DecodeError, OversizedError
-from pursuit_msgs.models import CommandBatch, Observation, ObservationBatch, VelocityCommand
+from pursuit_msgs.models import CommandBatch, HostObservation, Observation, VelocityCommand
 from pursuit_msgs.views import (
     BadItem,
     ObservationView,
     decode_command,
     decode_command_batch,
+    decode_host_observation,
     decode_observation,
-    decode_observation_batch,
+    observations_in,
 )
 from tests.support.hostile import (
     Hostile,
@@ -135,20 +136,65 @@ def test_a_command_batch_is_decoded_item_by_item_as_the_model_decides(
     assert msgspec.to_builtins(got[-1]) == command_fields("r1", 7)
 
 
-def test_an_observation_batch_keeps_its_good_items_and_names_the_bad_ones() -> None:
-    good = json.dumps(observation_fields("r0", 3)).encode()
-    far = json.dumps(dict(observation_fields("r1", 3), stamp="@")).replace('"@"', "1e999")
-    payload = b'{"observations":[' + b",".join([good, far.encode(), b'{"tick": 1}']) + b"]}"
-    first, second, third = decode_observation_batch(payload)
-    assert isinstance(first, ObservationView) and first.robot.id == "r0"
-    assert isinstance(second, BadItem) and second.robot_id == "r1"
-    assert second.error.category == "non_finite"
-    assert isinstance(third, BadItem) and third.robot_id is None
-    for whole in (
-        b"[]",
-        b'{"observations": {}}',
-        b"{",
-        b" " * (1 + codec.max_bytes(ObservationBatch)),
-    ):
+def host_fields() -> dict[str, object]:
+    """A HostObservation of r0 and r1, each sensing the other, r1 an obstacle and r2."""
+    bodies = {"id": ["r0", "r1", "r2"], "x": [0.0, 1.0, 2.5], "y": [0.0, 0.5, 1.0],
+              "theta": [0.1, -0.2, 3.0], "v": [1.0, 0.8, 0.0], "w": [0.0, 0.1, 0.0],
+              "radius": [0.3, 0.3, 0.4]}  # fmt: skip
+    return {
+        "tick": 7, "stamp": 0.07, "bodies": bodies, "goal_x": [9.0, 9.5], "goal_y": [1.0, 1.0],
+        "goal_speed": 0.5, "goal_heading": 1.5,
+        "obstacles": {"id": ["o1"], "x": [3.0], "y": [-1.0], "radius": [0.5]},
+        "sensed_robots": [[1], [0, 2]], "sensed_obstacles": [[], [0]],
+    }  # fmt: skip
+
+
+def same_host_as_model(payload: bytes) -> None:
+    try:
+        model = codec.decode(HostObservation, payload)
+    except DecodeError as exc:
+        with pytest.raises(DecodeError) as got:
+            decode_host_observation(payload)
+        assert (type(got.value), got.value.reason) == (type(exc), exc.reason)
+        return
+    view = decode_host_observation(payload)
+    assert msgspec.to_builtins(view) == model.model_dump()
+    assert [msgspec.to_builtins(o) for o in observations_in(view)] == [
+        o.model_dump() for o in model.observations()
+    ]
+
+
+def test_host_observations_decode_as_the_model_decides() -> None:
+    sound = host_fields()
+    same_host_as_model(json.dumps(sound).encode())
+    view = decode_host_observation(json.dumps(sound).encode())
+    r1 = observations_in(view)[1]
+    assert [b.id for b in r1.neighbors] == ["r0", "r2"] and r1.obstacles[0].id == "o1"
+    assert (r1.goal.pose.x, r1.goal.twist.v, r1.goal.pose.theta) == (9.5, 0.5, 1.5)
+    bodies = sound["bodies"]
+    assert isinstance(bodies, dict)
+    hostile = [
+        dict(sound, tick=7.0, extra="ignored"),  # the model coerces and ignores these
+        dict(sound, bodies=dict(bodies, x=[0.0, 1.0])),  # columns of unequal lengths
+        dict(sound, bodies=dict(bodies, id=["r0", "r/1", "r2"])),  # not a robot id
+        dict(sound, bodies=dict(bodies, radius=[0.3, -0.3, 0.4])),
+        dict(sound, obstacles={"id": ["o1"], "x": [3.0], "y": [-1.0], "radius": []}),
+        dict(sound, sensed_robots=[[1], [0, 3]]),  # past the table
+        dict(sound, sensed_robots=[[1], [-1]]),
+        dict(sound, sensed_robots=[[0], [0]]),  # r0 senses itself
+        dict(sound, sensed_obstacles=[[], [1]]),
+        dict(sound, sensed_obstacles=[[]]),
+        dict(sound, goal_x=[9.0]),
+        dict(sound, sensed_robots=[[], [], [], []], sensed_obstacles=[[], [], [], []],
+             goal_x=[0.0] * 4, goal_y=[0.0] * 4),  # more observed robots than bodies
+        {k: v for k, v in sound.items() if k != "obstacles"},
+    ]  # fmt: skip
+    for fields in hostile:
+        same_host_as_model(json.dumps(fields).encode())
+    far = json.dumps(dict(sound, stamp="@")).replace('"@"', "1e999").encode()
+    with pytest.raises(DecodeError) as got:
+        decode_host_observation(far)
+    assert got.value.category == "non_finite"
+    for whole in (b"[]", b"{", b" " * (1 + codec.max_bytes(HostObservation))):
         with pytest.raises(DecodeError):
-            decode_observation_batch(whole)
+            decode_host_observation(whole)

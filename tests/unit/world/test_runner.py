@@ -12,7 +12,7 @@ import numpy as np
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import decode, encode
-from pursuit_msgs.models import Observation, ObservationBatch
+from pursuit_msgs.models import HostObservation, Observation
 from services.convert import (
     decision_to_command,
     perception_from_observation,
@@ -118,15 +118,15 @@ class HostPort(FakePort):
         self.alone[decode(Observation, payload).tick] += 1
 
     def put_host_obs(self, host: str, payload: bytes) -> None:
-        batch = decode(ObservationBatch, payload)
-        tick = batch.observations[0].tick
+        observations = decode(HostObservation, payload).observations()
+        tick = observations[0].tick
         self.batches[(host, tick)] += 1
         key = keys.host_cmd_key(W, host)
         if tick == 5 and host == "h0":
             for item in self._batch_hostile:
                 self.commands.push(Received(key, item, time.monotonic()))
         answers = []
-        for obs in batch.observations:
+        for obs in observations:
             rid = obs.robot.id
             self.obs[obs.tick] += 1
             last = self._answers.get(rid)
@@ -140,7 +140,7 @@ class HostPort(FakePort):
 
 
 def test_lockstep_with_agent_hosts_puts_one_batch_a_host_and_tick() -> None:
-    """Two hosts: one ObservationBatch per host and tick, answered by one CommandBatch; the
+    """Two hosts: one HostObservation per host and tick, answered by one CommandBatch; the
     run is the headless one; in a hostile batch on h0's key each bad command is rejected
     alone, under its reason, and the good one beside them is taken."""
     scenario = load_scenario(DATA / "dense-small.yaml")
