@@ -153,8 +153,15 @@ class _Bodies:
         """Every body's JSON by msgspec, from Structs laid out as `_body` (no dicts built):
         for numbers below `SAME_JSON_BELOW` (the caller checks)."""
         json = _MSGSPEC_JSON
+        return [json(body) for body in self._structs()]
+
+    def plain_json_array(self) -> bytes:
+        """`b"[" + b",".join(self.plain_json()) + b"]"`, in one encoding call."""
+        return _MSGSPEC_JSON(self._structs())
+
+    def _structs(self) -> list[_BodyJson]:
         return [
-            json(_BodyJson(ident, _PoseJson(x, y, theta), _TwistJson(v, w), r))
+            _BodyJson(ident, _PoseJson(x, y, theta), _TwistJson(v, w), r)
             for ident, (x, y, theta), (v, w), r in zip(
                 self.ids, self.poses, self.twists, self.radii, strict=True
             )
@@ -276,9 +283,8 @@ class TickPayloads:
         speed, heading = _goal_motion(world)
         plain = abs(speed) + abs(heading) < SAME_JSON_BELOW and _same_json(goals, *bodies.numbers)
         self._json = _plain_json if plain else to_json
-        self._bodies = (
-            bodies.plain_json() if plain else [to_json(bodies.body(j)) for j in range(self.n)]
-        )
+        self._plain = plain
+        self._rows = bodies
         self._numbers = bodies.numbers
         self._goal_array = goals
         self._goals = goals.tolist()
@@ -287,6 +293,13 @@ class TickPayloads:
         self._obstacles = obstacle_json
         self._goal_json: dict[tuple[float, float], bytes] = {}
         self._head = _open({"tick": int(world.tick), "stamp": float(world.time)})
+
+    @functools.cached_property
+    def _bodies(self) -> list[bytes]:
+        """Each robot's BodyState JSON, made on first use (a world of agent hosts only puts
+        the state, whose bodies `state` encodes in one call)."""
+        rows = self._rows
+        return rows.plain_json() if self._plain else [to_json(rows.body(j)) for j in range(self.n)]
 
     def observations(self) -> list[bytes]:
         """Robot i's Observation payload at index i."""
@@ -388,12 +401,16 @@ class TickPayloads:
     def state(self) -> bytes:
         """The WorldState payload."""
         world = self.world
+        if "_bodies" in self.__dict__ or not self._plain:
+            robots = b"".join([b"[", b",".join(self._bodies), b"]"])
+        else:
+            robots = self._rows.plain_json_array()
         return b"".join(
             [
                 _open(_state_header(world)),
-                b',"robots":[',
-                b",".join(self._bodies),
-                b'],"captured_by":',
+                b',"robots":',
+                robots,
+                b',"captured_by":',
                 to_json(list(world.captured_by)),
                 b"}",
             ]
