@@ -344,6 +344,10 @@ class AgentIO(ClosedOnExit):
         self.last_stamp: dict[str, float] = {}
         self.encode_s = 0.0
         """wall s spent encoding and putting commands and statuses (`answer`)"""
+        self.encode_cpu_s = 0.0
+        """the same, CPU s of the calling thread"""
+        self.status_cpu_s = 0.0
+        """CPU s of the calling thread making and putting statuses (part of `encode_cpu_s`)"""
         self._last_cmd: dict[str, bytes] = {}
         liveliness = session.liveliness()
         # Each new run's token is a new epoch: the tick may start again.
@@ -550,7 +554,7 @@ class AgentIO(ClosedOnExit):
         point A, made only then); UnusableDecisionError if not finite."""
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         payload = command_payload(spec.id, tick, stamp, decision)
         self._round.append((spec.id, payload))
         self._last_cmd[spec.id] = payload
@@ -568,13 +572,14 @@ class AgentIO(ClosedOnExit):
             phase = self._status_phase.get(spec.id, 0.0) if last is None else 0.0
             self._last_status[spec.id] = (stamp - phase, decision.mode, decision.detour)
         self.encode_s += time.perf_counter() - t0
+        self.encode_cpu_s += time.thread_time() - c0
 
     def send_commands(self) -> None:
         """Put the commands noted since the last call: a host's in one CommandBatch (a few
         when one would be over its byte limit), a single agent's on its robot's key."""
         if not self._round:
             return
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         answered, self._round = self._round, []
         if self._batched:
             publisher = self._cmd[""]
@@ -584,6 +589,7 @@ class AgentIO(ClosedOnExit):
             for rid, payload in answered:
                 self._cmd[rid].put(payload)
         self.encode_s += time.perf_counter() - t0
+        self.encode_cpu_s += time.thread_time() - c0
 
     def send_statuses(self) -> None:
         """Put the statuses `answer` found due, after every command of the round: a status
@@ -591,12 +597,15 @@ class AgentIO(ClosedOnExit):
         world waits for the commands."""
         if not self._due:
             return
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         due, self._due = self._due, []
         for spec, tick, stamp, decision, full in due:
             whole = decision if full is None else full()
             self._status[spec.id].put(status_payload(spec, tick, stamp, whole))
         self.encode_s += time.perf_counter() - t0
+        cpu = time.thread_time() - c0
+        self.encode_cpu_s += cpu
+        self.status_cpu_s += cpu
 
     def close(self) -> None:
         for robot, claim in self._claims.items():

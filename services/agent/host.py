@@ -406,7 +406,7 @@ def serve(options: HostOptions) -> int:
                     break
                 if not slots.wait_any(0.2):
                     continue
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 round_, waited = gather(slots, io, log, n)
                 fresh = []
                 for rid, row in round_.items():
@@ -427,8 +427,8 @@ def serve(options: HostOptions) -> int:
                     batch = uses_batch(options.guidance, len(new_map.robots))
                     decider = HostDecider(specs, params, batch=batch)
                     log.say(f"guidance reset for run {io.run_id}: specs from its map")
-                t1 = time.perf_counter()
-                encoded = io.encode_s
+                t1, c1 = time.perf_counter(), time.thread_time()
+                encoded, encoded_cpu, statuses_cpu = io.encode_s, io.encode_cpu_s, io.status_cpu_s
                 if fresh:
                     try:
                         decider.decide_rows(fresh, io, log)
@@ -443,6 +443,12 @@ def serve(options: HostOptions) -> int:
                     io.send_commands()
                 decided = time.perf_counter() - t1
                 costs.add(len(fresh), t1 - t0 - waited, decided, io.encode_s - encoded)
+                costs.add_cpu(
+                    c1 - c0,
+                    time.thread_time() - c1,
+                    io.encode_cpu_s - encoded_cpu,
+                    io.status_cpu_s - statuses_cpu,
+                )
             refused = bool(io.refused) and io.refused >= set(ids)
     log.say("stopped")
     if log.counts or not options.quiet:
@@ -478,7 +484,8 @@ def gather(
 
 
 class HostCosts:
-    """Wall time of the host's loop per part, and its CPU time, from `start()` on."""
+    """Wall time of the host's loop per part, the CPU time of its thread per part, and the
+    process's CPU time, from `start()` on."""
 
     def __init__(self, robots: int, engine: str) -> None:
         self.robots = robots
@@ -488,6 +495,8 @@ class HostCosts:
         self.decode_s = 0.0
         self.guidance_s = 0.0
         self.encode_s = 0.0
+        self.cpu = dict.fromkeys(("decode", "guidance", "encode", "statuses"), 0.0)
+        """CPU s of the loop's thread per part ('statuses' is part of 'encode')"""
         self._cpu0 = self._wall0 = 0.0
 
     def start(self) -> None:
@@ -501,6 +510,15 @@ class HostCosts:
         self.guidance_s += decide_s - encode_s
         self.encode_s += encode_s
 
+    def add_cpu(self, decode_s: float, decide_s: float, encode_s: float, status_s: float) -> None:
+        """One round's CPU s of the loop's thread: `decide_s` includes `encode_s`, which
+        includes `status_s`."""
+        cpu = self.cpu
+        cpu["decode"] += decode_s
+        cpu["guidance"] += decide_s - encode_s
+        cpu["encode"] += encode_s
+        cpu["statuses"] += status_s
+
     def summary(self) -> dict[str, Any]:
         per = 1e6 / max(1, self.decisions)
         return {
@@ -512,6 +530,7 @@ class HostCosts:
                 "guidance": round(self.guidance_s * per, 3),
                 "encode": round(self.encode_s * per, 3),
             },
+            "cpu_us_per_robot": {k: round(v * per, 3) for k, v in self.cpu.items()},
             "cpu_s": round(time.process_time() - self._cpu0, 3),
             "wall_s": round(time.monotonic() - self._wall0, 3),
         }

@@ -504,6 +504,14 @@ def _costs_line(result: LoopResult) -> str:
         text += "; hosts per robot (us): " + ", ".join(f"{k} {host[k]:.2f}" for k in keys_)
         engines = sorted({str(h.get("engine", "?")) for h in result.hosts})
         text += f" ({'/'.join(engines)} guidance)"
+        cpus = [h["cpu_us_per_robot"] for h in result.hosts if "cpu_us_per_robot" in h]
+        if cpus:
+            cpu = {k: sum(c[k] for c in cpus) / len(cpus) for k in (*keys_, "statuses")}
+            text += (
+                "\n    hosts' loop thread, CPU per robot (us): "
+                + ", ".join(f"{k} {cpu[k]:.2f}" for k in keys_)
+                + f" (statuses {cpu['statuses']:.2f} of it)"
+            )
     return text
 
 

@@ -16,11 +16,14 @@ def test_the_cost_line_names_the_hosts_engine_and_averages_their_parts() -> None
         costs = HostCosts(25, engine)
         costs.start()
         costs.add(100, decode_s=0.001, decide_s=guidance_s + 0.001, encode_s=0.001)
+        # the thread's CPU: half the wall time, the statuses half of the encoding
+        costs.add_cpu(0.0005, guidance_s / 2 + 0.0005, 0.0005, 0.00025)
         hosts.append(costs.summary())
     world = {"network": {"cost_us_per_robot_tick": {"encode": 1.0, "send": 2.0}}}
     line = _costs_line(LoopResult(world=world, hosts=hosts, usage=Usage()))
     assert "encode 1.00, send 2.00; total 3.00" in line
     assert "decode 10.00, guidance 30.00, encode 10.00 (batch guidance)" in line
+    assert "CPU per robot (us): decode 5.00, guidance 15.00, encode 5.00 (statuses 2.50" in line
 
 
 def test_the_floor_line_shares_the_agents_cpu_a_tick_among_the_cores(
