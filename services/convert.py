@@ -24,6 +24,7 @@ import functools
 import math
 import re
 from collections.abc import Callable, Sequence
+from operator import itemgetter
 from typing import TYPE_CHECKING, Any, get_args
 
 import msgspec
@@ -354,39 +355,74 @@ class TickPayloads:
         circles = np.unique(obstacle_cols)
         circle_of = np.empty(len(world.obstacles), dtype=np.intp)
         circle_of[circles] = np.arange(len(circles))
+        bodies, obstacles = self._column_pieces
+        pick, pick_circles = _picker(table.tolist()), _picker(circles.tolist())
+        sensed_robots = _MSGSPEC_JSON(_per_row(rows, robot_rows, row_of[robot_cols]))
+        sensed_obstacles = _MSGSPEC_JSON(_per_row(rows, obstacle_rows, circle_of[obstacle_cols]))
+        mine = _picker(rows.tolist())
+        return b"".join(
+            [
+                self._host_head,
+                b',"bodies":',
+                _json_columns(bodies, _BODY_COLUMNS, pick),
+                b',"goal_x":[',
+                b",".join(mine(bodies["goal_x"])),
+                b'],"goal_y":[',
+                b",".join(mine(bodies["goal_y"])),
+                b"],",
+                self._goal_motion_json,
+                b',"obstacles":',
+                _json_columns(obstacles, _CIRCLE_COLUMNS, pick_circles),
+                b',"sensed_robots":',
+                sensed_robots,
+                b',"sensed_obstacles":',
+                sensed_obstacles,
+                b"}",
+            ]
+        )
+
+    @functools.cached_property
+    def _column_pieces(self) -> tuple[dict[str, list[bytes]], dict[str, list[bytes]]]:
+        """Every robot's and obstacle's numbers as JSON, per column, each float formatted
+        once a tick however many HostObservations carry it."""
         poses, twists, radii = self._numbers
-        x, y, theta = poses[table].T.tolist()
-        v, w = twists[table].T.tolist()
-        cx, cy, cr = world.obstacle_circles()[circles].T.reshape(3, -1).tolist()
-        ids, obstacle_ids = world.robot_ids, self._obstacle_ids
-        goals = self._goal_array[rows]
-        speed, heading = self._goal_motion
-        data = {
-            "tick": int(world.tick),
-            "stamp": float(world.time),
-            "bodies": {
-                "id": [ids[j] for j in table.tolist()],
-                "x": x,
-                "y": y,
-                "theta": theta,
-                "v": v,
-                "w": w,
-                "radius": radii[table].tolist(),
-            },
-            "goal_x": goals[:, 0].tolist(),
-            "goal_y": goals[:, 1].tolist(),
-            "goal_speed": speed,
-            "goal_heading": heading,
-            "obstacles": {
-                "id": [obstacle_ids[k] for k in circles.tolist()],
-                "x": cx,
-                "y": cy,
-                "radius": cr,
-            },
-            "sensed_robots": _per_row(rows, robot_rows, row_of[robot_cols]),
-            "sensed_obstacles": _per_row(rows, obstacle_rows, circle_of[obstacle_cols]),
+        goals = self._goal_array
+        circles = self.world.obstacle_circles().reshape(-1, 3)
+        bodies = {
+            "id": self._robot_id_json,
+            "x": _json_pieces(poses[:, 0]),
+            "y": _json_pieces(poses[:, 1]),
+            "theta": _json_pieces(poses[:, 2]),
+            "v": _json_pieces(twists[:, 0]),
+            "w": _json_pieces(twists[:, 1]),
+            "radius": _json_pieces(radii),
+            "goal_x": _json_pieces(goals[:, 0]),
+            "goal_y": _json_pieces(goals[:, 1]),
         }
-        return _MSGSPEC_JSON(data)
+        obstacles = {
+            "id": [_MSGSPEC_JSON(i) for i in self._obstacle_ids],
+            "x": _json_pieces(circles[:, 0]),
+            "y": _json_pieces(circles[:, 1]),
+            "radius": _json_pieces(circles[:, 2]),
+        }
+        return bodies, obstacles
+
+    @functools.cached_property
+    def _robot_id_json(self) -> list[bytes]:
+        # Robot ids hold no comma (ROBOT_ID_PATTERN): the list's JSON splits into them.
+        ids = self.world.robot_ids
+        if all(ROBOT_ID.fullmatch(i) for i in ids):
+            return _MSGSPEC_JSON(ids)[1:-1].split(b",")
+        return [_MSGSPEC_JSON(i) for i in ids]
+
+    @functools.cached_property
+    def _host_head(self) -> bytes:
+        return _MSGSPEC_JSON({"tick": int(self.world.tick), "stamp": float(self.world.time)})[:-1]
+
+    @functools.cached_property
+    def _goal_motion_json(self) -> bytes:
+        speed, heading = self._goal_motion
+        return _MSGSPEC_JSON({"goal_speed": speed, "goal_heading": heading})[1:-1]
 
     def _goal(self, i: int) -> bytes:
         gx, gy = self._goals[i]
@@ -415,6 +451,37 @@ class TickPayloads:
                 b"}",
             ]
         )
+
+
+_BODY_COLUMNS = ("id", "x", "y", "theta", "v", "w", "radius")
+_CIRCLE_COLUMNS = ("id", "x", "y", "radius")
+
+
+def _json_pieces(column: npt.NDArray[np.float64]) -> list[bytes]:
+    """Each number of `column` as JSON (msgspec's shortest repr, as in a list of them)."""
+    if not len(column):
+        return []
+    return _MSGSPEC_JSON(column.tolist())[1:-1].split(b",")
+
+
+Pick = Callable[[list[bytes]], Sequence[bytes]]
+"""Gives some items of a list, in order"""
+
+
+def _picker(rows: list[int]) -> Pick:
+    """The `Pick` of items `rows`."""
+    if len(rows) == 1:
+        return lambda items: (items[rows[0]],)
+    return itemgetter(*rows) if rows else lambda items: ()
+
+
+def _json_columns(pieces: dict[str, list[bytes]], columns: Sequence[str], pick: Pick) -> bytes:
+    """A table's JSON object: each column's pieces that `pick` picks, in order."""
+    parts = [b"{"]
+    for k, name in enumerate(columns):
+        parts += [b',"' if k else b'"', name.encode(), b'":[', b",".join(pick(pieces[name])), b"]"]
+    parts.append(b"}")
+    return b"".join(parts)
 
 
 def _per_row(
