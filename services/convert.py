@@ -409,11 +409,11 @@ class TickPayloads:
 
     @functools.cached_property
     def _robot_id_json(self) -> list[bytes]:
-        # Robot ids hold no comma (ROBOT_ID_PATTERN): the list's JSON splits into them.
+        # The list's JSON splits at its commas into the ids' when no id holds a comma (as
+        # none of ROBOT_ID_PATTERN does).
         ids = self.world.robot_ids
-        if all(ROBOT_ID.fullmatch(i) for i in ids):
-            return _MSGSPEC_JSON(ids)[1:-1].split(b",")
-        return [_MSGSPEC_JSON(i) for i in ids]
+        pieces = _MSGSPEC_JSON(ids)[1:-1].split(b",") if ids else []
+        return pieces if len(pieces) == len(ids) else [_MSGSPEC_JSON(i) for i in ids]
 
     @functools.cached_property
     def _host_head(self) -> bytes:
@@ -439,6 +439,8 @@ class TickPayloads:
         world = self.world
         if "_bodies" in self.__dict__ or not self._plain:
             robots = b"".join([b"[", b",".join(self._bodies), b"]"])
+        elif "_column_pieces" in self.__dict__:  # its numbers formatted for the hosts' tables
+            robots = _bodies_from_pieces(self._column_pieces[0])
         else:
             robots = self._rows.plain_json_array()
         return b"".join(
@@ -462,6 +464,22 @@ def _json_pieces(column: npt.NDArray[np.float64]) -> list[bytes]:
     if not len(column):
         return []
     return _MSGSPEC_JSON(column.tolist())[1:-1].split(b",")
+
+
+def _bodies_from_pieces(pieces: dict[str, list[bytes]]) -> bytes:
+    """The JSON array of every robot's BodyState (as `_Bodies.plain_json_array` lays it out)
+    from its numbers' JSON."""
+    columns = [pieces[name] for name in _BODY_COLUMNS]
+    bodies = [
+        b"".join(
+            (
+                b'{"id":', i, b',"pose":{"x":', x, b',"y":', y, b',"theta":', theta,
+                b'},"twist":{"v":', v, b',"w":', w, b'},"radius":', r, b"}",
+            )
+        )
+        for i, x, y, theta, v, w, r in zip(*columns, strict=True)
+    ]  # fmt: skip
+    return b"".join([b"[", b",".join(bodies), b"]"])
 
 
 Pick = Callable[[list[bytes]], Sequence[bytes]]

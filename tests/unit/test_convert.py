@@ -218,6 +218,8 @@ def test_a_host_observation_holds_each_robots_observation(
     assert len(set(host.bodies.id)) == len(host.bodies.id)
     assert host.bodies.id[: len(picked)] == [world.robot_ids[i] for i in picked]
     assert len(set(host.obstacles.id)) == len(host.obstacles.id)
+    # the state, its bodies made from the numbers the tables were made of: the same bytes
+    assert tick.state() == world_state_payload(world)
 
 
 def test_a_host_observation_over_its_limit_is_split_by_robots(
