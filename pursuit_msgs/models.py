@@ -8,7 +8,7 @@ infinities are rejected at validation, so nothing non-finite crosses the wire.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
@@ -209,35 +209,45 @@ class HostObservation(_Message):
 
     def observations(self) -> list[Observation]:
         """Each observed robot's Observation, in row order."""
-        t, o = self.bodies, self.obstacles
-        bodies = [
-            BodyState(id=i, pose=Pose2D(x=x, y=y, theta=th), twist=Twist2D(v=v, w=w), radius=r)
-            for i, x, y, th, v, w, r in zip(
-                t.id, t.x, t.y, t.theta, t.v, t.w, t.radius, strict=True
-            )
-        ]
-        circles = [
-            CircleObstacle(id=i, x=x, y=y, radius=r)
-            for i, x, y, r in zip(o.id, o.x, o.y, o.radius, strict=True)
-        ]
-        motion = Twist2D(v=self.goal_speed)
-        return [
-            Observation(
-                tick=self.tick,
-                stamp=self.stamp,
-                robot=bodies[k],
-                goal=BodyState(
-                    id="goal", pose=Pose2D(x=gx, y=gy, theta=self.goal_heading), twist=motion
-                ),
-                obstacles=[circles[j] for j in sensed_o],
-                neighbors=[bodies[j] for j in sensed_r],
-            )
-            for k, (gx, gy, sensed_r, sensed_o) in enumerate(
-                zip(
-                    self.goal_x, self.goal_y, self.sensed_robots, self.sensed_obstacles, strict=True
-                )
-            )
-        ]
+        return expand_observations(
+            self,
+            body=BodyState,
+            pose=Pose2D,
+            twist=Twist2D,
+            circle=CircleObstacle,
+            observation=Observation,
+        )
+
+
+def expand_observations(
+    host: Any, *, body: Any, pose: Any, twist: Any, circle: Any, observation: Any
+) -> list[Any]:
+    """The Observations of `host` (a HostObservation, or anything with its fields), each
+    part made by the given type (the models, or `pursuit_msgs.views`' structs: the same
+    field names)."""
+    t, o = host.bodies, host.obstacles
+    bodies = [
+        body(id=i, pose=pose(x=x, y=y, theta=th), twist=twist(v=v, w=w), radius=r)
+        for i, x, y, th, v, w, r in zip(t.id, t.x, t.y, t.theta, t.v, t.w, t.radius, strict=True)
+    ]
+    circles = [
+        circle(id=i, x=x, y=y, radius=r)
+        for i, x, y, r in zip(o.id, o.x, o.y, o.radius, strict=True)
+    ]
+    motion = twist(v=host.goal_speed, w=0.0)
+    heading = host.goal_heading
+    rows = zip(host.goal_x, host.goal_y, host.sensed_robots, host.sensed_obstacles, strict=True)
+    return [
+        observation(
+            tick=host.tick,
+            stamp=host.stamp,
+            robot=bodies[k],
+            goal=body(id="goal", pose=pose(x=gx, y=gy, theta=heading), twist=motion),
+            obstacles=[circles[j] for j in sensed_o],
+            neighbors=[bodies[j] for j in sensed_r],
+        )
+        for k, (gx, gy, sensed_r, sensed_o) in enumerate(rows)
+    ]
 
 
 class CommandBatch(_Message):

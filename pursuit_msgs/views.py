@@ -33,6 +33,7 @@ from pursuit_msgs.models import (
     HostObservation,
     Observation,
     VelocityCommand,
+    expand_observations,
 )
 
 NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
@@ -244,32 +245,14 @@ def decode_host_observation(payload: bytes) -> HostObservationView:
 def observations_in(host: HostObservationView) -> list[ObservationView]:
     """The Observation of each robot observed in `host`, in row order: the same fields and
     floats as the world's Observation of that robot (tested)."""
-    t = host.bodies
-    bodies = [
-        BodyView(id=i, pose=PoseView(x=x, y=y, theta=th), twist=TwistView(v=v, w=w), radius=r)
-        for i, x, y, th, v, w, r in zip(t.id, t.x, t.y, t.theta, t.v, t.w, t.radius, strict=True)
-    ]
-    o = host.obstacles
-    circles = [
-        CircleView(id=i, x=x, y=y, radius=r)
-        for i, x, y, r in zip(o.id, o.x, o.y, o.radius, strict=True)
-    ]
-    motion = TwistView(v=host.goal_speed, w=0.0)
-    return [
-        ObservationView(
-            tick=host.tick,
-            stamp=host.stamp,
-            robot=bodies[k],
-            goal=BodyView(
-                id="goal", pose=PoseView(x=gx, y=gy, theta=host.goal_heading), twist=motion
-            ),
-            obstacles=[circles[j] for j in sensed_o],
-            neighbors=[bodies[j] for j in sensed_r],
-        )
-        for k, (gx, gy, sensed_r, sensed_o) in enumerate(
-            zip(host.goal_x, host.goal_y, host.sensed_robots, host.sensed_obstacles, strict=True)
-        )
-    ]
+    return expand_observations(
+        host,
+        body=BodyView,
+        pose=PoseView,
+        twist=TwistView,
+        circle=CircleView,
+        observation=ObservationView,
+    )
 
 
 def _one_by_one(

@@ -4,17 +4,20 @@ accept, with the same values, and reject the rest with the models' reasons."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 
 import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic import BaseModel
 
 from pursuit_msgs import codec
 from pursuit_msgs.errors import DecodeError, OversizedError
 from pursuit_msgs.models import CommandBatch, HostObservation, Observation, VelocityCommand
 from pursuit_msgs.views import (
     BadItem,
+    HostObservationView,
     ObservationView,
     decode_command,
     decode_command_batch,
@@ -31,17 +34,27 @@ from tests.support.hostile import (
 )
 
 
-def same_as_model(payload: bytes) -> None:
+def decodes_as_model(
+    model: type[BaseModel], decoder: Callable[[bytes], object], payload: bytes
+) -> tuple[BaseModel, object] | None:
+    """The model and the view of `payload`; or None when both reject it, for the same
+    reason."""
     try:
-        model = codec.decode(Observation, payload)
+        found = codec.decode(model, payload)
     except DecodeError as exc:
         with pytest.raises(DecodeError) as got:
-            decode_observation(payload)
+            decoder(payload)
         assert (type(got.value), got.value.reason) == (type(exc), exc.reason)
-        return
-    view = decode_observation(payload)
-    assert isinstance(view, ObservationView)
-    assert msgspec.to_builtins(view) == model.model_dump()
+        return None
+    return found, decoder(payload)
+
+
+def same_as_model(payload: bytes) -> None:
+    both = decodes_as_model(Observation, decode_observation, payload)
+    if both is not None:
+        model, view = both
+        assert isinstance(view, ObservationView)
+        assert msgspec.to_builtins(view) == model.model_dump()
 
 
 @settings(max_examples=300, deadline=None)
@@ -150,18 +163,14 @@ def host_fields() -> dict[str, object]:
 
 
 def same_host_as_model(payload: bytes) -> None:
-    try:
-        model = codec.decode(HostObservation, payload)
-    except DecodeError as exc:
-        with pytest.raises(DecodeError) as got:
-            decode_host_observation(payload)
-        assert (type(got.value), got.value.reason) == (type(exc), exc.reason)
-        return
-    view = decode_host_observation(payload)
-    assert msgspec.to_builtins(view) == model.model_dump()
-    assert [msgspec.to_builtins(o) for o in observations_in(view)] == [
-        o.model_dump() for o in model.observations()
-    ]
+    both = decodes_as_model(HostObservation, decode_host_observation, payload)
+    if both is not None:
+        model, view = both
+        assert isinstance(model, HostObservation) and isinstance(view, HostObservationView)
+        assert msgspec.to_builtins(view) == model.model_dump()
+        assert [msgspec.to_builtins(o) for o in observations_in(view)] == [
+            o.model_dump() for o in model.observations()
+        ]
 
 
 def test_host_observations_decode_as_the_model_decides() -> None:
