@@ -6,7 +6,7 @@ access control (`access_control`, default deny) then lets each user do exactly w
 needs, on the keys of docs/INTERFACES.md §1:
 
 - `world`: puts the map, the state, the events, every robot's obs and every agent host's
-  ObservationBatch, answers map queries, holds its token; hears every robot's cmd, every agent
+  HostObservation, answers map queries, holds its token; hears every robot's cmd, every agent
   host's CommandBatch and every liveliness token.
 - `agent-{id}` (a single agent): puts its robot's cmd and status and holds its claim; hears
   its robot's obs, the map, the events and the world's token; queries the map.

@@ -1,7 +1,7 @@
 """The world's zenoh endpoints (docs/INTERFACES.md §1), opened and closed together.
 
 Puts: the Map (and a queryable on its key, for agents that join late), WorldState, one
-Observation per robot of a single agent and one ObservationBatch per agent host, Events.
+Observation per robot of a single agent and one HostObservation per agent host, Events.
 Takes: every robot's commands and every agent host's CommandBatches (into a FairInbox: a small
 FIFO per robot and per agent host, bounded in items and bytes, so a flood on one key cannot
 drop another key's commands, and one shared FIFO for keys of no robot or host) and the

@@ -95,7 +95,7 @@ class WorldPort(Protocol):
 
     def add_host(self, host: str) -> None:
         """Agent host `host` drives robots: its CommandBatches get a FIFO of their own in
-        `commands` and its ObservationBatches a publisher."""
+        `commands` and its HostObservations a publisher."""
         ...
 
     def drop_host(self, host: str) -> None:
@@ -104,7 +104,7 @@ class WorldPort(Protocol):
         ...
 
     def put_host_obs(self, host: str, payload: bytes) -> None:
-        """Put an ObservationBatch for agent host `host` (after `add_host`)."""
+        """Put a HostObservation for agent host `host` (after `add_host`)."""
         ...
 
     def put_state(self, payload: bytes) -> None: ...
