@@ -131,7 +131,7 @@ class VelocityCommand(_Message):
 class BodyTable(_Message):
     """Bodies as columns: row k is body `id[k]` at (`x[k]`, `y[k]`, heading `theta[k]`),
     moving at `v[k]` m/s and turning at `w[k]` rad/s, of radius `radius[k]`; each list as
-    long as `id`."""
+    long as `id`, each id once."""
 
     id: list[RobotId]
     x: list[Finite] = Field(description="m")
@@ -144,12 +144,13 @@ class BodyTable(_Message):
     @model_validator(mode="after")
     def _columns_alike(self) -> BodyTable:
         _same_lengths(self, ("id", "x", "y", "theta", "v", "w", "radius"))
+        _each_once(self.id, "body")
         return self
 
 
 class CircleTable(_Message):
     """Obstacles' enclosing circles as columns: row k is obstacle `id[k]` centred at
-    (`x[k]`, `y[k]`) of radius `radius[k]`."""
+    (`x[k]`, `y[k]`) of radius `radius[k]`; each id once."""
 
     id: list[str]
     x: list[Finite] = Field(description="centre x, m")
@@ -159,7 +160,13 @@ class CircleTable(_Message):
     @model_validator(mode="after")
     def _columns_alike(self) -> CircleTable:
         _same_lengths(self, ("id", "x", "y", "radius"))
+        _each_once(self.id, "obstacle")
         return self
+
+
+def _each_once(ids: list[str], what: str) -> None:
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"a {what} twice in one table")
 
 
 def _same_lengths(table: BaseModel, fields: tuple[str, ...]) -> None:

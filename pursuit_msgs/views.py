@@ -111,8 +111,11 @@ class BodyTableView(msgspec.Struct, frozen=True, kw_only=True):
             and len(self.v) == len(self.w) == len(self.radius) == n
         ):
             raise ValueError("columns of unequal lengths")
-        if not _ROBOT_IDS.fullmatch("".join([i + "\n" for i in self.id])):
+        joined = "".join([i + "\n" for i in self.id])
+        if joined.count("\n") != n or not _ROBOT_IDS.fullmatch(joined):
             raise ValueError("a robot id not of the pattern")
+        if len(set(self.id)) != n:
+            raise ValueError("a body twice")
         if min(self.radius, default=0.0) < 0.0:
             raise ValueError("a negative radius")
 
@@ -128,6 +131,8 @@ class CircleTableView(msgspec.Struct, frozen=True, kw_only=True):
     def __post_init__(self) -> None:
         if not len(self.x) == len(self.y) == len(self.radius) == len(self.id):
             raise ValueError("columns of unequal lengths")
+        if len(set(self.id)) != len(self.id):
+            raise ValueError("an obstacle twice")
         if min(self.radius, default=0.0) < 0.0:
             raise ValueError("a negative radius")
 

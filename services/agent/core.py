@@ -393,9 +393,9 @@ class AgentIO(ClosedOnExit):
     def accept_host(self, sample: Received, log: Rejections) -> list[HostRow]:
         """The sound rows of the HostObservation in `sample` (on the host's obs key), each
         (the message, the row of an observed robot of this process). A message that does not
-        decode, or with a magnitude out of range, is dropped whole; a row of a robot not ours,
-        named twice, or older than its last answer is dropped alone (each counted and
-        reported)."""
+        decode (a body twice in it, say), or with a magnitude out of range, is dropped whole; a
+        row of a robot not ours, or older than its last answer, is dropped alone (each counted
+        and reported)."""
         if sample.oversized:
             self.reject(log, None, "oversized", f"host observation of {sample.oversized} bytes")
             return []
@@ -409,17 +409,13 @@ class AgentIO(ClosedOnExit):
                 log, None, "out_of_range", f"a magnitude over {OBS_LIMIT:g} at {message.tick}"
             )
             return []
-        out: list[HostRow] = []
-        named: set[str] = set()
-        for k, rid in enumerate(message.observed):
-            if rid in self.refused:
-                continue  # another agent steers it
-            if rid in named:
-                self.reject(log, rid, "repeated", f"{rid!r} twice in one message")
-            elif self._current(rid, message.tick, log):
-                named.add(rid)
-                out.append(HostRow(message, k))
-        return out
+        # A body is once in its table (the model's check): no robot twice.
+        return [
+            HostRow(message, k)
+            for k, rid in enumerate(message.observed)
+            if rid not in self.refused  # else another agent steers it
+            and self._current(rid, message.tick, log)
+        ]
 
     def _sound(self, obs: ObservationView, log: Rejections) -> bool:
         """The checks after decoding: magnitudes in range, and `_current`."""

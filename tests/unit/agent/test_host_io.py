@@ -43,10 +43,10 @@ def test_a_message_keeps_its_sound_rows_and_counts_each_bad_one(endpoint: str) -
     log = Rejections("test", quiet=True)
     config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
     with open_session(config) as session, AgentIO(session, W, specs, host="h0") as io:
-        # r1 twice in one message (repeated), r9 not the host's (wrong_robot)
-        got = io.accept_host(message(4, "r0", "r1", "r1", "r9"), log)
+        # r9 not the host's (wrong_robot)
+        got = io.accept_host(message(4, "r0", "r1", "r9"), log)
         assert [(row.robot_id, row.k) for row in got] == [("r0", 0), ("r1", 1)]
-        assert dict(log.counts) == {"repeated": 1, "wrong_robot": 1}
+        assert dict(log.counts) == {"wrong_robot": 1}
         huge = host_fields(4, ["r0", "r2"])
         huge["bodies"] = {**huge["bodies"], "v": [1.0, 1e9]}  # type: ignore[dict-item]
         non_finite = json.dumps(dict(host_fields(4, ["r0"]), stamp="@")).replace('"@"', "1e999")
@@ -54,13 +54,13 @@ def test_a_message_keeps_its_sound_rows_and_counts_each_bad_one(endpoint: str) -
             Received("k", json.dumps(huge).encode(), 0.0),  # m/s: more than any world gives
             Received("k", non_finite.encode(), 0.0),
             Received("k", b'{"tick": 4}', 0.0),
+            message(4, "r0", "r1", "r1"),  # a body twice: invalid
             Received("k", b"[1, 2]", 0.0),
             Received("k", b"", 0.0, oversized=10**7),
         ):
             assert io.accept_host(whole, log) == []
         assert dict(log.counts) == {
-            "repeated": 1, "wrong_robot": 1, "out_of_range": 1, "non_finite": 1, "invalid": 2,
-            "oversized": 1,
+            "wrong_robot": 1, "out_of_range": 1, "non_finite": 1, "invalid": 3, "oversized": 1,
         }  # fmt: skip
         # A row older than the robot's last answer: stale.
         # Its commands of a round leave in one CommandBatch on its host key.

@@ -186,6 +186,10 @@ def test_host_observations_decode_as_the_model_decides() -> None:
         dict(sound, tick=7.0, extra="ignored"),  # the model coerces and ignores these
         dict(sound, bodies=dict(bodies, x=[0.0, 1.0])),  # columns of unequal lengths
         dict(sound, bodies=dict(bodies, id=["r0", "r/1", "r2"])),  # not a robot id
+        dict(sound, bodies=dict(bodies, id=["r0", "r1", "a\nb"])),  # nor is this one
+        dict(sound, bodies=dict(bodies, id=["r0", "r1", "r0"])),  # a body twice
+        dict(sound, obstacles={"id": ["o1", "o1"], "x": [3.0, 4.0], "y": [-1.0, 1.0],
+                               "radius": [0.5, 0.5]}),  # an obstacle twice
         dict(sound, bodies=dict(bodies, radius=[0.3, -0.3, 0.4])),
         dict(sound, obstacles={"id": ["o1"], "x": [3.0], "y": [-1.0], "radius": []}),
         dict(sound, sensed_robots=[[1], [0, 3]]),  # past the table
