@@ -154,15 +154,8 @@ class _Bodies:
         """Every body's JSON by msgspec, from Structs laid out as `_body` (no dicts built):
         for numbers below `SAME_JSON_BELOW` (the caller checks)."""
         json = _MSGSPEC_JSON
-        return [json(body) for body in self._structs()]
-
-    def plain_json_array(self) -> bytes:
-        """`b"[" + b",".join(self.plain_json()) + b"]"`, in one encoding call."""
-        return _MSGSPEC_JSON(self._structs())
-
-    def _structs(self) -> list[_BodyJson]:
         return [
-            _BodyJson(ident, _PoseJson(x, y, theta), _TwistJson(v, w), r)
+            json(_BodyJson(ident, _PoseJson(x, y, theta), _TwistJson(v, w), r))
             for ident, (x, y, theta), (v, w), r in zip(
                 self.ids, self.poses, self.twists, self.radii, strict=True
             )
@@ -297,13 +290,17 @@ class TickPayloads:
 
     @functools.cached_property
     def _bodies(self) -> list[bytes]:
-        """Each robot's BodyState JSON, made on first use (a world of agent hosts only puts
-        the state, whose bodies `state` encodes in one call)."""
+        """Each robot's BodyState JSON, made on first use (a world of agent hosts only makes
+        the hosts' column pieces, and the state's bodies from them)."""
         rows = self._rows
         return rows.plain_json() if self._plain else [to_json(rows.body(j)) for j in range(self.n)]
 
     def observations(self) -> list[bytes]:
-        """Robot i's Observation payload at index i."""
+        """Robot i's Observation payload at index i (made once)."""
+        return self._observations
+
+    @functools.cached_property
+    def _observations(self) -> list[bytes]:
         sensed_obstacles, sensed_robots = self.world.sense_all()
         bodies, obstacles = self._bodies, self._obstacles
         head, goal = self._head, self._goal
@@ -437,12 +434,11 @@ class TickPayloads:
     def state(self) -> bytes:
         """The WorldState payload."""
         world = self.world
-        if "_bodies" in self.__dict__ or not self._plain:
-            robots = b"".join([b"[", b",".join(self._bodies), b"]"])
-        elif "_column_pieces" in self.__dict__:  # its numbers formatted for the hosts' tables
+        if self._plain and "_column_pieces" in self.__dict__:
+            # the numbers already formatted for the hosts' tables (the same JSON, tested)
             robots = _bodies_from_pieces(self._column_pieces[0])
         else:
-            robots = self._rows.plain_json_array()
+            robots = b"".join([b"[", b",".join(self._bodies), b"]"])
         return b"".join(
             [
                 _open(_state_header(world)),
@@ -467,7 +463,7 @@ def _json_pieces(column: npt.NDArray[np.float64]) -> list[bytes]:
 
 
 def _bodies_from_pieces(pieces: dict[str, list[bytes]]) -> bytes:
-    """The JSON array of every robot's BodyState (as `_Bodies.plain_json_array` lays it out)
+    """The JSON array of every robot's BodyState (as `_Bodies.plain_json` lays each out)
     from its numbers' JSON."""
     columns = [pieces[name] for name in _BODY_COLUMNS]
     bodies = [

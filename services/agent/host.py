@@ -245,33 +245,13 @@ class HostDecider:
             if several:  # each body and obstacle once, however many messages carry it
                 sensed = _first_seen(sensed, t.id, seen)
                 sensed_o = _first_seen(sensed_o, message.obstacles.id, seen_circles)
-            neighbours.append(table[[0, 1, 4, 3, 2]][:, sensed].T)
+            neighbours.append(table[[0, 1, 4, 3, 2]][:, sensed].T)  # x, y, radius, speed, heading
             o = message.obstacles
             circles.append(
                 np.array([o.x, o.y, o.radius], dtype=np.float64).reshape(3, -1)[:, sensed_o].T
             )
-        rows = np.flatnonzero(active)
-        self_index = np.full(n, -1)
-        self_index[rows] = np.arange(len(rows))
-        own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
-        sensed_bodies = np.vstack(neighbours)
-        others = np.vstack([own, sensed_bodies[:, :3]])
-        velocity = np.vstack(
-            [
-                velocity_vectors(self.speed[rows], self.poses[rows, 2]),
-                velocity_vectors(sensed_bodies[:, 3], sensed_bodies[:, 4]),
-            ]
-        )
-        out = batch.step(
-            group[0].message.stamp,
-            self.poses,
-            self.goals,
-            np.vstack(circles),
-            others,
-            self_index,
-            goal_velocity=self.goal_velocity,
-            active=active,
-            other_velocity=velocity,
+        out = self._step(
+            batch, group[0].message.stamp, active, np.vstack(neighbours), np.vstack(circles)
         )
         self._answer(
             out, [(row.robot_id, row.message.tick, row.message.stamp) for row in group], io
@@ -303,22 +283,41 @@ class HostDecider:
                     motion.append((b.twist.v, b.pose.theta))
             for o in obs.obstacles:
                 obstacles.setdefault(o.id, (o.x, o.y, o.radius))
-        # The round's robots, then the others they sense.
+        sensed = np.column_stack(
+            [
+                np.array(list(neighbours.values()), dtype=float).reshape(-1, 3),
+                np.array(motion, dtype=float).reshape(-1, 2),
+            ]
+        )
+        circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
+        out = self._step(batch, group[0].stamp, active, sensed, circles)
+        self._answer(out, [(obs.robot.id, obs.tick, obs.stamp) for obs in group], io)
+
+    def _step(
+        self,
+        batch: BatchPursuer,
+        stamp: float,
+        active: npt.NDArray[np.bool_],
+        sensed: npt.NDArray[np.float64],
+        circles: npt.NDArray[np.float64],
+    ) -> BatchDecision:
+        """One batch step of the `active` rows (their poses, goals and speeds set), the
+        others being the round's robots, then the `sensed` bodies (J, 5: x, y, radius m,
+        speed m/s, heading rad); `circles` (K, 3) the obstacles."""
+        n = len(self.specs)
         rows = np.flatnonzero(active)
         self_index = np.full(n, -1)
         self_index[rows] = np.arange(len(rows))
         own = np.column_stack([self.poses[rows, :2], self.radii[rows]])
-        others = np.vstack([own, np.array(list(neighbours.values())).reshape(-1, 3)])
-        sensed = np.array(motion, dtype=float).reshape(-1, 2)
+        others = np.vstack([own, sensed[:, :3]])
         velocity = np.vstack(
             [
                 velocity_vectors(self.speed[rows], self.poses[rows, 2]),
-                velocity_vectors(sensed[:, 0], sensed[:, 1]),
+                velocity_vectors(sensed[:, 3], sensed[:, 4]),
             ]
         )
-        circles = np.array(list(obstacles.values()), dtype=float).reshape(-1, 3)
-        out = batch.step(
-            group[0].stamp,
+        return batch.step(
+            stamp,
             self.poses,
             self.goals,
             circles,
@@ -328,7 +327,6 @@ class HostDecider:
             active=active,
             other_velocity=velocity,
         )
-        self._answer(out, [(obs.robot.id, obs.tick, obs.stamp) for obs in group], io)
 
     def _answer(
         self, out: BatchDecision, answered: list[tuple[str, int, float]], io: Answers

@@ -153,7 +153,6 @@ class WorldRunner:
         self._map_payload = map_payload
         self._obstacle_json = obstacle_json(world)
         self._obs_tick = -1
-        self._obs_payloads: list[bytes] = []
         self._payloads: TickPayloads | None = None
         """the current tick's payloads (`publish_tick`)"""
         self._obs_wall = 0.0
@@ -182,14 +181,11 @@ class WorldRunner:
             costs = self.stats.costs
             t0 = time.perf_counter()
             goals = world.observed_goals()  # draws the goal noise: once per tick
-            payloads = TickPayloads(world, goals, self._obstacle_json)
-            # Each robot's own Observation only when a robot goes alone (`routes`).
-            self._payloads = payloads
-            self._obs_payloads = payloads.observations() if self.routes()[0] else []
+            payloads = self._payloads = TickPayloads(world, goals, self._obstacle_json)
             t1 = time.perf_counter()
             self._obs_tick = world.tick
             self._obs_wall = time.monotonic()
-            host_encode_s = self._put_observations(range(len(self.ids)))
+            encode_s = self._put_observations(range(len(self.ids)))
             # After the observations, made and put while the agents decide: the state is for
             # the record, not for the loop.
             t2 = time.perf_counter()
@@ -197,8 +193,8 @@ class WorldRunner:
             t3 = time.perf_counter()
             self.link.put_state(state)
             t4 = time.perf_counter()
-            costs["encode"] += (t1 - t0) + host_encode_s + (t3 - t2)
-            costs["send"] += (t2 - t1) - host_encode_s + (t4 - t3)
+            costs["encode"] += (t1 - t0) + encode_s + (t3 - t2)
+            costs["send"] += (t2 - t1) - encode_s + (t4 - t3)
             self.stats.ticks_published += 1
 
     def resend(self, indices: list[int]) -> None:
@@ -211,21 +207,22 @@ class WorldRunner:
         """Put the current observations of robots `indices`: one by one for a single agent's
         robot (or a robot without an agent), in one HostObservation (or a few, when one would
         be over its byte limit) per agent host for the host's robots; the wall s spent
-        encoding the hosts' messages."""
+        encoding them (each made on first use: a robot's own Observation only when one goes
+        alone)."""
         alone, by_host = self.routes()
         wanted = set(indices)
         tick = self._payloads
         assert tick is not None, "publish_tick makes the tick's payloads first"
-        if alone and not self._obs_payloads:  # a robot went alone since the tick was made
-            self._obs_payloads = tick.observations()
-        payloads, ids = self._obs_payloads, self.ids
+        t0 = time.perf_counter()
+        payloads = tick.observations() if alone else []
+        encode_s = time.perf_counter() - t0
+        ids = self.ids
         put = self.link.put_obs
         puts = 0
         for i in alone:
             if i in wanted:
                 put(ids[i], payloads[i])
                 puts += 1
-        encode_s = 0.0
         for host, rows in by_host.items():
             picked = [i for i in rows if i in wanted]
             if not picked:
