@@ -31,7 +31,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=10.0,
         metavar="S",
-        help="loop: wall s of the 1000-robot real-time point (default 10; its target is 30)",
+        help="loop: wall s of the real-time points judged by their share of ticks, 100 agent "
+        "processes and 1000 robots (default 10; the 1000-robot target is 30)",
     )
     parser.add_argument(
         "--points",

@@ -16,8 +16,9 @@ Points (a world and agent processes; `--seconds` of stepping each):
 - 10 agent processes, lockstep: loop latency p99 against the round trip p99; real time 50 Hz;
 - 100 robots of a dense swarm (scenarios/dense-100.yaml) in 4 agent hosts: lockstep ticks/s
   against the headless ones, real time at 50 Hz;
-- 100 agent processes of the same swarm at 20 Hz: the share of complete ticks, and what each
-  process costs in CPU seconds per tick beside the period (the limit of the machine);
+- 100 agent processes of the same swarm at 20 Hz for `--long-seconds` (a ≥ 99 % share needs
+  more than the 60 ticks of 3 s): the share of complete ticks, and what each process costs in
+  CPU seconds per tick beside the period (the limit of the machine);
 - world cost per robot per tick with 100, 200 and 1000 dense robots in 4 hosts (lockstep):
   the world's encode, send, intake and physics, its CPU time, the hosts' decode, guidance and
   encode;
@@ -52,7 +53,7 @@ from pursuit_msgs import keys
 from pursuit_msgs.codec import decode
 from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import Event
-from services.bench.process_stats import cpu_seconds, peak_rss_mb
+from services.bench.process_stats import cpu_seconds, peak_rss_mb, pss_mb
 from services.runtime.children import Child, Children, pursuit_argv
 from services.runtime.latency import latency_figures
 from services.runtime.mailbox import LatestSlot
@@ -94,7 +95,7 @@ class LoopBenchOptions:
     seconds: float
     """wall s of stepping per measurement"""
     long_seconds: float
-    """wall s of the 1000-robot real-time point"""
+    """wall s of the 100-process and the 1000-robot real-time points"""
     points: tuple[str, ...]
     scenarios: Path
 
@@ -214,6 +215,9 @@ class Usage:
     cpu_s: dict[str, float] = field(default_factory=dict)
     """process name -> CPU s within the window"""
     peak_mb: dict[str, float] = field(default_factory=dict)
+    """process name -> peak resident memory (VmHWM), MiB"""
+    pss_mb: dict[str, float] = field(default_factory=dict)
+    """process name -> proportional set size at the end of the window, MiB (adds up)"""
     machine_busy: float = 0.0
     """share of the machine's CPU busy in the window (every process on it)"""
 
@@ -353,6 +357,8 @@ def loop_run(setup: LoopSetup, workdir: Path) -> LoopResult:
                     for c in everyone:
                         if (mb := peak_rss_mb(c.pid)) is not None:
                             usage.peak_mb[c.name] = mb
+                        if (mb := pss_mb(c.pid)) is not None:
+                            usage.pss_mb[c.name] = mb
             children.stop(agents)
         finally:
             watch.close()
@@ -472,10 +478,15 @@ def _usage_line(result: LoopResult, ticks_per_s: float, period: float | None) ->
     if mem:
         text += f"; peak memory world {mem.get('world', float('nan')):.0f} MiB"
         if agent_mem:
-            text += (
-                f", agent processes {min(agent_mem):.0f}-{max(agent_mem):.0f} MiB "
-                f"(total {sum(agent_mem):.0f})"
-            )
+            text += f", agent processes {min(agent_mem):.0f}-{max(agent_mem):.0f} MiB"
+    if result.usage.pss_mb:
+        # RSS counts the shared libraries once per process; PSS shares them out
+        pss = result.usage.pss_mb
+        text += f"; all processes together {sum(pss.values()):.0f} MiB (PSS"
+        if agent_mem and len(agent_mem) > 1:
+            share = [pss[n] for n in agents if n in pss]
+            text += f", each agent process {min(share):.0f}-{max(share):.0f}"
+        text += ")"
     return text
 
 
@@ -597,7 +608,8 @@ def run_bench(options: LoopBenchOptions) -> int:
             _out(_realtime_line(f"100 dense robots in {HOSTS} hosts", rt) + " (target 99.9 %)")
             _out(_usage_line(rt, 50.0, 1 / 50.0))
         if "procs100" in points:
-            rt = loop_run(LoopSetup(dense100, "realtime", seconds, 1, rate=20.0), work)
+            procs = options.long_seconds
+            rt = loop_run(LoopSetup(dense100, "realtime", procs, 1, rate=20.0), work)
             _out(_realtime_line("100 dense robots, 100 agent processes", rt) + " (target 99 %)")
             _out(_usage_line(rt, 20.0, 1 / 20.0))
         if "scale" in points:

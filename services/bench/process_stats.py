@@ -1,5 +1,10 @@
 """What the benchmarks read of a process from /proc: CPU seconds and resident memory.
 
+Resident memory (RSS) counts every page a process maps, the shared libraries' too: ten
+processes of one interpreter with numpy, numba and zenoh each count the same ~120 MiB of
+library text. Their sum overstates what the processes take together; the proportional set
+size (PSS: each shared page divided among the processes that map it) adds up.
+
 Each returns None once the process is gone (its /proc entry with it)."""
 
 from __future__ import annotations
@@ -33,6 +38,18 @@ def peak_rss_mb(pid: int) -> float | None:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def pss_mb(pid: int) -> float | None:
+    """Proportional set size of process `pid` now (its private pages, and its share of each
+    page it shares with other processes), MiB; summed over processes, the memory they take."""
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
                 return int(line.split()[1]) / 1024
     except (OSError, ValueError, IndexError):
         return None

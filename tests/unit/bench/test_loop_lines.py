@@ -37,3 +37,34 @@ def test_the_floor_line_shares_the_agents_cpu_a_tick_among_the_cores(
     line = loop._floor_line(LoopResult(world={}, hosts=[], usage=usage), 1000.0, 0.9)
     assert "2.00 ms over 2 cores" in line
     assert "at least 1.00 ms after its observations (3 x round trip p99: 0.90 ms)" in line
+
+
+def test_the_usage_line_adds_up_the_processes_memory_by_their_shares() -> None:
+    # Peak RSS per process (shared libraries counted in each), and the PSS sum: what they
+    # take together.
+    usage = Usage(
+        window_s=1.0,
+        cpu_s={"world": 0.1, "agent-0": 0.05, "agent-1": 0.05},
+        peak_mb={"world": 300.0, "agent-0": 200.0, "agent-1": 210.0},
+        pss_mb={"world": 180.0, "agent-0": 80.0, "agent-1": 90.0},
+    )
+    line = loop._usage_line(LoopResult(world={}, hosts=[], usage=usage), 100.0, None)
+    assert "peak memory world 300 MiB, agent processes 200-210 MiB" in line
+    assert "all processes together 350 MiB (PSS, each agent process 80-90)" in line
+    assert "total" not in line  # no sum of RSS: it counts the shared pages many times
+
+
+def test_pss_is_read_for_a_live_process_and_none_once_it_is_gone() -> None:
+    import os
+    import subprocess
+    import sys
+
+    from services.bench.process_stats import peak_rss_mb, pss_mb
+
+    mine = pss_mb(os.getpid())
+    peak = peak_rss_mb(os.getpid())
+    assert mine is not None and peak is not None
+    assert 0.0 < mine <= peak
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    assert pss_mb(child.pid) is None
