@@ -589,8 +589,8 @@ class AgentIO(ClosedOnExit):
 
     def send_statuses(self) -> None:
         """Put the statuses `answer` found due, after every command of the round: a status
-        (a full decision, the polar diagram, for a batch row) is for the record, and the
-        world waits for the commands."""
+        (a full decision: blocked sectors and point A) is for the record, and the world
+        waits for the commands."""
         if not self._due:
             return
         t0, c0 = time.perf_counter(), time.thread_time()

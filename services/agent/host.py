@@ -31,7 +31,6 @@ import time
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
 from itertools import chain
 from pathlib import Path
 from typing import Any, Protocol
@@ -333,8 +332,8 @@ class HostDecider:
     ) -> None:
         """Answer each (robot, tick, stamp) with its row of `out`."""
         # The command needs the row's numbers only; its full Decision (blocked sectors and
-        # point A, one polar diagram per row: most of the step's cost) only when a status is
-        # due (`full`).
+        # point A) only when a status is due (`full`): the round's due rows are made in one
+        # compiled call when the first is asked for (`BatchDecision.deferred`).
         v, w, ts = out.v.tolist(), out.w.tolist(), out.theta_star.tolist()
         r, los, rate = out.range.tolist(), out.los.tolist(), out.los_rate.tolist()
         modes, sides = out.mode.tolist(), out.detour_code.tolist()
@@ -342,7 +341,7 @@ class HostDecider:
             i = self.index[rid]
             side = {1: "left", -1: "right"}.get(sides[i]) if modes[i] == "avoidance" else None
             brief = Decision(v[i], w[i], modes[i], ts[i], side, None, r[i], los[i], rate[i], ())
-            io.answer(self.specs[i], tick, stamp, brief, full=partial(out.decision, i))
+            io.answer(self.specs[i], tick, stamp, brief, full=out.deferred(i))
 
 
 def _rows_in(lists: list[list[int]], ks: list[int]) -> list[int]:

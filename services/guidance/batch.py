@@ -6,25 +6,25 @@ uniform grid and kept over the ticks in which nothing moved farther than their m
 cost grows with the neighbours in range rather than with N × P), the conservative test whether
 θ* may be blocked, the velocity obstacles, the braking, and `avoidance.assess` for the rows
 that may be blocked. Here only the arguments are shaped and the lists rebuilt when the kernel
-asks. A row's full `Decision` (polar diagram, point A) is built on request by the scalar code
-from what the step saw.
+asks. A row's full `Decision` (blocked sectors, point A) is built on request, many rows in one
+compiled call (`batch_kernel.statuses`) from what the step saw.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from types import ModuleType
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from services.guidance.avoidance import Assessment, Circle, assess, turn_room
+from services.guidance.avoidance import turn_room
 from services.guidance.errors import InvalidPerceptionError
 from services.guidance.geometry import FloatArray
 from services.guidance.laws import law_class, make_law
-from services.guidance.polar_diagram import escape_sector
 from services.guidance.types import (
     LEFT,
     MODE_CAPTURED,
@@ -97,6 +97,8 @@ class BatchDecision:
         self.los_rate = los_rate
         self.detour_code = detour_code
         self._context = context
+        self._asked: list[int] = []
+        self._done: dict[int, Decision] = {}
 
     @property
     def mode(self) -> npt.NDArray[np.str_]:
@@ -108,138 +110,96 @@ class BatchDecision:
 
     def decision(self, i: int) -> Decision:
         """Row i as the `Decision` a scalar `Pursuer` would have returned."""
-        code = int(self.mode_code[i])
-        mode = MODES[code]
-        r = float(self.range[i])
-        los = float(self.los[i])
-        rate = float(self.los_rate[i])
-        v = float(self.v[i])
-        w = float(self.w[i])
-        ts = float(self.theta_star[i])
-        if code in (CODE_CAPTURED, CODE_INACTIVE):
-            return Decision(v, w, mode, ts, None, None, r, los, rate, ())
-        ctx = self._context
-        circles = ctx.circles([i]).get(i, [])
-        if not circles and ctx.side[i] == 0:
-            return Decision(v, w, mode, ts, None, None, r, los, rate, (escape_sector(los),))
-        a = ctx.assess(i, circles)
-        blocked = a.diagram.blocked()
-        if code != CODE_AVOIDANCE or a.plan is None:
-            return Decision(v, w, mode, ts, None, None, r, los, rate, blocked)
-        return Decision(v, w, mode, ts, a.plan.side, a.plan.waypoint, r, los, rate, blocked)
+        return self.decisions([i])[0]
 
+    def decisions(self, rows: Sequence[int]) -> list[Decision]:
+        """`decision` of each of `rows`, their blocked sectors and points A made in one call
+        of the compiled `batch_kernel.statuses` (from what the step saw, as
+        `avoidance.assess` makes them; tested against it)."""
+        want = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if want.size and (want.min() < 0 or want.max() >= len(self.v)):
+            raise IndexError(f"rows out of 0..{len(self.v) - 1}")
+        offsets, sectors, waypoint = self._context.statuses(want, self.mode_code)
+        bounds = offsets.tolist()
+        starts, ends = sectors.tolist() if sectors.size else ([], [])
+        wx, wy = waypoint.tolist()
+        v, w, ts = self.v[want].tolist(), self.w[want].tolist(), self.theta_star[want].tolist()
+        r, los = self.range[want].tolist(), self.los[want].tolist()
+        rate = self.los_rate[want].tolist()
+        codes, sides = self.mode_code[want].tolist(), self.detour_code[want].tolist()
+        out = []
+        for a in range(len(want)):
+            lo, hi = bounds[a], bounds[a + 1]
+            blocked = tuple(zip(starts[lo:hi], ends[lo:hi], strict=True))
+            avoiding = codes[a] == CODE_AVOIDANCE
+            side = _SIDE_NAME[sides[a]] if avoiding else None
+            point = (wx[a], wy[a]) if avoiding and not math.isnan(wx[a]) else None
+            mode = MODES[codes[a]]
+            out.append(
+                Decision(v[a], w[a], mode, ts[a], side, point, r[a], los[a], rate[a], blocked)
+            )
+        return out
 
-class _CircleSet:
-    """One family of circles (static obstacles, or robots), and the (row, col) pairs of
-    rows and the circles that may be nearer than the row's look-ahead, sorted by row, then
-    by column; velocity (K, 2) m/s of moving circles, None for fixed ones."""
+    def deferred(self, i: int) -> Callable[[], Decision]:
+        """A call that gives `decision(i)` later; the rows asked for this way until the first
+        such call is made are made together then (`decisions`)."""
+        self._asked.append(i)
+        return partial(self._made, i)
 
-    def __init__(
-        self,
-        circles: FloatArray,
-        rows: IntArray,
-        cols: IntArray,
-        velocity: FloatArray | None = None,
-    ) -> None:
-        self.circles = circles
-        self.rows = rows
-        self.cols = cols
-        self.velocity = velocity
-
-
-def _row_circles(cs: _CircleSet, lo: int, hi: int, enlarge: float) -> list[Circle]:
-    """Pairs lo..hi of `cs` (one row's) as enlarged circles (x, y, d[, vx, vy])."""
-    cols = cs.cols[lo:hi]
-    data = cs.circles[cols]
-    d = data[:, 2] + enlarge
-    found: list[Circle] = list(
-        zip(data[:, 0].tolist(), data[:, 1].tolist(), d.tolist(), strict=True)
-    )
-    if cs.velocity is not None:
-        for k, (vx, vy) in enumerate(cs.velocity[cols].tolist()):
-            if vx != 0.0 or vy != 0.0:
-                found[k] = (*found[k], vx, vy)
-    return found
+    def _made(self, i: int) -> Decision:
+        if i not in self._done:
+            asked, self._asked = self._asked, []
+            self._done.update(zip(asked, self.decisions(asked), strict=True))
+        return self._done[i]
 
 
 class _StepContext:
-    """What one step saw, kept so that rows' circles and scalar assessments (for
-    `BatchDecision.decision`) can be made after the step. `side` is the committed side
-    before the step; `theta_star` the law's."""
+    """What one step saw, kept so that rows' full decisions (`BatchDecision.decisions`) can
+    be made after the step: per row (N,) the position, heading, LOS, λ̇, the law's θ*, the
+    look-ahead and the committed side before the step; the circles (static obstacles,
+    robots and the robots' velocities, zero for fixed circles) and the (row, column,
+    family) pairs of `batch_kernel.step`."""
 
     def __init__(
         self,
-        x: FloatArray,
-        y: FloatArray,
-        heading: FloatArray,
-        los: FloatArray,
-        los_rate: FloatArray,
-        theta_star: FloatArray,
-        look_ahead: FloatArray,
+        out: FloatArray,
         side: npt.NDArray[np.int8],
         pursuer: BatchPursuer,
-        families: tuple[FloatArray, FloatArray, FloatArray | None],
-        pairs: tuple[IntArray, IntArray, npt.NDArray[np.int8]],
+        families: tuple[FloatArray, FloatArray, FloatArray],
+        pairs: IntArray,
     ) -> None:
-        self.x = x
-        self.y = y
-        self.heading = heading
-        self.los = los
-        self.los_rate = los_rate
-        self.theta_star = theta_star
-        self.look_ahead = look_ahead
+        self.out = out
         self.side = side
         self.pursuer = pursuer
-        #: (static obstacles, robots, the robots' velocities or None) and the (row, column,
-        #: family) pairs of `batch_kernel.step`, split into `_CircleSet`s on first use.
-        self._families = families
-        self._pairs = pairs
-        self._sets: tuple[_CircleSet, _CircleSet] | None = None
+        self.families = families
+        self.pairs = pairs
 
-    @property
-    def sets(self) -> tuple[_CircleSet, _CircleSet]:
-        """The static obstacles' and the robots' `_CircleSet`."""
-        if self._sets is None:
-            obs, oth, velocity = self._families
-            prow, pcol, pfam = self._pairs
-            static = pfam == 0
-            self._sets = (
-                _CircleSet(obs, prow[static], pcol[static]),
-                _CircleSet(oth, prow[~static], pcol[~static], velocity),
-            )
-        return self._sets
-
-    def circles(self, rows: Sequence[int]) -> dict[int, list[Circle]]:
-        """Each row's enlarged circles (x, y, d) that may matter, static obstacles first, in
-        pair order; a moving neighbour's carry its velocity, as `near_circles` gives them.
-        Made for the rows asked only: a status is due for a few rows a step."""
-        wanted = sorted({int(r) for r in rows})
-        enlarge = self.pursuer.enlarge
-        out: dict[int, list[Circle]] = {}
-        for cs in self.sets:
-            bounds = np.searchsorted(cs.rows, [b for r in wanted for b in (r, r + 1)]).tolist()
-            for r, lo, hi in zip(wanted, bounds[::2], bounds[1::2], strict=True):
-                if hi > lo:
-                    found = _row_circles(cs, lo, hi, float(enlarge[r]))
-                    out[r] = out[r] + found if r in out else found
-        return out
-
-    def assess(self, i: int, circles: list[Circle]) -> Assessment:
-        """The scalar `assess` of row i, as `Pursuer` would have run it this step."""
-        p = self.pursuer
-        return assess(
-            float(self.x[i]),
-            float(self.y[i]),
-            float(self.heading[i]),
-            float(p.speed[i]),
-            float(self.los[i]),
-            float(self.los_rate[i]),
-            float(self.theta_star[i]),
-            float(self.look_ahead[i]),
-            circles,
-            _SIDE_NAME[int(self.side[i])],
-            p.params.detour_margin,
-            float(p.turn_room[i]),
+    def statuses(
+        self, want: IntArray, mode: npt.NDArray[np.int8]
+    ) -> tuple[IntArray, FloatArray, FloatArray]:
+        """`batch_kernel.statuses` of rows `want`."""
+        out, p = self.out, self.pursuer
+        obstacles, others, velocity = self.families
+        return _kernel().statuses(
+            want,
+            out[6],
+            out[7],
+            out[8],
+            p.speed,
+            out[4],
+            out[5],
+            out[9],
+            out[10],
+            self.side,
+            mode,
+            p.enlarge,
+            p.turn_room,
+            obstacles,
+            others,
+            velocity,
+            self.pairs,
+            p._moving,
+            float(p.params.detour_margin),
         )
 
 
@@ -340,10 +300,8 @@ class BatchPursuer:
                 raise InvalidPerceptionError(
                     "other_velocity", f"expected ({len(oth)}, 2), got {velocity.shape}"
                 )
-            has_velocity = True
         else:
             velocity = np.zeros((len(oth), 2))
-            has_velocity = False
         own = np.ascontiguousarray(np.asarray(self_index, dtype=np.int64).reshape(-1))
         if own.shape != (n,):
             raise InvalidPerceptionError("self_index", f"expected ({n},), got {own.shape}")
@@ -390,19 +348,7 @@ class BatchPursuer:
                 lists.build(kernel, status - kernel.REBUILD, out[6], out[7], obs, oth, own)
                 continue
             raise InvalidPerceptionError(*kernel.BAD[status])
-        context = _StepContext(
-            out[6],
-            out[7],
-            out[8],
-            out[4],
-            out[5],
-            out[9],
-            out[10],
-            codes[2],
-            self,
-            (obs, oth, velocity if has_velocity else None),
-            (pairs[0], pairs[1], pairs[2]),
-        )
+        context = _StepContext(out, codes[2], self, (obs, oth, velocity), pairs)
         return BatchDecision(
             out[0], out[1], codes[0], out[2], out[3], out[4], out[5], codes[1], context
         )
@@ -477,11 +423,12 @@ class _NeighbourLists:
 
 def load_kernel() -> None:
     """Compile `batch_kernel` (or load it from numba's cache) now rather than in the first
-    `BatchPursuer.step`: one step of two robots with every kind of circle."""
+    `BatchPursuer.step` and the first full decision: one step of two robots with every kind
+    of circle, and their decisions."""
     specs = [RobotSpec("a", "vpgl"), RobotSpec("b", "vpgl")]
     batch = BatchPursuer(specs, GuidanceParams(robot_avoidance="velocity"))
     poses = np.array([[0.0, 0.0, 0.0], [2.0, 0.1, math.pi]])
-    batch.step(
+    out = batch.step(
         0.0,
         poses,
         np.array([[10.0, 0.0], [-10.0, 0.0]]),
@@ -490,6 +437,7 @@ def load_kernel() -> None:
         np.arange(2),
         other_velocity=np.array([[1.0, 0.0], [-1.0, 0.0]]),
     )
+    out.decisions([0, 1])
 
 
 __all__ = ["MODE_CAPTURED", "BatchDecision", "BatchPursuer", "load_kernel"]

@@ -17,6 +17,11 @@ circle: back away from the nearest obstacle; a committed edge that itself lies i
 half: the free direction of H closest to λ). A row that no beam may block pursues, and its
 committed detour ends, as in `assess`.
 
+`statuses` makes, for the rows whose full Decision is asked for after a step, what `step`
+does not keep: the blocked sectors of H (`PolarDiagram.blocked`) and point A, from the step's
+own inputs and pairs, with the same parts (`_beams`, `_blocking_beam`, `_merge_beams`,
+`_h_merge`, `_plan`).
+
 The code runs one row after another in a fixed order and never uses fast-math, so a step
 gives the same floats on every run. numba's `math` functions may differ from numpy's and the
 `math` module's in the last bit; the commands agree with the scalar `Pursuer` to rounding
@@ -251,26 +256,12 @@ def _turn_crosses(heading, target, start, width):
 
 
 @njit(cache=True)
-def _free_closest(los, margin, lead, tail, f1, i1):
-    """`PolarDiagram.free_direction_closest(λ, margin)` from H1's sectors lead..tail (start,
-    width, first and last beam): H is merged from them and the escape half as `merge_arcs`
-    does. Returns (found, direction, edge, sign): edge a beam index, −1 for the escape
-    half, −2 when λ itself is free (sign 0); found False when H is full."""
-    m = tail - lead + 2
-    a_start = np.empty(m)
-    a_width = np.empty(m)
-    a_first = np.empty(m, dtype=np.int64)
-    a_last = np.empty(m, dtype=np.int64)
-    for g in range(lead, tail + 1):
-        a_start[g - lead] = f1[10, g]
-        a_width[g - lead] = f1[9, g]
-        a_first[g - lead] = i1[2, g]
-        a_last[g - lead] = i1[3, g]
-    a_start[m - 1] = _wrap(los + HALF_PI)  # `escape_arc`
-    a_width[m - 1] = PI
-    a_first[m - 1] = -1
-    a_last[m - 1] = -1
-    # merge_arcs: starts unrolled to [0, 2π), sorted (stably), swept; then the wrap-around.
+def _h_merge(a_start, a_width, a_first, a_last):
+    """`merge_arcs` of arcs (start rad, width rad, first and last beam): starts unrolled to
+    [0, 2π), sorted (stably), swept; then the wrap-around. Returns (first, last, c0, cw, cf,
+    cl): the merged arcs first..last, each's start as given, width, first and last beam
+    (H is full when cw[last] ≥ 2π)."""
+    m = len(a_start)
     key = np.empty(m)
     order = np.empty(m, dtype=np.int64)
     for j in range(m):
@@ -312,6 +303,47 @@ def _free_closest(los, margin, lead, tail, f1, i1):
             cw[last] = end - cs[last]
             cl[last] = cl[first]
         first += 1
+    return first, last, c0, cw, cf, cl
+
+
+@njit(cache=True)
+def _h_arcs(los, lead, tail, nb, f1, i1):
+    """The arcs H is merged from (`PolarDiagram.h_sectors`): H1's sectors lead..tail when
+    they were merged (lead ≤ tail), else the nb raw beams; then the escape half. (start,
+    width, first beam, last beam) arrays."""
+    m = (tail - lead + 2) if lead <= tail else nb + 1
+    a_start = np.empty(m)
+    a_width = np.empty(m)
+    a_first = np.empty(m, dtype=np.int64)
+    a_last = np.empty(m, dtype=np.int64)
+    if lead <= tail:
+        for g in range(lead, tail + 1):
+            a_start[g - lead] = f1[10, g]
+            a_width[g - lead] = f1[9, g]
+            a_first[g - lead] = i1[2, g]
+            a_last[g - lead] = i1[3, g]
+    else:
+        for j in range(nb):  # `PolarDiagram._beam_arcs`
+            a = f1[0, j] - f1[1, j]
+            a_start[j] = a + TWO_PI if a <= -PI else a
+            a_width[j] = 2.0 * f1[1, j]
+            a_first[j] = j
+            a_last[j] = j
+    a_start[m - 1] = _wrap(los + HALF_PI)  # `escape_arc`
+    a_width[m - 1] = PI
+    a_first[m - 1] = -1
+    a_last[m - 1] = -1
+    return a_start, a_width, a_first, a_last
+
+
+@njit(cache=True)
+def _free_closest(los, margin, lead, tail, f1, i1):
+    """`PolarDiagram.free_direction_closest(λ, margin)` from H1's sectors lead..tail (start,
+    width, first and last beam): H is merged from them and the escape half as `merge_arcs`
+    does. Returns (found, direction, edge, sign): edge a beam index, −1 for the escape
+    half, −2 when λ itself is free (sign 0); found False when H is full."""
+    a_start, a_width, a_first, a_last = _h_arcs(los, lead, tail, 0, f1, i1)
+    first, last, c0, cw, cf, cl = _h_merge(a_start, a_width, a_first, a_last)
     if cw[last] >= TWO_PI:  # H is full: no free direction
         return False, 0.0, -2, 0
     holder = -1
@@ -338,36 +370,12 @@ def _free_closest(los, margin, lead, tail, f1, i1):
 
 
 @njit(cache=True)
-def _plan(
-    s,
-    e,
-    pf,
-    pi,
-    velocity,
-    moving,
-    heading,
-    ch,
-    sh,
-    speed,
-    los,
-    los_rate,
-    theta_star,
-    look_ahead,
-    committed,
-    margin,
-    turn_room,
-    f1,
-    i1,
-    mv,
-):
-    """`avoidance.assess` of one row from its pairs s..e−1 (pf: circle centre minus robot
-    and enlarged radius, m; pi: the circle's index, the row, the family, 1 for robots,
-    whose `velocity` (m/s) makes a velocity obstacle when `moving`): (code, θ*, feed-forward
-    rate, side, turn). f1 (11, ·), i1 (4, ·) and mv are scratch of at least e − s columns:
-    few array arguments, because each costs reference counting on every call (with one
-    array per quantity, the call cost more than the plan)."""
-    # diagram_at: beams nearer than the look-ahead; inside a circle, steer straight away
-    # from the centre of the deepest (the first on a tie) and keep the side.
+def _beams(s, e, pf, pi, velocity, moving, ch, sh, speed, look_ahead, f1, mv):
+    """`avoidance.diagram_at` of pairs s..e−1 (as `_plan`): the beams nearer than the
+    look-ahead into f1[0:5] (direction, half-width, free distance, range, enlarged radius)
+    and mv (a velocity obstacle's); returns (their count, the pair of the circle the robot
+    is deepest inside or −1)."""
+    # Inside a circle: the deepest (the first on a tie).
     nb = 0
     deepest = -1
     depth = -1.0
@@ -400,22 +408,27 @@ def _plan(
         f1[3, nb] = r
         f1[4, nb] = d
         nb += 1
-    if deepest >= 0:
-        r = math.sqrt(pf[0, deepest] * pf[0, deepest] + pf[1, deepest] * pf[1, deepest])
-        away = math.atan2(-pf[1, deepest], -pf[0, deepest]) if r > 0.0 else heading
-        return AVOID, away, 0.0, committed, 0
+    return nb, deepest
 
-    # blocking_beam: the nearest beam containing θ*, the first one on a tie.
+
+@njit(cache=True)
+def _blocking_beam(nb, theta_star, f1):
+    """`avoidance.blocking_beam`: the nearest beam containing θ*, the first one on a tie;
+    −1 when θ* is free."""
     hit = -1
     best = math.inf
     for j in range(nb):
         if abs(_wrap(theta_star - f1[0, j])) <= f1[1, j] and f1[2, j] < best:
             best = f1[2, j]
             hit = j
-    if hit < 0:
-        return PURSUE, theta_star, 0.0, 0, 0
+    return hit
 
-    # merge_arcs: starts unrolled to [0, 2π), sorted (stably), swept; then the wrap-around.
+
+@njit(cache=True)
+def _merge_beams(nb, f1, i1):
+    """`merge_arcs` of the nb beams: H1's sectors lead..tail into f1[7:11] (unrolled start,
+    unrolled end, width, start as wrapped) and i1[2:4] (first and last beam), each beam's
+    sector in i1[1] (sorted order in i1[0]); returns (lead, tail)."""
     for j in range(nb):
         a = f1[0, j] - f1[1, j]
         f1[6, j] = a + TWO_PI if a <= -PI else a
@@ -453,6 +466,53 @@ def _plan(
             f1[9, tail] = end - f1[7, tail]
             i1[3, tail] = i1[3, lead]
         lead += 1
+    return lead, tail
+
+
+@njit(cache=True)
+def _plan(
+    s,
+    e,
+    pf,
+    pi,
+    velocity,
+    moving,
+    heading,
+    ch,
+    sh,
+    speed,
+    los,
+    los_rate,
+    theta_star,
+    look_ahead,
+    committed,
+    margin,
+    turn_room,
+    f1,
+    i1,
+    mv,
+):
+    """`avoidance.assess` of one row from its pairs s..e−1 (pf: circle centre minus robot
+    and enlarged radius, m; pi: the circle's index, the row, the family, 1 for robots,
+    whose `velocity` (m/s) makes a velocity obstacle when `moving`): (code, θ*, feed-forward
+    rate, side, turn, point A minus the robot's position x, y m or NaN: none). f1 (11, ·),
+    i1 (4, ·) and mv are scratch of at least e − s columns: few array arguments, because
+    each costs reference counting on every call (with one array per quantity, the call cost
+    more than the plan)."""
+    nb, deepest = _beams(s, e, pf, pi, velocity, moving, ch, sh, speed, look_ahead, f1, mv)
+    if deepest >= 0:
+        # `escape_plan`: point A is the exit point on the deepest circle's surface.
+        dx = pf[0, deepest]
+        dy = pf[1, deepest]
+        d = pf[2, deepest]
+        r = math.sqrt(dx * dx + dy * dy)
+        away = math.atan2(-dy, -dx) if r > 0.0 else heading
+        return AVOID, away, 0.0, committed, 0, dx + d * math.cos(away), dy + d * math.sin(away)
+
+    hit = _blocking_beam(nb, theta_star, f1)
+    if hit < 0:
+        return PURSUE, theta_star, 0.0, 0, 0, math.nan, math.nan
+    lead, tail = _merge_beams(nb, f1, i1)
     if f1[9, tail] >= TWO_PI:
         # H1 covers every direction (`avoidance.boxed_plan`): back away from the nearest
         # obstacle, on the side of eq. 45 for the full sector [−π, π].
@@ -463,7 +523,7 @@ def _plan(
         for j in range(1, nb):
             if f1[2, j] < f1[2, nearest]:
                 nearest = j
-        return AVOID, _wrap(f1[0, nearest] + PI), 0.0, side, 0
+        return AVOID, _wrap(f1[0, nearest] + PI), 0.0, side, 0, math.nan, math.nan
 
     # The sector holding the blocking beam and the free gaps on either side of it.
     sg = i1[1, hit]
@@ -509,17 +569,19 @@ def _plan(
             direction = _wrap(rho + sign * min(min(margin, 0.5 * gap), 0.5 * room))
 
     # Feed-forward: the rate of the edge beam's tangent direction (`avoidance.edge_rate`);
-    # a velocity obstacle's edge has none.
+    # a velocity obstacle's edge has none. Point A: at the edge beam's tangent distance.
     rate = 0.0
+    distance = look_ahead
     if edge < 0:  # bounded by the escape half, or λ itself free: it turns with the LOS
         rate = los_rate
-    elif not mv[edge]:
+    else:
+        distance = math.sqrt(max(f1[3, edge] * f1[3, edge] - f1[4, edge] * f1[4, edge], 0.0))
+    if edge >= 0 and not mv[edge]:
         e_lam = f1[0, edge]
         e_r = f1[3, edge]
         e_d = f1[4, edge]
         lam_rate = -speed * math.sin(heading - e_lam) / e_r
-        tangent = math.sqrt(max(e_r * e_r - e_d * e_d, 0.0))
-        t = max(max(tangent, 0.05 * e_d), 1e-6)
+        t = max(max(distance, 0.05 * e_d), 1e-6)
         rate = lam_rate + sign * (e_d * speed * math.cos(heading - e_lam) / (e_r * t))
 
     # turn_sense: the longer way round when the shorter sweeps a nearer obstacle.
@@ -530,7 +592,9 @@ def _plan(
         longer = err - math.copysign(TWO_PI, err)
         if _swept(heading, longer, nb, f1, turn_room) > short:
             turn = 1 if longer > 0.0 else -1
-    return AVOID, direction, rate, side, turn
+    wx = distance * math.cos(direction)
+    wy = distance * math.sin(direction)
+    return AVOID, direction, rate, side, turn, wx, wy
 
 
 @njit(cache=True)
@@ -928,7 +992,7 @@ def _rows(
             # circle: `assess` would pursue, and a committed detour ends.
             side[i] = 0
             continue
-        got, h, ff, sd, turn = _plan(
+        got, h, ff, sd, turn, _, _ = _plan(
             s, total, pf, pi, velocity, moving, heading[i], ch, sh, v, los[i], los_rate[i],
             theta_star[i], look_ahead[i], committed[i], margin, turn_room[i], f1, i1, mv,
         )  # fmt: skip
@@ -948,3 +1012,101 @@ def _rows(
     pairs[1] = pi[0, :total]
     pairs[2] = pi[2, :total]
     return pairs
+
+
+@njit(cache=True)
+def statuses(
+    want,
+    x,
+    y,
+    heading,
+    speed,
+    los,
+    los_rate,
+    law_theta,
+    look_ahead,
+    committed,
+    mode,
+    enlarge,
+    turn_room,
+    obstacles,
+    others,
+    velocity,
+    pairs,
+    moving,
+    margin,
+):
+    """What rows `want`'s full Decisions hold beyond `step`'s outputs, from the step's own
+    inputs and pairs, as `avoidance.assess` makes them: the blocked sectors of H
+    (`PolarDiagram.blocked`: merged from H1's sectors when θ* was blocked, else from the raw
+    beams, and the escape half) and, for a row in avoidance, point A.
+
+    Per row (N,), as `step` saw them: x, y, heading, speed, los, los_rate, the law's θ*,
+    look-ahead, the side before the step, the mode code, enlargement and turn room; pairs
+    (3, K) `step`'s. Returns (offsets (W + 1,) into sectors, sectors (2, S) ccw (start,
+    end) rad, waypoint (2, W) m, NaN where there is none); a captured or inactive row has
+    no sectors."""
+    m = len(want)
+    lo = np.searchsorted(pairs[0], want)
+    hi = np.searchsorted(pairs[0], want + 1)
+    widest = 1
+    cap = 0
+    for a in range(m):
+        widest = max(widest, hi[a] - lo[a])
+        cap += hi[a] - lo[a] + 1
+    pf = np.empty((3, widest))
+    pi = np.empty((3, widest), dtype=np.int64)
+    f1 = np.empty((11, widest))
+    i1 = np.empty((4, widest), dtype=np.int64)
+    mv = np.empty(widest, dtype=np.bool_)
+    offsets = np.zeros(m + 1, dtype=np.int64)
+    sectors = np.empty((2, cap))
+    waypoint = np.full((2, m), math.nan)
+    count = 0
+    for a in range(m):
+        i = want[a]
+        if mode[i] == CODE_CAPTURED or mode[i] == CODE_INACTIVE:
+            offsets[a + 1] = count
+            continue
+        n = 0
+        for k in range(lo[a], hi[a]):  # as `_take` made them
+            q = pairs[1, k]
+            circles = obstacles if pairs[2, k] == 0 else others
+            pf[0, n] = circles[q, 0] - x[i]
+            pf[1, n] = circles[q, 1] - y[i]
+            pf[2, n] = circles[q, 2] + enlarge[i]
+            pi[0, n] = q
+            pi[1, n] = i
+            pi[2, n] = pairs[2, k]
+            n += 1
+        ch = math.cos(heading[i])
+        sh = math.sin(heading[i])
+        nb, deepest = _beams(
+            0, n, pf, pi, velocity, moving, ch, sh, speed[i], look_ahead[i], f1, mv
+        )
+        lead = 0
+        tail = -1
+        if deepest < 0 and _blocking_beam(nb, law_theta[i], f1) >= 0:
+            lead, tail = _merge_beams(nb, f1, i1)
+        a_start, a_width, a_first, a_last = _h_arcs(los[i], lead, tail, nb, f1, i1)
+        first, last, c0, cw, _, _ = _h_merge(a_start, a_width, a_first, a_last)
+        if cw[last] >= TWO_PI:  # `Arc.as_pair` of the full circle
+            sectors[0, count] = -PI
+            sectors[1, count] = PI
+            count += 1
+        else:
+            for g in range(first, last + 1):
+                sectors[0, count] = c0[g]
+                sectors[1, count] = _wrap(c0[g] + cw[g])
+                count += 1
+        offsets[a + 1] = count
+        if mode[i] == CODE_AVOIDANCE:
+            got, _, _, _, _, wx, wy = _plan(
+                0, n, pf, pi, velocity, moving, heading[i], ch, sh, speed[i], los[i],
+                los_rate[i], law_theta[i], look_ahead[i], committed[i], margin, turn_room[i],
+                f1, i1, mv,
+            )  # fmt: skip
+            if got == AVOID and not math.isnan(wx):
+                waypoint[0, a] = x[i] + wx
+                waypoint[1, a] = y[i] + wy
+    return offsets, sectors[:, :count], waypoint

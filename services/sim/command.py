@@ -139,12 +139,12 @@ def simulate(
             )
             v, w = out.v, out.w
             if sink is not None:
-                decisions = [out.decision(i) for i in range(len(specs))]
+                decisions = out.decisions(range(len(specs)))
             if world.tick % trace.every == 0:
                 modes = [str(m) for m in out.mode]
         if pending and world.time >= pending[0] - 1e-9:
             decisions_at[pending.pop(0)] = (
-                decisions if decisions is not None else [out.decision(i) for i in range(len(specs))]
+                decisions if decisions is not None else out.decisions(range(len(specs)))
             )
         if world.tick % trace.every == 0:
             trace.add(world, modes)

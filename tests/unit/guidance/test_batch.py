@@ -10,6 +10,7 @@ import pytest
 
 from services.guidance import (
     BatchPursuer,
+    Decision,
     GuidanceParams,
     InvalidPerceptionError,
     Perception,
@@ -102,12 +103,7 @@ def _run_both(
             assert got.los_rate == pytest.approx(want.los_rate, abs=1e-9)
             assert got.detour == want.detour
             assert got.theta_star == pytest.approx(want.theta_star, abs=1e-9)
-            assert len(got.blocked) == len(want.blocked)
-            assert np.array(got.blocked).reshape(-1) == pytest.approx(
-                np.array(want.blocked).reshape(-1), abs=1e-9
-            )
-            if want.waypoint is not None:
-                assert got.waypoint == pytest.approx(want.waypoint, abs=1e-9)
+            _same_sectors_and_point(got, want)
             avoidance += want.mode == "avoidance"
         # Move the robots with the batch's commands (exact unicycle steps).
         v, w, th = out.v, out.w, poses[:, 2]
@@ -142,6 +138,54 @@ def test_batch_equals_scalar_with_velocity_obstacles_and_braking(seed: int) -> N
     assert (
         _run_both(seed=seed, n=24, steps=300, with_velocity=True, robot_avoidance="velocity") > 300
     )
+
+
+def _same_sectors_and_point(got: Decision, want: Decision) -> None:
+    """The parts of a full Decision that the compiled `statuses` makes: blocked sectors and
+    point A, as `assess` made them (to rounding)."""
+    assert len(got.blocked) == len(want.blocked)
+    assert np.array(got.blocked).reshape(-1) == pytest.approx(
+        np.array(want.blocked).reshape(-1), abs=1e-9
+    )
+    assert (got.waypoint is None) == (want.waypoint is None)
+    if want.waypoint is not None:
+        assert got.waypoint == pytest.approx(want.waypoint, abs=1e-9)
+
+
+def test_decisions_of_many_rows_and_deferred_ones_equal_each_rows_decision() -> None:
+    rng = np.random.default_rng(4)
+    n = 30
+    specs = _specs(rng, n)
+    batch = BatchPursuer(specs, GuidanceParams(sensing_range=8.0))
+    poses = np.column_stack([rng.uniform(-8, 8, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
+    obstacles = np.column_stack([rng.uniform(-8, 8, (12, 2)), rng.uniform(0.3, 1.5, 12)])
+    others = np.column_stack([poses[:, :2], np.full(n, 0.3)])
+    goals = np.tile([20.0, 3.0], (n, 1))
+    active = np.arange(n) % 7 != 3
+    out = batch.step(0.0, poses, goals, obstacles, others, np.arange(n), active=active)
+    rows = [5, 0, 29, 3, 5, 17]
+    each = [out.decision(i) for i in rows]
+    assert out.decisions(rows) == each
+    later = [out.deferred(i) for i in rows]
+    assert [f() for f in later] == each
+    assert each[3].mode == "inactive" and each[3].blocked == ()
+    assert {d.mode for d in out.decisions(range(n))} >= {"pursuit", "avoidance", "inactive"}
+    with pytest.raises(IndexError):
+        out.decisions([n])
+
+
+def test_a_robot_inside_an_obstacle_reports_the_exit_point_as_point_a() -> None:
+    spec = RobotSpec("a", "vpgl")
+    params = GuidanceParams(robot_avoidance="static")
+    circles = np.array([[0.5, 0.2, 1.0], [3.0, -1.0, 0.5]])
+    p = Perception(0.0, (0.0, 0.0, 0.4), (20.0, 5.0), None, circles, np.zeros((0, 3)))
+    want = Pursuer(spec, params).step(p)
+    out = BatchPursuer([spec], params).step(
+        0.0, [[0.0, 0.0, 0.4]], [[20.0, 5.0]], circles, np.zeros((0, 3)), [-1]
+    )
+    got = out.decision(0)
+    assert want.mode == got.mode == "avoidance" and want.waypoint is not None
+    _same_sectors_and_point(got, want)
 
 
 def test_batch_modes_and_capture() -> None:
@@ -215,6 +259,7 @@ def test_batch_equals_scalar_in_the_rare_cases_of_assess(monkeypatch: pytest.Mon
         assert (got.mode, got.detour) == (want.mode, want.detour)
         assert got.w == pytest.approx(want.w, abs=1e-9)
         assert got.theta_star == pytest.approx(want.theta_star, abs=1e-9)
+        _same_sectors_and_point(got, want)
     assert seen["boxed"] > 0 and seen["free"] > 0
 
 

@@ -37,7 +37,7 @@ def test_kernel_pairs_every_circle_within_reach(seed: int, look: float, spread: 
     poses = np.column_stack([x, y, np.zeros(n)])
     goals = np.column_stack([x + 1e9, y])
     out = batch.step(0.0, poses, goals, obstacles, others, np.arange(n))
-    prow, pcol, pfam = out._context._pairs
+    prow, pcol, pfam = out._context.pairs
     want = []
     for i in range(n):
         for family, circles in enumerate((obstacles, others)):
@@ -74,7 +74,7 @@ def test_one_compiled_version_whatever_the_callers_types() -> None:
     others = np.column_stack([poses[:, :2], [0.3, 0.3]])  # Fortran order
     velocity = np.array([[1.0, 0.0, 9.0], [-1.0, 0.0, 9.0]])[:, :2]  # strided
     for k in range(3):
-        batch.step(
+        out = batch.step(
             0.1 * k,
             poses,
             np.asfortranarray([[10.0, 0.0], [-10.0, 1.0]]),
@@ -83,7 +83,10 @@ def test_one_compiled_version_whatever_the_callers_types() -> None:
             np.arange(2, dtype=np.int32),
             other_velocity=velocity,
         )
+        out.decisions(np.array([1, 0], dtype=np.int32) if k else [0])
+        out.decision(1)
     assert len(batch_kernel.step.signatures) == 1
+    assert len(batch_kernel.statuses.signatures) == 1
 
 
 def test_batch_runs_are_bit_identical_across_runs_and_processes() -> None:
