@@ -57,6 +57,7 @@ from services.convert import (
     status_payload,
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
+from services.guidance.batch import make_together
 from services.guidance.engine import BATCH_FROM, CHOICES
 from services.runtime.closing import ClosedOnExit
 from services.runtime.liveliness import process_ident, refused_holder
@@ -595,6 +596,7 @@ class AgentIO(ClosedOnExit):
             return
         t0, c0 = time.perf_counter(), time.thread_time()
         due, self._due = self._due, []
+        make_together(full for *_, full in due)  # a batch step's due rows in one call
         for spec, tick, stamp, decision, full in due:
             whole = decision if full is None else full()
             self._status[spec.id].put(status_payload(spec, tick, stamp, whole))

@@ -332,8 +332,8 @@ class HostDecider:
     ) -> None:
         """Answer each (robot, tick, stamp) with its row of `out`."""
         # The command needs the row's numbers only; its full Decision (blocked sectors and
-        # point A) only when a status is due (`full`): the round's due rows are made in one
-        # compiled call when the first is asked for (`BatchDecision.deferred`).
+        # point A) only when a status is due (`full`): `AgentIO.send_statuses` makes the
+        # round's due rows in one compiled call (`make_together`).
         v, w, ts = out.v.tolist(), out.w.tolist(), out.theta_star.tolist()
         r, los, rate = out.range.tolist(), out.los.tolist(), out.los_rate.tolist()
         modes, sides = out.mode.tolist(), out.detour_code.tolist()

@@ -35,21 +35,20 @@ def rss_kib(pid: int) -> int | None:
 
 def peak_rss_mb(pid: int) -> float | None:
     """Peak resident memory (VmHWM) of process `pid`, MiB."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
+    return _kib_field(f"/proc/{pid}/status", "VmHWM:")
 
 
 def pss_mb(pid: int) -> float | None:
     """Proportional set size of process `pid` now (its private pages, and its share of each
     page it shares with other processes), MiB; summed over processes, the memory they take."""
+    return _kib_field(f"/proc/{pid}/smaps_rollup", "Pss:")
+
+
+def _kib_field(path: str, name: str) -> float | None:
+    """The `name` line's kB figure of a /proc file, MiB; None once the process is gone."""
     try:
-        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
-            if line.startswith("Pss:"):
+        for line in Path(path).read_text().splitlines():
+            if line.startswith(name):
                 return int(line.split()[1]) / 1024
     except (OSError, ValueError, IndexError):
         return None

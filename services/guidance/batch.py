@@ -13,8 +13,7 @@ compiled call (`batch_kernel.statuses`) from what the step saw.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from functools import partial
+from collections.abc import Iterable, Sequence
 from types import ModuleType
 from typing import Any
 
@@ -97,7 +96,6 @@ class BatchDecision:
         self.los_rate = los_rate
         self.detour_code = detour_code
         self._context = context
-        self._asked: list[int] = []
         self._done: dict[int, Decision] = {}
 
     @property
@@ -140,17 +138,38 @@ class BatchDecision:
             )
         return out
 
-    def deferred(self, i: int) -> Callable[[], Decision]:
-        """A call that gives `decision(i)` later; the rows asked for this way until the first
-        such call is made are made together then (`decisions`)."""
-        self._asked.append(i)
-        return partial(self._made, i)
+    def deferred(self, i: int) -> DeferredDecision:
+        """A call that gives `decision(i)` later (`make_together` makes many at once)."""
+        return DeferredDecision(self, i)
 
     def _made(self, i: int) -> Decision:
         if i not in self._done:
-            asked, self._asked = self._asked, []
-            self._done.update(zip(asked, self.decisions(asked), strict=True))
+            self._done[i] = self.decisions([i])[0]
         return self._done[i]
+
+
+class DeferredDecision:
+    """Row `row`'s full Decision of a step, made when called (`BatchDecision.deferred`)."""
+
+    __slots__ = ("batch", "row")
+
+    def __init__(self, batch: BatchDecision, row: int) -> None:
+        self.batch = batch
+        self.row = row
+
+    def __call__(self) -> Decision:
+        return self.batch._made(self.row)
+
+
+def make_together(calls: Iterable[object]) -> None:
+    """Make the decisions of the `DeferredDecision`s among `calls` before they are called:
+    one `BatchDecision.decisions` call per step (other calls are left alone)."""
+    by_step: dict[int, tuple[BatchDecision, list[int]]] = {}
+    for call in calls:
+        if isinstance(call, DeferredDecision) and call.row not in call.batch._done:
+            by_step.setdefault(id(call.batch), (call.batch, []))[1].append(call.row)
+    for batch, rows in by_step.values():
+        batch._done.update(zip(rows, batch.decisions(rows), strict=True))
 
 
 class _StepContext:
@@ -440,4 +459,11 @@ def load_kernel() -> None:
     out.decisions([0, 1])
 
 
-__all__ = ["MODE_CAPTURED", "BatchDecision", "BatchPursuer", "load_kernel"]
+__all__ = [
+    "MODE_CAPTURED",
+    "BatchDecision",
+    "BatchPursuer",
+    "DeferredDecision",
+    "load_kernel",
+    "make_together",
+]

@@ -18,6 +18,7 @@ from services.guidance import (
     RobotSpec,
     avoidance,
 )
+from services.guidance.batch import make_together
 from services.guidance.geometry import wrap_angle
 from services.guidance.polar_diagram import PolarDiagram
 from tests.support.guidance import DT
@@ -168,6 +169,12 @@ def test_decisions_of_many_rows_and_deferred_ones_equal_each_rows_decision() -> 
     assert out.decisions(rows) == each
     later = [out.deferred(i) for i in rows]
     assert [f() for f in later] == each
+    # made ahead, for the asked rows only, in one call
+    again = batch.step(0.1, poses, goals, obstacles, others, np.arange(n), active=active)
+    calls = [again.deferred(i) for i in rows[:3]]
+    make_together([*calls, lambda: None])
+    assert sorted(again._done) == sorted(rows[:3])
+    assert [f() for f in calls] == again.decisions(rows[:3])
     assert each[3].mode == "inactive" and each[3].blocked == ()
     assert {d.mode for d in out.decisions(range(n))} >= {"pursuit", "avoidance", "inactive"}
     with pytest.raises(IndexError):
