@@ -595,8 +595,8 @@ class AgentIO(ClosedOnExit):
         if not self._due:
             return
         t0, c0 = time.perf_counter(), time.thread_time()
+        make_together(full for *_, full in self._due)  # a batch step's due rows in one call
         due, self._due = self._due, []
-        make_together(full for *_, full in due)  # a batch step's due rows in one call
         for spec, tick, stamp, decision, full in due:
             whole = decision if full is None else full()
             self._status[spec.id].put(status_payload(spec, tick, stamp, whole))

@@ -4,10 +4,11 @@ A step is one call of the compiled `batch_kernel.step`, row by row: the inputs c
 LOS, λ̇ and the law; then each row's candidate circles from neighbour lists (built through a
 uniform grid and kept over the ticks in which nothing moved farther than their margin, so the
 cost grows with the neighbours in range rather than with N × P), the conservative test whether
-θ* may be blocked, the velocity obstacles, the braking, and `avoidance.assess` for the rows
-that may be blocked. Here only the arguments are shaped and the lists rebuilt when the kernel
-asks. A row's full `Decision` (blocked sectors, point A) is built on request, many rows in one
-compiled call (`batch_kernel.statuses`) from what the step saw.
+θ* may be blocked, the velocity obstacles, the braking, and `avoidance.assess` compiled
+(`batch_kernel._plan`) for the rows that may be blocked. Here only the arguments are shaped
+and the lists rebuilt when the kernel asks. A row's full `Decision` (blocked sectors, point A)
+is built on request, many rows in one compiled call (`batch_kernel.statuses`) from what the
+step saw.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ class BatchDecision:
         """`decision` of each of `rows`, their blocked sectors and points A made in one call
         of the compiled `batch_kernel.statuses` (from what the step saw, as
         `avoidance.assess` makes them; tested against it)."""
-        want = np.asarray(rows, dtype=np.int64).reshape(-1)
+        want = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1))
         if want.size and (want.min() < 0 or want.max() >= len(self.v)):
             raise IndexError(f"rows out of 0..{len(self.v) - 1}")
         offsets, sectors, waypoint = self._context.statuses(want, self.mode_code)

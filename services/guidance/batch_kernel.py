@@ -931,6 +931,7 @@ def _rows(
             cap,
         )  # fmt: skip
         if total == s:
+            side[i] = 0  # no circle near: `assess` pursues, and a committed detour ends
             continue
         ch = math.cos(heading[i])
         sh = math.sin(heading[i])
@@ -1038,8 +1039,9 @@ def statuses(
 ):
     """What rows `want`'s full Decisions hold beyond `step`'s outputs, from the step's own
     inputs and pairs, as `avoidance.assess` makes them: the blocked sectors of H
-    (`PolarDiagram.blocked`: merged from H1's sectors when θ* was blocked, else from the raw
-    beams, and the escape half) and, for a row in avoidance, point A.
+    (`PolarDiagram.blocked`: merged from H1's sectors when the robot is inside no circle and
+    θ* was blocked, else from the raw beams, and the escape half) and, for a row in
+    avoidance, point A.
 
     Per row (N,), as `step` saw them: x, y, heading, speed, los, los_rate, the law's θ*,
     look-ahead, the side before the step, the mode code, enlargement and turn room; pairs

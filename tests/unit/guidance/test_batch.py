@@ -275,3 +275,22 @@ def test_a_batch_of_no_rows_steps() -> None:
     for k, obstacles in enumerate((np.zeros((0, 3)), np.array([[1.0, 1.0, 1.0]]))):
         out = b.step(0.1 * k, np.zeros((0, 3)), np.zeros((0, 2)), obstacles, np.zeros((0, 3)), [])
         assert len(out) == 0
+
+
+def test_a_committed_detour_ends_when_no_circle_is_near_as_in_the_scalar_pursuer() -> None:
+    """An obstacle to the right of the path, then none (the detour ends), then one to the
+    left: the batch row picks its side afresh, as `Pursuer` does."""
+    spec = RobotSpec("a", "vpgl")
+    params = GuidanceParams(robot_avoidance="static")
+    scalar = Pursuer(spec, params)
+    batch = BatchPursuer([spec], params)
+    none = np.zeros((0, 3))
+    for k, circles in enumerate((np.array([[3.0, -0.2, 0.5]]), none, np.array([[3.0, 0.2, 0.5]]))):
+        t = 0.1 * k
+        p = Perception(t, (0.0, 0.0, 0.0), (20.0, 0.0), None, circles, none)
+        want = scalar.step(p)
+        got = batch.step(t, [[0.0, 0.0, 0.0]], [[20.0, 0.0]], circles, none, [-1]).decision(0)
+        assert (got.mode, got.detour) == (want.mode, want.detour), k
+        assert got.w == pytest.approx(want.w, abs=1e-9), k
+        if k == 1:
+            assert batch._side.tolist() == [0]
