@@ -20,7 +20,7 @@ committed detour ends, as in `assess`.
 `statuses` makes, for the rows whose full Decision is asked for after a step, what `step`
 does not keep: the blocked sectors of H (`PolarDiagram.blocked`) and point A, from the step's
 own inputs and pairs, with the same parts (`_beams`, `_blocking_beam`, `_merge_beams`,
-`_h_merge`, `_plan`).
+`_h_merge`, `_plan_beams`).
 
 The code runs one row after another in a fixed order and never uses fast-math, so a step
 gives the same floats on every run. numba's `math` functions may differ from numpy's and the
@@ -494,24 +494,51 @@ def _plan(
 ):
     """`avoidance.assess` of one row from its pairs s..e−1 (pf: circle centre minus robot
     and enlarged radius, m; pi: the circle's index, the row, the family, 1 for robots,
-    whose `velocity` (m/s) makes a velocity obstacle when `moving`): (code, θ*, feed-forward
-    rate, side, turn, point A minus the robot's position x, y m or NaN: none). f1 (11, ·),
-    i1 (4, ·) and mv are scratch of at least e − s columns: few array arguments, because
-    each costs reference counting on every call (with one array per quantity, the call cost
-    more than the plan)."""
+    whose `velocity` (m/s) makes a velocity obstacle when `moving`): `_beams`, then
+    `_plan_beams`. f1 (11, ·), i1 (4, ·) and mv are scratch of at least e − s columns: few
+    array arguments, because each costs reference counting on every call (with one array
+    per quantity, the call cost more than the plan)."""
     nb, deepest = _beams(s, e, pf, pi, velocity, moving, ch, sh, speed, look_ahead, f1, mv)
+    return _plan_beams(
+        nb, deepest, pf, heading, speed, los, los_rate, theta_star, look_ahead, committed,
+        margin, turn_room, f1, i1, mv,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _plan_beams(
+    nb,
+    deepest,
+    pf,
+    heading,
+    speed,
+    los,
+    los_rate,
+    theta_star,
+    look_ahead,
+    committed,
+    margin,
+    turn_room,
+    f1,
+    i1,
+    mv,
+):
+    """`_plan` from the row's nb beams in f1 and the pair it is deepest inside (`_beams`):
+    (code, θ*, feed-forward rate, side, turn, point A's distance from the robot along θ*,
+    m, or NaN: none)."""
     if deepest >= 0:
-        # `escape_plan`: point A is the exit point on the deepest circle's surface.
+        # `escape_plan`: point A is the exit point on the deepest circle's surface, d − r
+        # from the robot straight away from the centre.
         dx = pf[0, deepest]
         dy = pf[1, deepest]
         d = pf[2, deepest]
         r = math.sqrt(dx * dx + dy * dy)
         away = math.atan2(-dy, -dx) if r > 0.0 else heading
-        return AVOID, away, 0.0, committed, 0, dx + d * math.cos(away), dy + d * math.sin(away)
+        return AVOID, away, 0.0, committed, 0, d - r
 
     hit = _blocking_beam(nb, theta_star, f1)
     if hit < 0:
-        return PURSUE, theta_star, 0.0, 0, 0, math.nan, math.nan
+        return PURSUE, theta_star, 0.0, 0, 0, math.nan
     lead, tail = _merge_beams(nb, f1, i1)
     if f1[9, tail] >= TWO_PI:
         # H1 covers every direction (`avoidance.boxed_plan`): back away from the nearest
@@ -523,7 +550,7 @@ def _plan(
         for j in range(1, nb):
             if f1[2, j] < f1[2, nearest]:
                 nearest = j
-        return AVOID, _wrap(f1[0, nearest] + PI), 0.0, side, 0, math.nan, math.nan
+        return AVOID, _wrap(f1[0, nearest] + PI), 0.0, side, 0, math.nan
 
     # The sector holding the blocking beam and the free gaps on either side of it.
     sg = i1[1, hit]
@@ -592,9 +619,7 @@ def _plan(
         longer = err - math.copysign(TWO_PI, err)
         if _swept(heading, longer, nb, f1, turn_room) > short:
             turn = 1 if longer > 0.0 else -1
-    wx = distance * math.cos(direction)
-    wy = distance * math.sin(direction)
-    return AVOID, direction, rate, side, turn, wx, wy
+    return AVOID, direction, rate, side, turn, distance
 
 
 @njit(cache=True)
@@ -993,7 +1018,7 @@ def _rows(
             # circle: `assess` would pursue, and a committed detour ends.
             side[i] = 0
             continue
-        got, h, ff, sd, turn, _, _ = _plan(
+        got, h, ff, sd, turn, _ = _plan(
             s, total, pf, pi, velocity, moving, heading[i], ch, sh, v, los[i], los_rate[i],
             theta_star[i], look_ahead[i], committed[i], margin, turn_room[i], f1, i1, mv,
         )  # fmt: skip
@@ -1102,13 +1127,12 @@ def statuses(
                 sectors[1, count] = _wrap(c0[g] + cw[g])
                 count += 1
         offsets[a + 1] = count
-        if mode[i] == CODE_AVOIDANCE:
-            got, _, _, _, _, wx, wy = _plan(
-                0, n, pf, pi, velocity, moving, heading[i], ch, sh, speed[i], los[i],
-                los_rate[i], law_theta[i], look_ahead[i], committed[i], margin, turn_room[i],
-                f1, i1, mv,
+        if mode[i] == CODE_AVOIDANCE:  # the step's plan again, from the same beams
+            got, h, _, _, _, distance = _plan_beams(
+                nb, deepest, pf, heading[i], speed[i], los[i], los_rate[i], law_theta[i],
+                look_ahead[i], committed[i], margin, turn_room[i], f1, i1, mv,
             )  # fmt: skip
-            if got == AVOID and not math.isnan(wx):
-                waypoint[0, a] = x[i] + wx
-                waypoint[1, a] = y[i] + wy
+            if got == AVOID and not math.isnan(distance):
+                waypoint[0, a] = x[i] + distance * math.cos(h)
+                waypoint[1, a] = y[i] + distance * math.sin(h)
     return offsets, sectors[:, :count], waypoint
