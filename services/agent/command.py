@@ -21,8 +21,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import zenoh
-
 from pursuit_msgs import keys
 from pursuit_msgs.errors import ConfigError
 from services.agent.core import (
@@ -39,7 +37,7 @@ from services.guidance import GuidanceError
 from services.guidance.engine import uses_batch
 from services.guidance.laws import check_deviation
 from services.runtime.interpreter import settle
-from services.runtime.mailbox import LatestSlot, Received, received
+from services.runtime.mailbox import NewestSample
 from services.runtime.signals import exit_status, stop_on_signals
 from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
 from services.runtime.zenoh_config import options_from_args as zenoh_options
@@ -101,13 +99,9 @@ def serve(options: AgentOptions) -> int:
     """Steer `options.robot` until stopped; the exit status."""
     robot, world, period = options.robot, options.world, options.status_period
     log = Rejections(f"pursuit agent {robot}", quiet=options.quiet)
-    slot: LatestSlot[Received] = LatestSlot()
     with stop_on_signals() as stop, open_session(build_config(options.zenoh)) as session:
-
-        def on_obs(sample: zenoh.Sample) -> None:
-            slot.push(received(sample))
-
-        with session.declare_subscriber(keys.obs_key(world, robot), on_obs):
+        slot = NewestSample(session, keys.obs_key(world, robot), stop)
+        try:
             world_map = fetch_map(session, world, stop, log, run_id=options.run)
             if world_map is None:
                 return exit_status(stop)
@@ -124,6 +118,7 @@ def serve(options: AgentOptions) -> int:
                 status_period=period,
                 run_id=world_map.run_id,
                 pinned=options.run is not None,
+                wake=slot.wake,
             ) as io:
                 log.say(
                     f"steering {spec.id} ({spec.law}, alpha {spec.alpha:+.4f} rad, "
@@ -135,7 +130,7 @@ def serve(options: AgentOptions) -> int:
                     io.housekeeping(log)
                     if io.finished:
                         break
-                    sample = slot.take(0.2)
+                    sample = slot.take()  # None: news for housekeeping, or a stop
                     if sample is None:
                         continue
                     obs = io.accept(sample, log)
@@ -174,7 +169,11 @@ def serve(options: AgentOptions) -> int:
                     except GuidanceError as exc:  # finite but unusable (e.g. bad shapes)
                         io.reject(log, spec.id, "unusable", str(exc))
             refused = spec.id in io.refused
+        finally:
+            slot.close()
     log.say("stopped")
+    if slot.ring_full:
+        log.say(f"{slot.ring_full} times {slot.RING} observations were waiting: older ones lost")
     if log.counts or not options.quiet:
         print(log.summary(slot.overwritten), file=sys.stderr)
     return EXIT_REFUSED if refused else exit_status(stop)

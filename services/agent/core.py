@@ -284,9 +284,13 @@ class AgentIO(ClosedOnExit):
         holder: str | None = None,
         run_id: str | None = None,
         pinned: bool = False,
+        wake: Callable[[], None] | None = None,
     ) -> None:
         """`holder`: this process's id in its claims (default `host`, else host-pid);
-        `run_id`: the run of the map this agent took; `pinned`: steer only that run."""
+        `run_id`: the run of the map this agent took; `pinned`: steer only that run;
+        `wake`: called (on a zenoh thread) when there is news for `housekeeping`, to wake a
+        main loop that waits without a timeout."""
+        self._wake = wake
         self.world = world
         self.holder = holder or host or process_ident("agent-")
         self.run_id = run_id
@@ -457,6 +461,7 @@ class AgentIO(ClosedOnExit):
                         self._new_run = True
             elif run == self.run_id:
                 self._run_over(f"the world of run {run} is gone")
+        self._tell()
 
     def _on_event(self, sample: zenoh.Sample) -> None:
         try:
@@ -472,6 +477,14 @@ class AgentIO(ClosedOnExit):
                 and refused_holder(event.detail) == self.holder
             ):
                 self._refusals.append((event.robot_id, event.detail))
+        self._tell()
+
+    def _tell(self) -> None:
+        """Wake the main loop when there is news for `housekeeping` (a zenoh thread)."""
+        with self._epoch_lock:
+            news = bool(self._news or self._refusals or self.finished)
+        if news and self._wake is not None:
+            self._wake()
 
     def _run_over(self, what: str) -> None:
         """Note the end of the current run, once (the caller holds the lock)."""

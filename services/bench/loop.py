@@ -4,7 +4,7 @@ same run.
 Baselines, measured first, all over tcp/127.0.0.1:
 - raw round trip: one process puts a ping, another answers it with a pong; from the first's
   put to its receipt of the pong. Twice: the answer put from the zenoh callback itself, and
-  put from the main thread after a hand-over through a slot (the agents' path).
+  put from the main thread, which takes the pings as an agent takes its observations.
 - timer: how late a bare Python loop on a 50 Hz and a 20 Hz schedule wakes up (the floor
   under any real-time figure), and the machine's load (other processes included: on a shared
   machine the real-time figures are pessimistic; judge them against these).
@@ -38,7 +38,6 @@ import json
 import math
 import os
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -54,6 +53,7 @@ from pursuit_msgs.codec import decode
 from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import Event
 from services.bench.process_stats import cpu_seconds, peak_rss_mb, pss_mb
+from services.bench.transport import FanOut, fan_out, round_trip
 from services.runtime.children import Child, Children, pursuit_argv
 from services.runtime.latency import latency_figures
 from services.runtime.mailbox import LatestSlot
@@ -64,8 +64,6 @@ from services.runtime.zenoh_config import (
     loopback_endpoint,
 )
 
-PING_KEY = "bench/ping"
-PONG_KEY = "bench/pong"
 POINTS = ("one", "ten", "dense100", "procs100", "scale", "dense1000")
 HOSTS = 4
 """agent hosts of the dense points"""
@@ -123,59 +121,6 @@ def options_from(args: argparse.Namespace) -> LoopBenchOptions:
 
 def bench(args: argparse.Namespace) -> int:
     return run_bench(options_from(args))
-
-
-# -- raw round trip ---------------------------------------------------------------------------
-
-
-def echo_main(endpoint: str, via_slot: bool) -> int:
-    """The far end of the ping: answer every ping with a pong carrying the same bytes."""
-    config = build_config(ZenohOptions(mode="client", connect=(endpoint,)))
-    with zenoh.open(config) as session:
-        pong = session.declare_publisher(PONG_KEY, express=True)
-        slot: LatestSlot[bytes] = LatestSlot()
-        if via_slot:
-            sub = session.declare_subscriber(PING_KEY, lambda s: slot.push(s.payload.to_bytes()))
-        else:
-            sub = session.declare_subscriber(PING_KEY, lambda s: pong.put(s.payload.to_bytes()))
-        token = session.liveliness().declare_token("bench/alive/echo")
-        while sub is not None and token is not None:
-            item = slot.take(0.5)
-            if item == b"stop":
-                return 0
-            if item is not None:
-                pong.put(item)
-        return 0
-
-
-def round_trip(seconds: float, via_slot: bool) -> dict[str, Any]:
-    endpoint = loopback_endpoint(free_tcp_port())
-    config = build_config(ZenohOptions(mode="router", listen=(endpoint,)))
-    argv = [sys.executable, "-m", "services.bench.loop", "echo", endpoint, str(int(via_slot))]
-    with zenoh.open(config) as session, Children(grace=2.0) as children:
-        slot: LatestSlot[float] = LatestSlot()
-        alive: LatestSlot[bool] = LatestSlot()
-        subs = [
-            session.declare_subscriber(PONG_KEY, lambda s: slot.push(time.perf_counter())),
-            session.liveliness().declare_subscriber("bench/alive/*", lambda s: alive.push(True)),
-        ]
-        ping = session.declare_publisher(PING_KEY, express=True)
-        children.start("echo", argv)
-        if alive.take(30.0) is None:
-            raise RuntimeError("echo process did not come up")
-        time.sleep(0.2)
-        samples: list[float] = []
-        end = time.perf_counter() + seconds
-        while time.perf_counter() < end:
-            sent = time.perf_counter()
-            ping.put(b"ping")
-            got = slot.take(1.0)
-            if got is not None:
-                samples.append(got - sent)
-        ping.put(b"stop")
-        for sub in subs:
-            sub.undeclare()
-    return latency_figures(samples[10:])
 
 
 def timer_lateness(seconds: float, rate: float = 50.0) -> dict[str, Any]:
@@ -427,6 +372,37 @@ def headless_ticks_per_s(scenario: Path, ticks: int) -> float:
     return float(result.summary["ticks"]) / (time.perf_counter() - started)
 
 
+def tick_messages(scenario: Path, per_process: int) -> tuple[list[bytes], int]:
+    """What a lockstep tick of `scenario` sends with `per_process` robots in each agent
+    process (as `loop_run` groups them): each process's observation payload at the first tick
+    (a robot's Observation for one robot, else a HostObservation of the group's), and the
+    size of the largest answer (a VelocityCommand, or a CommandBatch of the group's
+    commands), with numbers of full precision."""
+    from services.convert import TickPayloads, command_batches, command_payload, obstacle_json
+    from services.guidance import Decision
+    from sim_world.scenario import load_scenario
+    from sim_world.world import World
+
+    world = World(load_scenario(scenario))
+    tick = TickPayloads(world, world.observed_goals(), obstacle_json(world))
+    ids = world.robot_ids
+    starts = range(0, len(ids), per_process)
+    groups = [list(range(i, min(i + per_process, len(ids)))) for i in starts]
+    decision = Decision(1 / 3, -2 / 7, "pursuit", 1 / 9, None, None, 7 / 3, -5 / 11, 1 / 13, ())
+    if per_process == 1:
+        pings = tick.observations()
+        answers = [command_payload(rid, 1000, 10.000000000000002, decision) for rid in ids]
+    else:
+        pings = [tick.host_observations(rows)[0] for rows in groups]
+        answers = [
+            command_batches(
+                [command_payload(ids[i], 1000, 10.000000000000002, decision) for i in rows]
+            )[0]
+            for rows in groups
+        ]
+    return pings, max(len(a) for a in answers)
+
+
 # -- printing ---------------------------------------------------------------------------------
 
 
@@ -502,6 +478,31 @@ def _floor_line(result: LoopResult, ticks_per_s: float, target_ms: float) -> str
     )
 
 
+def fan_out_of(scenario: Path, per_process: int, seconds: float) -> tuple[FanOut, int, int]:
+    """`fan_out` with the messages of a lockstep tick of `scenario` (`tick_messages`): the
+    result, the largest observation payload and the answer's size, bytes."""
+    pings, answer = tick_messages(scenario, per_process)
+    return fan_out(seconds, pings, answer), max(len(p) for p in pings), answer
+
+
+def _transport_line(
+    measured: tuple[FanOut, int, int], rtt: dict[str, Any], headless: float | None
+) -> str:
+    """The transport alone with a point's messages: its rounds/s, against the headless
+    ticks/s when given, and its replies' latency against the round trip's p99."""
+    fan, out_bytes, back_bytes = measured
+    count = fan.reply["n"] // max(1, fan.last["n"])
+    share = None if headless is None else 100 * fan.rounds_per_s / headless
+    against = "" if share is None else f" = {share:.1f} % of headless"
+    return (
+        f"    the transport alone: {count} echo processes, each sent this point's message "
+        f"({out_bytes} B at most) and answering with one of {back_bytes} B, no work: "
+        f"{fan.rounds_per_s:.0f} rounds/s{against}; replies {_ms(fan.reply)}, "
+        f"p99 = {fan.reply['p99'] / rtt['p99']:.1f} x round trip p99"
+        + (f"; {fan.lost} rounds lost" if fan.lost else "")
+    )
+
+
 def _costs_line(result: LoopResult) -> str:
     world = result.net["cost_us_per_robot_tick"]
     parts = ", ".join(f"{k} {v:.2f}" for k, v in world.items())
@@ -539,7 +540,7 @@ def run_bench(options: LoopBenchOptions) -> int:
     rtt_callback = round_trip(seconds, via_slot=False)
     rtt = round_trip(seconds, via_slot=True)
     _out(f"  echo from the callback:     {_ms(rtt_callback)}")
-    _out(f"  echo via slot + main loop:  {_ms(rtt)}   (the baseline below)")
+    _out(f"  echo from the main loop:    {_ms(rtt)}   (the baseline below)")
     busy0 = machine_cpu()
     for rate in (50.0, 20.0):
         jitter = timer_lateness(min(seconds, 3.0), rate)
@@ -580,6 +581,7 @@ def run_bench(options: LoopBenchOptions) -> int:
             )
             _out(_usage_line(ten, ten.ticks_per_s(seconds), None))
             _out(_floor_line(ten, ten.ticks_per_s(seconds), 3 * rtt["p99"]))
+            _out(_transport_line(fan_out_of(ring_scenario(10, work), 1, seconds), rtt, None))
             rt = loop_run(LoopSetup(ring_scenario(10, work), "realtime", seconds), work)
             _out(_realtime_line("10 agent processes", rt))
         dense100 = dense_scenario(100, options.scenarios, work)
@@ -604,6 +606,7 @@ def run_bench(options: LoopBenchOptions) -> int:
                 f"at most {cores / cpu_all:.0f} ticks/s = {100 * cores / cpu_all / headless:.1f} % "
                 f"of headless; 15 % needs {1e3 * cores / (0.15 * headless):.2f} ms a tick"
             )
+            _out(_transport_line(fan_out_of(dense100, 100 // HOSTS, seconds), rtt, headless))
             rt = loop_run(LoopSetup(dense100, "realtime", seconds, 100 // HOSTS), work)
             _out(_realtime_line(f"100 dense robots in {HOSTS} hosts", rt) + " (target 99.9 %)")
             _out(_usage_line(rt, 50.0, 1 / 50.0))
@@ -651,10 +654,3 @@ def run_bench(options: LoopBenchOptions) -> int:
                 _out(_costs_line(rt))
                 _out(_usage_line(rt, 20.0, 1 / 20.0))
     return 0
-
-
-if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "echo":
-        sys.exit(echo_main(sys.argv[2], bool(int(sys.argv[3]))))
-    print("usage: pursuit bench loop", file=sys.stderr)
-    sys.exit(2)

@@ -1,12 +1,14 @@
 """Thread-safe hand-over points between zenoh callbacks and a process's main loop.
 
 zenoh calls a subscriber's callback on its own thread. A callback here only copies the sample's
-key and bytes into one of these and returns: it never decodes, never waits, never blocks the
+key and bytes into one of these (but `NewestSample`, which has none) and returns: it never decodes, never waits, never blocks the
 network thread. The main loop takes what arrived, with a timeout so that it can also watch its
 stop flag.
 
 - `LatestSlot`: a ring of one. An agent wants the newest observation only; an older one that was
   never read is overwritten (and counted).
+- `NewestSample`: the same for one subscription without a callback: the main loop takes the
+  samples from zenoh's own ring channel (no Python thread between the network and the loop).
 - `LatestByKey`: one such slot per key (an agent host serving many robots).
 - `BoundedFifo`: keeps every item in arrival order up to a capacity in items and in bytes,
   then drops the newest and counts it (the recorder's queue). zenoh's own `FifoChannel` blocks
@@ -22,6 +24,7 @@ zenoh.
 
 from __future__ import annotations
 
+import secrets
 import threading
 import time
 from collections import Counter, deque
@@ -31,6 +34,7 @@ from typing import Generic, NamedTuple, TypeVar
 import zenoh
 
 from pursuit_msgs.codec import max_bytes_for_key
+from services.runtime.signals import StopFlag, StopInterrupt
 
 T = TypeVar("T")
 
@@ -82,6 +86,84 @@ class LatestSlot(Generic[T]):
                 self._cond.wait(timeout)
             item, self._item = self._item, None
             return item
+
+
+class NewestSample:
+    """The newest sample of subscription `key`, taken by the loop's own thread out of zenoh's
+    ring channel (`take`). A callback would hand each sample over through a Python thread of
+    its own: a thread wake and a GIL hand-over per sample, about a quarter of an agent's CPU
+    a tick (`pursuit bench loop`'s round trips show both paths).
+
+    `take` has no timeout (zenoh's `recv` has none): it returns None when `wake()` is called
+    from any thread, or when a stop signal comes (`StopFlag.interrupting`). A wake is a
+    sample put within this session only, marked with a secret: one from elsewhere, whatever
+    it holds, is taken as a sample.
+    """
+
+    RING = 64
+    """samples held between two takes (1.3 s of a robot's observations at 50 Hz; at most
+    64 x zenoh's 576 KiB message cap in memory whatever a flood sends): when a take finds
+    the ring full, older ones may have been lost (`ring_full` counts such takes)"""
+
+    def __init__(self, session: zenoh.Session, key: str, stop: StopFlag) -> None:
+        self._session = session
+        self._key = key
+        self._stop = stop
+        self._mark = secrets.token_bytes(16)
+        self._sub = session.declare_subscriber(key, zenoh.handlers.RingChannel(self.RING))
+        self._lock = threading.Lock()
+        self._closed = False
+        self.overwritten = 0
+        """samples replaced by a newer one before a take"""
+        self.ring_full = 0
+
+    def wake(self) -> None:
+        """Make the waiting (or the next) `take` return None; nothing once closed. (Wakes
+        come from zenoh's threads: one at a time, and never while `close` runs, so that none
+        is in the session when it closes.)"""
+        with self._lock:
+            if self._closed:
+                return
+            self._session.put(
+                self._key,
+                b"",
+                attachment=self._mark,
+                allowed_destination=zenoh.Locality.SESSION_LOCAL,
+            )
+
+    def take(self) -> Received | None:
+        """The newest sample not taken yet, waiting for one; None on a stop, or on a wake with
+        no sample come since the last take."""
+        handler = self._sub.handler
+        sample: zenoh.Sample | None
+        with self._stop.interrupting():
+            if self._stop:
+                return None
+            try:
+                sample = handler.recv()
+            except StopInterrupt:
+                return None
+        newest: zenoh.Sample | None = None
+        for _ in range(self.RING):  # at most a ring's worth: a flood cannot hold the loop
+            if sample is None:
+                break
+            if not self._is_wake(sample):
+                if newest is not None:
+                    self.overwritten += 1
+                newest = sample
+            sample = handler.try_recv()
+        else:
+            self.ring_full += 1
+        return None if newest is None else received(newest)
+
+    def _is_wake(self, sample: zenoh.Sample) -> bool:
+        attachment = sample.attachment
+        return attachment is not None and attachment.to_bytes() == self._mark
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+            self._sub.undeclare()
 
 
 class LatestByKey(Generic[T]):

@@ -13,6 +13,10 @@ from types import FrameType
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+class StopInterrupt(Exception):
+    """Raised by a stop signal into the main thread's wait within `StopFlag.interrupting`."""
+
+
 class StopFlag:
     """Set by a signal (or by the program); loops poll `is_set()` or `wait(timeout)`."""
 
@@ -20,6 +24,18 @@ class StopFlag:
         self._event = threading.Event()
         self.signal: int | None = None
         """the signal that set the flag, if one did"""
+        self._interrupting = False
+
+    @contextmanager
+    def interrupting(self) -> Iterator[None]:
+        """Within the block (on the main thread), a stop signal also raises StopInterrupt:
+        for a wait without a timeout that runs the signal handlers while it blocks (a zenoh
+        channel's `recv`). The caller checks the flag inside the block, before it waits."""
+        self._interrupting = True
+        try:
+            yield
+        finally:
+            self._interrupting = False
 
     def set(self) -> None:
         self._event.set()
@@ -55,6 +71,8 @@ def stop_on_signals() -> Iterator[StopFlag]:
     def handler(signum: int, frame: FrameType | None) -> None:
         flag.signal = signum
         flag.set()
+        if flag._interrupting:
+            raise StopInterrupt(signum)
 
     previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
     _active.append(flag)

@@ -1,0 +1,123 @@
+"""`NewestSample` over a real zenoh router on loopback: the newest sample wins and the ones it
+replaced are counted, a wake returns None only when no sample came, a sample from elsewhere is
+never taken for a wake (whatever it carries), and a stop signal ends a wait that has no
+timeout."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+import zenoh
+
+from services.runtime.mailbox import NewestSample
+from services.runtime.signals import StopFlag, stop_on_signals
+from services.runtime.zenoh_config import ZenohOptions, build_config, free_tcp_port
+from services.runtime.zenoh_config import loopback_endpoint
+from tests.support.bus import client_config
+
+KEY = "pursuit/test/robot/r0/obs"
+
+
+@pytest.fixture
+def sessions() -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
+    """(the taker's session: a router; a peer's client session of it)."""
+    endpoint = loopback_endpoint(free_tcp_port())
+    router = zenoh.open(build_config(ZenohOptions(mode="router", listen=(endpoint,))))
+    try:
+        with zenoh.open(client_config(endpoint)) as peer:
+            yield router, peer
+    finally:
+        router.close()
+
+
+def _settled(inbox: NewestSample, peer: zenoh.Session) -> None:
+    """Wait until the peer's puts reach the inbox (the subscription is known to it)."""
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        peer.put(KEY, b"probe")
+        time.sleep(0.05)
+        got = inbox.take()
+        if got is not None and got.payload == b"probe":
+            inbox.overwritten = 0
+            return
+    raise AssertionError("the peer's puts never arrived")
+
+
+ARRIVE_S = 0.3
+"""time for a peer's puts to reach the inbox's ring (they take well under 1 ms on loopback)"""
+
+
+def test_the_newest_sample_is_taken_and_the_replaced_ones_counted(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    router, peer = sessions
+    inbox = NewestSample(router, KEY, StopFlag())
+    _settled(inbox, peer)
+    for k in range(5):
+        peer.put(KEY, f"obs {k}".encode())
+    time.sleep(ARRIVE_S)
+    got = inbox.take()
+    assert got is not None and got.payload == b"obs 4" and got.key == KEY
+    assert inbox.overwritten == 4 and inbox.ring_full == 0
+    inbox.close()
+
+
+def test_a_wake_returns_none_but_never_hides_a_sample(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    router, peer = sessions
+    inbox = NewestSample(router, KEY, StopFlag())
+    _settled(inbox, peer)
+    threading.Timer(0.2, inbox.wake).start()
+    assert inbox.take() is None  # woken while waiting
+    peer.put(KEY, b"obs")
+    time.sleep(ARRIVE_S)
+    inbox.wake()  # after the sample: the sample is still taken
+    got = inbox.take()
+    assert got is not None and got.payload == b"obs" and inbox.overwritten == 0
+    inbox.close()
+
+
+def test_a_sample_from_elsewhere_is_not_a_wake_whatever_it_carries(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    router, peer = sessions
+    inbox = NewestSample(router, KEY, StopFlag())
+    _settled(inbox, peer)
+    # What a wake looks like, but without this process's secret: taken as a sample (and the
+    # caller then rejects it as it rejects any payload that does not decode).
+    peer.put(KEY, b"", attachment=b"\x00" * 16)
+    got = inbox.take()
+    assert got is not None and got.payload == b""
+    inbox.close()
+
+
+def test_a_stop_signal_ends_a_wait_without_timeout(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    router, _ = sessions
+    with stop_on_signals() as stop:
+        inbox = NewestSample(router, KEY, stop)
+        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGTERM)).start()
+        started = time.monotonic()
+        assert inbox.take() is None
+        assert stop and stop.signal == signal.SIGTERM
+        assert time.monotonic() - started < 5.0
+        assert inbox.take() is None  # a stopped flag: no wait at all
+        inbox.close()
+
+
+def test_a_stop_set_before_the_wait_does_not_wait(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    router, _ = sessions
+    stop = StopFlag()
+    stop.set()
+    inbox = NewestSample(router, KEY, stop)
+    assert inbox.take() is None
+    inbox.close()
