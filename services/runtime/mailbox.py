@@ -1,9 +1,9 @@
 """Thread-safe hand-over points between zenoh callbacks and a process's main loop.
 
 zenoh calls a subscriber's callback on its own thread. A callback here only copies the sample's
-key and bytes into one of these (but `NewestSample`, which has none) and returns: it never decodes, never waits, never blocks the
+key and bytes into one of these and returns: it never decodes, never waits, never blocks the
 network thread. The main loop takes what arrived, with a timeout so that it can also watch its
-stop flag.
+stop flag (`NewestSample` has no callback: the loop takes from zenoh's channel itself).
 
 - `LatestSlot`: a ring of one. An agent wants the newest observation only; an older one that was
   never read is overwritten (and counted).

@@ -16,8 +16,12 @@ import zenoh
 
 from services.runtime.mailbox import NewestSample
 from services.runtime.signals import StopFlag, stop_on_signals
-from services.runtime.zenoh_config import ZenohOptions, build_config, free_tcp_port
-from services.runtime.zenoh_config import loopback_endpoint
+from services.runtime.zenoh_config import (
+    ZenohOptions,
+    build_config,
+    free_tcp_port,
+    loopback_endpoint,
+)
 from tests.support.bus import client_config
 
 KEY = "pursuit/test/robot/r0/obs"
