@@ -151,6 +151,22 @@ def test_a_robot_never_commanded_is_reported_stopped_once() -> None:
     assert g.velocities(0.1)[2] == []
 
 
+def test_at_the_start_an_answer_to_the_first_tick_counts_from_the_start() -> None:
+    """r0 answered tick 0 while the world waited 3 s for r1: at the start its command is not
+    old (no stop, no resume); r1's older answer, to another tick, still is."""
+    g = gate(timeout=0.5)
+    g.offer(cmd("r0", 0, wall=0.0), newest_tick=0, oldest_tick=0)
+    g.offer(cmd("r1", 0, wall=2.9), newest_tick=0, oldest_tick=0)
+    g.start_clock(0, 3.0)
+    v, _, notices = g.velocities(3.2)
+    assert v.tolist() == [1.0, 1.0] and notices == []
+    late = gate(timeout=0.5)
+    late.offer(cmd("r0", 0, wall=0.0), newest_tick=5, oldest_tick=0)
+    late.start_clock(5, 3.0)  # r0's command answers tick 0, not the tick the run starts at
+    notices = late.velocities(3.2)[2]
+    assert [(n.kind, n.robot_id) for n in notices] == [("robot_stopped", "r0")]
+
+
 def test_lockstep_counts_only_the_current_tick() -> None:
     g = gate()
     g.offer(cmd("r0", 7), newest_tick=7, oldest_tick=7)
