@@ -164,7 +164,10 @@ def test_at_the_start_an_answer_to_the_first_tick_counts_from_the_start() -> Non
     late.offer(cmd("r0", 0, wall=0.0), newest_tick=5, oldest_tick=0)
     late.start_clock(5, 3.0)  # r0's command answers tick 0, not the tick the run starts at
     notices = late.velocities(3.2)[2]
-    assert [(n.kind, n.robot_id) for n in notices] == [("robot_stopped", "r0")]
+    assert [(n.kind, n.robot_id) for n in notices] == [
+        ("robot_stopped", "r0"),
+        ("robot_stopped", "r1"),  # never commanded
+    ]
 
 
 def test_lockstep_counts_only_the_current_tick() -> None:
