@@ -173,7 +173,10 @@ def serve(options: AgentOptions) -> int:
             slot.close()
     log.say("stopped")
     if slot.ring_full:
-        log.say(f"{slot.ring_full} times {slot.RING} observations were waiting: older ones lost")
+        log.say(
+            f"{slot.ring_full} times {slot.RING} observations were waiting: older ones may "
+            "have been lost, uncounted"
+        )
     if log.counts or not options.quiet:
         print(log.summary(slot.overwritten), file=sys.stderr)
     return EXIT_REFUSED if refused else exit_status(stop)

@@ -491,7 +491,9 @@ def _transport_line(
     """The transport alone with a point's messages: its rounds/s, against the headless
     ticks/s when given, and its replies' latency against the round trip's p99."""
     fan, out_bytes, back_bytes = measured
-    count = fan.reply["n"] // max(1, fan.last["n"])
+    if not fan.last.get("n"):
+        return f"    the transport alone: no round complete ({fan.lost} lost)"
+    count = fan.reply["n"] // fan.last["n"]
     share = None if headless is None else 100 * fan.rounds_per_s / headless
     against = "" if share is None else f" = {share:.1f} % of headless"
     return (

@@ -100,10 +100,12 @@ class NewestSample:
     it holds, is taken as a sample.
     """
 
-    RING = 64
-    """samples held between two takes (1.3 s of a robot's observations at 50 Hz; at most
-    64 x zenoh's 576 KiB message cap in memory whatever a flood sends): when a take finds
-    the ring full, older ones may have been lost (`ring_full` counts such takes)"""
+    RING = 16
+    """samples held between two takes (0.3 s of a robot's observations at 50 Hz; at most
+    16 x zenoh's 576 KiB message cap in memory whatever a flood sends). The ones a take finds
+    there but the newest are counted (`overwritten`); zenoh's ring drops the oldest when it
+    is full, uncounted: `ring_full` counts the takes that found it full, when that may have
+    happened."""
 
     def __init__(self, session: zenoh.Session, key: str, stop: StopFlag) -> None:
         self._session = session
@@ -136,29 +138,35 @@ class NewestSample:
         no sample come since the last take."""
         handler = self._sub.handler
         sample: zenoh.Sample | None
-        with self._stop.interrupting():
-            if self._stop:
-                return None
-            try:
+        try:  # the signal may land anywhere in the block, not only in `recv`
+            with self._stop.interrupting():
+                if self._stop:
+                    return None
                 sample = handler.recv()
-            except StopInterrupt:
-                return None
+        except StopInterrupt:
+            return None
         newest: zenoh.Sample | None = None
-        for _ in range(self.RING):  # at most a ring's worth: a flood cannot hold the loop
-            if sample is None:
-                break
+        for taken in range(1, self.RING + 1):  # a ring's worth: a flood cannot hold the loop
             if not self._is_wake(sample):
                 if newest is not None:
                     self.overwritten += 1
                 newest = sample
+            if taken == self.RING:
+                self.ring_full += 1
+                break
             sample = handler.try_recv()
-        else:
-            self.ring_full += 1
+            if sample is None:
+                break
         return None if newest is None else received(newest)
 
     def _is_wake(self, sample: zenoh.Sample) -> bool:
-        attachment = sample.attachment
-        return attachment is not None and attachment.to_bytes() == self._mark
+        attachment = sample.attachment  # copied only when it is a mark's size
+        mark = self._mark
+        return (
+            attachment is not None
+            and len(attachment) == len(mark)
+            and attachment.to_bytes() == mark
+        )
 
     def close(self) -> None:
         with self._lock:

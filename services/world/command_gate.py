@@ -302,14 +302,15 @@ class CommandGate:
                 self._stopped[i] = True
         return v, w, notices
 
-    def start_clock(self, tick: int, now: float) -> None:
+    def start_clock(self, tick: int, now: float, live: set[str]) -> None:
         """The run starts stepping at wall time `now`, at `tick`: a command answering `tick`
-        counts as taken at `now`. While the world waited for the last agents to answer, the
+        of a robot with a `live` agent counts as taken at `now` (one whose agent has gone
+        keeps its age). While the world waited for the last agents to answer, the
         first ones' answers grew old: past the command timeout, every such robot would be
         stopped at the first step and resumed at the next (two events each, which every agent
         process hears)."""
-        for latest in self._latest:
-            if latest is not None and latest.tick == tick:
+        for rid, latest in zip(self.robot_ids, self._latest, strict=True):
+            if latest is not None and latest.tick == tick and rid in live:
                 latest.wall = now
 
     def stopped(self) -> list[str]:

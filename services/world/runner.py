@@ -443,7 +443,7 @@ class WorldRunner:
                 self._log(f"waiting: {self._wait_note(missing, roles)}")
                 next_note = now + WAIT_NOTE_INTERVAL
         self.stats.startup_wait_s = round(time.monotonic() - start, 3)
-        self.gate.start_clock(self.world.tick, time.monotonic())
+        self.gate.start_clock(self.world.tick, time.monotonic(), self.alive.driven_robots())
         self.event("started", None, f"mode {opts.mode}; agents {len(self.alive.driven_robots())}")
         self.stats.latencies.clear()  # tick 0 was answered while agents were still starting
         if opts.duration is not None:

@@ -71,6 +71,23 @@ def test_the_newest_sample_is_taken_and_the_replaced_ones_counted(
     inbox.close()
 
 
+def test_a_full_ring_gives_its_newest_and_says_older_ones_may_be_lost(
+    sessions: tuple[zenoh.Session, zenoh.Session],
+) -> None:
+    router, peer = sessions
+    inbox = NewestSample(router, KEY, StopFlag())
+    _settled(inbox, peer)
+    sent = NewestSample.RING + 4
+    for k in range(sent):
+        peer.put(KEY, f"obs {k}".encode())
+    time.sleep(ARRIVE_S)
+    got = inbox.take()
+    assert got is not None and got.payload == f"obs {sent - 1}".encode()
+    assert inbox.overwritten == NewestSample.RING - 1  # the ones the ring still held
+    assert inbox.ring_full == 1  # zenoh's ring dropped the 4 oldest: not counted, but flagged
+    inbox.close()
+
+
 def test_a_wake_returns_none_but_never_hides_a_sample(
     sessions: tuple[zenoh.Session, zenoh.Session],
 ) -> None:
@@ -113,6 +130,26 @@ def test_a_stop_signal_ends_a_wait_without_timeout(
         assert stop and stop.signal == signal.SIGTERM
         assert time.monotonic() - started < 5.0
         assert inbox.take() is None  # a stopped flag: no wait at all
+        inbox.close()
+
+
+def test_a_stop_signal_anywhere_in_the_wait_ends_it_without_an_error(
+    sessions: tuple[zenoh.Session, zenoh.Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The signal lands while the flag is checked, before `recv`: the handler's
+    StopInterrupt is raised there, and still ends the take with None."""
+    router, _ = sessions
+
+    def signalled(flag: StopFlag) -> bool:
+        os.kill(os.getpid(), signal.SIGINT)
+        return flag.is_set()
+
+    with stop_on_signals() as stop:
+        inbox = NewestSample(router, KEY, stop)
+        monkeypatch.setattr(StopFlag, "__bool__", signalled)
+        assert inbox.take() is None
+        monkeypatch.undo()
+        assert stop.signal == signal.SIGINT
         inbox.close()
 
 

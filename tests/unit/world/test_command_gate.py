@@ -157,12 +157,20 @@ def test_at_the_start_an_answer_to_the_first_tick_counts_from_the_start() -> Non
     g = gate(timeout=0.5)
     g.offer(cmd("r0", 0, wall=0.0), newest_tick=0, oldest_tick=0)
     g.offer(cmd("r1", 0, wall=2.9), newest_tick=0, oldest_tick=0)
-    g.start_clock(0, 3.0)
+    g.start_clock(0, 3.0, {"r0", "r1"})
     v, _, notices = g.velocities(3.2)
     assert v.tolist() == [1.0, 1.0] and notices == []
+    gone = gate(timeout=0.5)  # r0's agent answered, then went away before the start
+    gone.offer(cmd("r0", 0, wall=0.0), newest_tick=0, oldest_tick=0)
+    gone.offer(cmd("r1", 0, wall=2.9), newest_tick=0, oldest_tick=0)
+    gone.start_clock(0, 3.0, {"r1"})
+    notices = gone.velocities(3.2)[2]
+    assert [(n.kind, n.robot_id) for n in notices] == [("robot_stopped", "r0")]
     late = gate(timeout=0.5)
     late.offer(cmd("r0", 0, wall=0.0), newest_tick=5, oldest_tick=0)
-    late.start_clock(5, 3.0)  # r0's command answers tick 0, not the tick the run starts at
+    late.start_clock(
+        5, 3.0, {"r0", "r1"}
+    )  # r0's command answers tick 0, not the tick the run starts at
     notices = late.velocities(3.2)[2]
     assert [(n.kind, n.robot_id) for n in notices] == [
         ("robot_stopped", "r0"),
