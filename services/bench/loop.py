@@ -10,6 +10,10 @@ Baselines, measured first, all over tcp/127.0.0.1:
   machine the real-time figures are pessimistic; judge them against these).
 - headless: `pursuit sim` of the dense 100-robot scenario over the ticks the lockstep run made,
   ticks/s.
+- the transport alone, for the ten-agent and the dense-100 points: as many echo processes as
+  the point has agent processes, each sent the point's messages and answering with one of its
+  answers' size, doing no work (`services.bench.transport.fan_out`): the rounds/s and reply
+  latency that bound any design sending those messages between those processes.
 
 Points (a world and agent processes; `--seconds` of stepping each):
 - one agent, lockstep: ticks/s against 1 / the round trip p50;
