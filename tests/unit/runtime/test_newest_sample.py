@@ -56,44 +56,41 @@ ARRIVE_S = 0.3
 """time for a peer's puts to reach the inbox's ring (they take well under 1 ms on loopback)"""
 
 
-def test_the_newest_sample_is_taken_and_the_replaced_ones_counted(
+@pytest.fixture
+def settled(
     sessions: tuple[zenoh.Session, zenoh.Session],
-) -> None:
+) -> Iterator[tuple[NewestSample, zenoh.Session]]:
+    """(an inbox on the router that the peer's puts reach, the peer), the inbox closed after."""
     router, peer = sessions
     inbox = NewestSample(router, KEY, StopFlag())
     _settled(inbox, peer)
-    for k in range(5):
-        peer.put(KEY, f"obs {k}".encode())
-    time.sleep(ARRIVE_S)
-    got = inbox.take()
-    assert got is not None and got.payload == b"obs 4" and got.key == KEY
-    assert inbox.overwritten == 4 and inbox.ring_full == 0
+    yield inbox, peer
     inbox.close()
 
 
-def test_a_full_ring_gives_its_newest_and_says_older_ones_may_be_lost(
-    sessions: tuple[zenoh.Session, zenoh.Session],
+@pytest.mark.parametrize(
+    ("sent", "unread", "full"),
+    [(5, 4, 0), (NewestSample.RING + 4, NewestSample.RING - 1, 1)],
+    ids=["some", "more than the ring holds"],
+)
+def test_the_newest_sample_is_taken_and_the_others_counted_or_flagged(
+    settled: tuple[NewestSample, zenoh.Session], sent: int, unread: int, full: int
 ) -> None:
-    router, peer = sessions
-    inbox = NewestSample(router, KEY, StopFlag())
-    _settled(inbox, peer)
-    sent = NewestSample.RING + 4
+    """The ones the ring still holds are counted unread; when zenoh's ring dropped its oldest
+    (not countable), the take is flagged instead."""
+    inbox, peer = settled
     for k in range(sent):
         peer.put(KEY, f"obs {k}".encode())
     time.sleep(ARRIVE_S)
     got = inbox.take()
-    assert got is not None and got.payload == f"obs {sent - 1}".encode()
-    assert inbox.overwritten == NewestSample.RING - 1  # the ones the ring still held
-    assert inbox.ring_full == 1  # zenoh's ring dropped the 4 oldest: not counted, but flagged
-    inbox.close()
+    assert got is not None and got.payload == f"obs {sent - 1}".encode() and got.key == KEY
+    assert inbox.overwritten == unread and inbox.ring_full == full
 
 
 def test_a_wake_returns_none_but_never_hides_a_sample(
-    sessions: tuple[zenoh.Session, zenoh.Session],
+    settled: tuple[NewestSample, zenoh.Session],
 ) -> None:
-    router, peer = sessions
-    inbox = NewestSample(router, KEY, StopFlag())
-    _settled(inbox, peer)
+    inbox, peer = settled
     threading.Timer(0.2, inbox.wake).start()
     assert inbox.take() is None  # woken while waiting
     peer.put(KEY, b"obs")
@@ -101,21 +98,17 @@ def test_a_wake_returns_none_but_never_hides_a_sample(
     inbox.wake()  # after the sample: the sample is still taken
     got = inbox.take()
     assert got is not None and got.payload == b"obs" and inbox.overwritten == 0
-    inbox.close()
 
 
 def test_a_sample_from_elsewhere_is_not_a_wake_whatever_it_carries(
-    sessions: tuple[zenoh.Session, zenoh.Session],
+    settled: tuple[NewestSample, zenoh.Session],
 ) -> None:
-    router, peer = sessions
-    inbox = NewestSample(router, KEY, StopFlag())
-    _settled(inbox, peer)
+    inbox, peer = settled
     # What a wake looks like, but without this process's secret: taken as a sample (and the
     # caller then rejects it as it rejects any payload that does not decode).
     peer.put(KEY, b"", attachment=b"\x00" * 16)
     got = inbox.take()
     assert got is not None and got.payload == b""
-    inbox.close()
 
 
 def test_a_stop_signal_ends_a_wait_without_timeout(
