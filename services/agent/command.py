@@ -1,11 +1,11 @@
 """`pursuit agent --robot ID`: one pursuer as its own process (docs/INTERFACES.md §1, §4).
 
 It asks the world for the Map (retrying until a world answers), keeps only the newest
-observation of its robot (a slot of one), runs guidance on it (the scalar `Pursuer`, or a
-`BatchPursuer` row when the run has `BATCH_FROM` robots or more: the engine `pursuit sim`
-runs, so a lockstep run reproduces the headless one) and puts the VelocityCommand answering
-that tick, and an AgentStatus every `--status-period` sim seconds
-(at once when the mode or the detour side changes). It holds the liveliness token
+observation of its robot (taken from zenoh's ring channel, `NewestSample`), runs guidance on
+it (the scalar `Pursuer`, or a `BatchPursuer` row when the run has `BATCH_FROM` robots or
+more: the engine `pursuit sim` runs, so a lockstep run reproduces the headless one) and puts
+the VelocityCommand answering that tick, and an AgentStatus every `--status-period` sim
+seconds (at once when the mode or the detour side changes). It holds the liveliness token
 `alive/agent/{ID}`, declared once it is subscribed, so the world waits for it only when it can
 answer.
 
@@ -172,11 +172,6 @@ def serve(options: AgentOptions) -> int:
         finally:
             slot.close()
     log.say("stopped")
-    if slot.ring_full:
-        log.say(
-            f"{slot.ring_full} times {slot.RING} observations were waiting: older ones may "
-            "have been lost, uncounted"
-        )
-    if log.counts or not options.quiet:
-        print(log.summary(slot.overwritten), file=sys.stderr)
+    if log.counts or slot.ring_full or not options.quiet:
+        print(log.summary(slot.overwritten, slot.ring_full), file=sys.stderr)
     return EXIT_REFUSED if refused else exit_status(stop)

@@ -203,10 +203,15 @@ class Rejections:
         self.say(line)
         return line
 
-    def summary(self, overwritten: int = 0) -> str:
-        """The exit line; `overwritten`: observations replaced by a newer one before use."""
+    def summary(self, overwritten: int = 0, ring_full: int = 0) -> str:
+        """The exit line; `overwritten`: observations replaced by a newer one before use;
+        `ring_full`: takes that found the ring of waiting observations full (older ones may
+        have been dropped there, uncounted)."""
         counts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())) or "none"
-        return f"{self.name}: observations rejected: {counts}; unread (newer came): {overwritten}"
+        line = f"{self.name}: observations rejected: {counts}; unread (newer came): {overwritten}"
+        if ring_full:
+            line += f"; ring full {ring_full} times (older ones may have been lost, uncounted)"
+        return line
 
 
 def fetch_map(

@@ -100,11 +100,12 @@ class NewestSample:
     it holds, is taken as a sample.
     """
 
-    RING = 16
-    """samples held between two takes (0.3 s of a robot's observations at 50 Hz; at most
-    16 x zenoh's 576 KiB message cap in memory whatever a flood sends). The ones a take finds
-    there but the newest are counted (`overwritten`); zenoh's ring drops the oldest when it
-    is full, uncounted: `ring_full` counts the takes that found it full, when that may have
+    RING = 64
+    """samples held between two takes (1.3 s of a robot's observations at 50 Hz; at most
+    64 x zenoh's 576 KiB message cap in memory whatever a flood sends, a quarter of what
+    zenoh-python's hand-over FIFO of 256 for a callback holds). The ones a take finds there
+    but the newest are counted (`overwritten`); zenoh's ring drops the oldest when it is
+    full, uncounted: `ring_full` counts the takes that found it full, when that may have
     happened."""
 
     def __init__(self, session: zenoh.Session, key: str, stop: StopFlag) -> None:

@@ -41,8 +41,11 @@ EXAMPLES = 1500
 PER_SOUND = 10
 """hostile observations between two sound ones"""
 GAP_S = 0.002
-"""wall s between two puts, so that the agent's slot of one takes each before the next"""
-_COUNTS = re.compile(r"observations rejected: (.*); unread \(newer came\): (\d+)$", re.M)
+"""wall s between two puts, so that the agent takes each before the next"""
+_COUNTS = re.compile(
+    r"observations rejected: (.*); unread \(newer came\): (\d+)(?:; ring full (\d+) times.*)?$",
+    re.M,
+)
 
 
 class FakeWorld:
@@ -168,14 +171,19 @@ def test_agent_survives_and_counts_hostile_observations(
     assert match, log
     counted = {k: int(v) for k, v in (p.rsplit(" ", 1) for p in match.group(1).split(", "))}
     unread = int(match.group(2))
+    ring_full = int(match.group(3) or 0)
     print(f"sent {dict(sent)}; the agent counted {counted}, {unread} unread")
-    # An agent keeps the newest observation only (a slot of one): a hostile one replaced
+    # An agent keeps the newest observation only: a hostile one replaced
     # before the agent took it was never seen, and is counted as unread instead. The bound on
     # unread ones only asks that most were decoded: an agent process starved of CPU on a busy
     # machine misses more of the 2 ms-spaced puts, which is the slot's rule, not a loss.
     assert set(counted) == set(sent)
     assert all(counted[r] <= sent[r] for r in sent), (counted, dict(sent))
-    assert 0 <= sum(sent.values()) - sum(counted.values()) <= unread <= 0.25 * EXAMPLES
+    missed = sum(sent.values()) - sum(counted.values())
+    # Every observation not decoded was seen replaced, unless the ring of waiting ones was
+    # found full (the agent says so): zenoh's ring then dropped older ones, uncounted.
+    assert missed >= 0 and unread <= 0.25 * EXAMPLES
+    assert missed <= unread or ring_full > 0, (missed, unread, ring_full)
     reported = [e for e in fake.events if e.kind == "observation_rejected"]
     assert {e.robot_id for e in reported} == {ROBOT}
     assert {r for r in sent if any(f"({r}," in e.detail for e in reported)} == set(sent)
