@@ -114,9 +114,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         except PursuitError as exc:
             print(f"pursuit {args.command}: {exc}", file=sys.stderr)
             return EXIT_USAGE
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             print(f"pursuit {args.command}: interrupted", file=sys.stderr)
-            return 130
+            # SIGTERM while waiting for a router: 143, as after the same signal later on
+            signum = getattr(exc, "signum", None)
+            return 128 + signum if signum else 130
     except BrokenPipeError:
         return closed_pipe()
     except KeyboardInterrupt:  # while starting (imports, arguments): nothing ran yet

@@ -30,6 +30,7 @@ from services.agent.core import (
     fetch_map,
     resolve_specs,
     run_option,
+    scenario_option,
     status_period,
 )
 from services.agent.host import HostDecider
@@ -82,7 +83,7 @@ def options_from(args: argparse.Namespace) -> AgentOptions:
         law=args.law,
         # checked now, not once a world answers
         alpha=None if args.alpha is None else check_deviation(args.alpha),
-        scenario=args.scenario,
+        scenario=scenario_option(args.scenario),
         guidance=args.guidance,
         status_period=status_period(args.status_period),
         quiet=args.quiet,

@@ -169,6 +169,16 @@ def run_option(value: str | None) -> str | None:
     return None if value is None else keys.check_chunk(value, "run id")
 
 
+def scenario_option(path: Path | None) -> Path | None:
+    """A `--scenario` file, read now: one that is not there or not a scenario is an error
+    before any world is looked for."""
+    if path is not None:
+        from sim_world.scenario import load_scenario
+
+        load_scenario(path)
+    return path
+
+
 def status_period(value: float) -> float:
     """A `--status-period` value, checked."""
     if not (math.isfinite(value) and value >= 0.0):

@@ -50,6 +50,7 @@ from services.agent.core import (
     fetch_map,
     resolve_specs,
     run_option,
+    scenario_option,
     status_period,
 )
 from services.convert import goal_velocity_of, velocity_vectors
@@ -117,7 +118,7 @@ def options_from(args: argparse.Namespace) -> HostOptions:
         world=keys.check_chunk(args.world, "world name"),
         robots=None if args.all else tuple(_robot_ids(args.robots)),
         host=keys.check_chunk(args.id, "host id") if args.id else process_ident("agents-"),
-        scenario=args.scenario,
+        scenario=scenario_option(args.scenario),
         guidance=args.guidance,
         status_period=status_period(args.status_period),
         quiet=args.quiet,

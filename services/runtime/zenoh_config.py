@@ -140,6 +140,11 @@ class SessionError(PursuitError):
 class SessionInterrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived while waiting for a router to connect to."""
 
+    def __init__(self, signum: int | None = None) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        """the signal (None: the stop flag was set by the program)"""
+
 
 def loopback_endpoint(port: int) -> str:
     """`tcp/127.0.0.1:{port}`: the endpoint of a world or router on this machine."""
@@ -292,7 +297,7 @@ def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Se
         if flag is None:
             time.sleep(RETRY_PAUSE_S)
         elif flag.wait(RETRY_PAUSE_S):
-            raise SessionInterrupted()
+            raise SessionInterrupted(flag.signal)
 
 
 def waiting_line(config: zenoh.Config) -> str:

@@ -81,8 +81,9 @@ def test_up_says_plainly_that_its_port_is_taken(procs: Procs, free_port: int) ->
 
 
 @pytest.mark.e2e
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_client_without_a_router_says_what_it_waits_for(
-    procs: Procs, endpoint: str, tmp_path: Path
+    procs: Procs, endpoint: str, tmp_path: Path, sig: signal.Signals, status: int
 ) -> None:
     log = tmp_path / "some.mcap"
     with LogWriter(log) as writer:
@@ -92,8 +93,8 @@ def test_a_client_without_a_router_says_what_it_waits_for(
     )
     line = f"no zenoh router answers at {endpoint}: waiting for one (a `pursuit world` or"
     assert wait_until(lambda: line in procs.log("replay"), 30), procs.log("replay")
-    replay.signal_group(signal.SIGINT)
-    assert procs.wait(replay, 10) == 130
+    replay.signal_group(sig)
+    assert procs.wait(replay, 10) == status  # the signal's own status, as later on
     assert "Traceback" not in procs.log("replay")
 
 

@@ -105,6 +105,9 @@ def test_a_closed_pipe_ends_a_command_quietly(
         ["replay", "{missing}"],
         ["up", "{missing}", "--port", "0"],
         ["sweep", "run", "{missing}", "--out", "{missing}-out"],
+        # before any router is looked for (none listens at port 9 of loopback)
+        ["agent", "--robot", "r0", "--scenario", "{missing}", "--connect", "tcp/127.0.0.1:9"],
+        ["agents", "--robots", "r0", "--scenario", "{missing}", "--connect", "tcp/127.0.0.1:9"],
     ],
 )
 def test_a_missing_file_has_one_wording(
