@@ -28,7 +28,7 @@ import shlex
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -42,7 +42,12 @@ from services.runtime.liveliness import process_ident
 from services.runtime.mailbox import HandedOverTwice
 from services.runtime.output_file import check_writable
 from services.runtime.signals import exit_status, stop_on_signals
-from services.runtime.zenoh_config import add_zenoh_arguments, config_from_args, open_session
+from services.runtime.zenoh_config import (
+    SessionInterrupted,
+    add_zenoh_arguments,
+    config_from_args,
+    open_session,
+)
 from services.transport.recording import (
     QUEUE_BYTES,
     QUEUE_CAPACITY,
@@ -142,9 +147,24 @@ def _start_metadata(args: argparse.Namespace, exprs: list[str], ident: str) -> d
     }
 
 
+@contextlib.contextmanager
+def _session_or_finished(config: zenoh.Config, out: SplitLogWriter) -> Iterator[zenoh.Session]:
+    """`open_session`; when a signal ends its wait for a router, the log is still finished
+    (an empty one, with its summary and index) before the interruption goes on."""
+    try:
+        session = open_session(config)
+    except SessionInterrupted:
+        out.finish()
+        raise
+    with session:
+        yield session
+
+
 def _progress(rec: Recording, since: float, count_before: int, now: float) -> str:
     out = rec.out
-    rate = (out.message_count - count_before) / max(now - since, 1e-9)
+    # a new run's file counts from 0: its messages since the last line are all of its own
+    since_last = out.message_count - count_before
+    rate = (since_last if since_last >= 0 else out.message_count) / max(now - since, 1e-9)
     return (
         f"pursuit record: {out.message_count} messages ({rate:.0f}/s), "
         f"{len(out.channel_counts)} channels, {out.bytes_written / 1e6:.1f} MB, "
@@ -188,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
     with (
         stop_on_signals() as stop,
         contextlib.ExitStack() as finish,
-        open_session(config) as session,
+        _session_or_finished(config, out) as session,
     ):
         publisher = session.declare_publisher(
             keys.events_key(world),

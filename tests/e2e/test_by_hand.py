@@ -81,6 +81,22 @@ def test_up_says_plainly_that_its_port_is_taken(procs: Procs, free_port: int) ->
 
 
 @pytest.mark.e2e
+def test_a_recorder_stopped_before_any_router_leaves_a_finished_log(
+    procs: Procs, endpoint: str, tmp_path: Path
+) -> None:
+    out = tmp_path / "never.mcap"
+    recorder = procs.start(
+        "record", "record", "--out", str(out), "--connect", endpoint, stop_signal=signal.SIGINT
+    )
+    line = f"no zenoh router answers at {endpoint}"
+    assert wait_until(lambda: line in procs.log("record"), 30), procs.log("record")
+    recorder.signal_group(signal.SIGTERM)
+    assert procs.wait(recorder, 10) == 143
+    info = LogReader(out).info()
+    assert info.finalized and info.message_count == 0, info
+
+
+@pytest.mark.e2e
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_client_without_a_router_says_what_it_waits_for(
     procs: Procs, endpoint: str, tmp_path: Path, sig: signal.Signals, status: int
