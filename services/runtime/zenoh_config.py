@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import socket
 import sys
 import time
@@ -236,7 +237,7 @@ def build_config(options: ZenohOptions) -> zenoh.Config:
         try:
             config = zenoh.Config.from_file(str(path))
         except Exception as exc:  # zenoh raises ZError and others for a bad file
-            raise ConfigError(f"{path}: not a valid zenoh config: {exc}") from None
+            raise ConfigError(f"{path}: not a valid zenoh config: {zenoh_reason(exc)}") from None
     else:
         config = zenoh.Config()
     _insert(config, "mode", options.mode)
@@ -288,7 +289,7 @@ def open_session(config: zenoh.Config, stop: StopFlag | None = None) -> zenoh.Se
         try:
             return zenoh.open(config)
         except zenoh.ZError as exc:
-            reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source locations
+            reason = zenoh_reason(exc)
             if "Unable to connect" not in reason:
                 raise SessionError(f"cannot open zenoh session: {reason}") from None
         if not waiting and time.monotonic() >= note_at:
@@ -322,8 +323,20 @@ def _mode_in_file(path: Path) -> str | None:
     return mode if mode in MODES else None
 
 
+_RUST_LOCATION = re.compile(r" at /\S+?\.rs:\d+\.?")
+_JSON5_MESSAGE = re.compile(r'Json5Err\(Message \{ msg: "(.*?)"')
+
+
+def zenoh_reason(exc: BaseException) -> str:
+    """A zenoh error as one readable line: without the Rust source locations it carries, and
+    a config error's message without its Rust wrapping."""
+    text = _RUST_LOCATION.sub("", str(exc))
+    wrapped = _JSON5_MESSAGE.search(text)
+    return wrapped.group(1) if wrapped else text
+
+
 def _insert(config: zenoh.Config, key: str, value: object) -> None:
     try:
         config.insert_json5(key, json.dumps(value))
     except Exception as exc:
-        raise ConfigError(f"zenoh config {key} = {value!r}: {exc}") from None
+        raise ConfigError(f"zenoh config {key} = {value!r}: {zenoh_reason(exc)}") from None

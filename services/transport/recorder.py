@@ -47,6 +47,7 @@ from services.runtime.zenoh_config import (
     add_zenoh_arguments,
     config_from_args,
     open_session,
+    zenoh_reason,
 )
 from services.transport.recording import (
     QUEUE_BYTES,
@@ -183,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         exprs = [str(zenoh.KeyExpr.autocanonize(e)) for e in _exprs(args)]
     except zenoh.ZError as exc:
-        reason = str(exc).split(" at /", 1)[0]  # drop zenoh's Rust source location
+        reason = zenoh_reason(exc)
         raise ConfigError(f"--keys: not a key expression: {reason}") from None
     config = config_from_args(args, mode="client")
     _check_allowed(config, args)

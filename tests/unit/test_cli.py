@@ -184,3 +184,11 @@ def test_an_output_that_cannot_be_written_is_said_before_anything_starts(
     err = capsys.readouterr().err
     assert err.startswith(f"pursuit {argv[0]}: {bad}/") and "cannot write: Not a directory" in err
     assert err.count("\n") == 1, err
+
+
+def test_a_bad_endpoint_is_one_readable_line(capsys: pytest.CaptureFixture[str]) -> None:
+    """zenoh's own message, without the Rust source locations and wrapping it carries."""
+    assert cli.main(["world", str(SCENARIO), "--listen", "bogus"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and ".rs:" not in err and "Json5Err" not in err, err
+    assert "Endpoints must be of the form <protocol>/<address>" in err and "bogus" in err
