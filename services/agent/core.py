@@ -496,9 +496,11 @@ class AgentIO(ClosedOnExit):
 
     def _tell(self) -> None:
         """Wake the main loop when there is news for `housekeeping` (a zenoh thread)."""
+        if self._wake is None:  # a loop that waits with a timeout (an agent host's)
+            return
         with self._epoch_lock:
             news = bool(self._news or self._refusals or self.finished)
-        if news and self._wake is not None:
+        if news:
             self._wake()
 
     def _run_over(self, what: str) -> None:

@@ -48,7 +48,7 @@ def pong_key(index: int) -> str:
     return f"bench/pong/{index}"
 
 
-def echo_main(endpoint: str, via_slot: bool, index: int, reply_bytes: int) -> int:
+def echo_main(endpoint: str, from_loop: bool, index: int, reply_bytes: int) -> int:
     """The far end of ping `index`: answer every ping with a pong of its round number and,
     after it, the ping's own bytes (`reply_bytes` < 1) or padding to `reply_bytes` bytes."""
     config = build_config(ZenohOptions(mode="client", connect=(endpoint,)))
@@ -60,7 +60,7 @@ def echo_main(endpoint: str, via_slot: bool, index: int, reply_bytes: int) -> in
     with zenoh.open(config) as session:
         pong = session.declare_publisher(pong_key(index), express=True)
         token = session.liveliness().declare_token(f"bench/alive/echo/{index}")
-        if not via_slot:
+        if not from_loop:
             with session.declare_subscriber(
                 ping_key(index), lambda s: pong.put(reply(s.payload.to_bytes()))
             ):
@@ -119,7 +119,7 @@ def fan_out(
     pings: Sequence[bytes],
     reply_bytes: int = 0,
     *,
-    via_slot: bool = True,
+    from_loop: bool = True,
 ) -> FanOut:
     """`len(pings)` echo processes; for `seconds`, rounds of: put ping i (after the round's
     number) to echo i, one after another, then wait for every pong (replies of `reply_bytes`
@@ -145,7 +145,7 @@ def fan_out(
         for i in range(count):
             argv = [
                 sys.executable, "-m", "services.bench.transport", "echo", endpoint,
-                str(int(via_slot)), str(i), str(reply_bytes),
+                str(int(from_loop)), str(i), str(reply_bytes),
             ]  # fmt: skip
             children.start(f"echo-{i}", argv)
         with up:
@@ -182,15 +182,15 @@ def fan_out(
     return FanOut(rounds / elapsed, latency_figures(replies), latency_figures(lasts), lost)
 
 
-def round_trip(seconds: float, via_slot: bool) -> dict[str, Any]:
+def round_trip(seconds: float, from_loop: bool) -> dict[str, Any]:
     """Latency figures (ms) of a ping answered by one echo process with the same bytes."""
-    return fan_out(seconds, [b"ping"], via_slot=via_slot).reply
+    return fan_out(seconds, [b"ping"], from_loop=from_loop).reply
 
 
 if __name__ == "__main__":
     if len(sys.argv) == 6 and sys.argv[1] == "echo":
-        _, _, endpoint, slot, index, size = sys.argv
-        sys.exit(echo_main(endpoint, bool(int(slot)), int(index), int(size)))
-    usage = "usage: python -m services.bench.transport echo ENDPOINT SLOT INDEX BYTES"
+        _, _, endpoint, loop, index, size = sys.argv
+        sys.exit(echo_main(endpoint, bool(int(loop)), int(index), int(size)))
+    usage = "usage: python -m services.bench.transport echo ENDPOINT FROM_LOOP INDEX BYTES"
     print(usage, file=sys.stderr)
     sys.exit(2)
