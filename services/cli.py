@@ -46,9 +46,20 @@ EXIT_PIPE = 128 + 13
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An argument error is one line on stderr (docs/INTERFACES.md §4), not the usage block."""
+    """An argument error is one line on stderr (docs/INTERFACES.md §4), not the usage block,
+    with the closest option for a mistyped one (`--robt`: did you mean --robot?)."""
+
+    _given: Sequence[str] = ()
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        self._given = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
 
     def error(self, message: str) -> NoReturn:
+        if "did you mean" not in message:
+            message += suggestion(self, self._given, named=True)
         self.exit(EXIT_USAGE, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
@@ -81,15 +92,25 @@ def build_parser(
 def unrecognized(parser: argparse.ArgumentParser, extra: Sequence[str]) -> NoReturn:
     """An error for arguments `parser` (a command's own, so its message names the command)
     does not take, with the closest option it has for a mistyped one."""
+    parser.error(f"unrecognized arguments: {' '.join(extra)}{suggestion(parser, extra)}")
+
+
+def suggestion(
+    parser: argparse.ArgumentParser, given: Sequence[str], *, named: bool = False
+) -> str:
+    """`; did you mean --robot?` (`named`: `; --robt: did you mean --robot?`) for the first
+    of the `given` arguments that looks like an option `parser` does not have and is close to
+    one it has; empty if none is."""
     options = [o for action in parser._actions for o in action.option_strings]
-    hint = ""
-    for arg in extra:
-        if arg.startswith("-"):
-            close = difflib.get_close_matches(arg.partition("=")[0], options, n=1, cutoff=0.6)
+    for arg in given:
+        if arg == "--":
+            break
+        name = arg.partition("=")[0]
+        if arg.startswith("-") and name not in options:
+            close = difflib.get_close_matches(name, options, n=1, cutoff=0.6)
             if close:
-                hint = f"; did you mean {close[0]}?"
-                break
-    parser.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
+                return f"; {name + ': ' if named else ''}did you mean {close[0]}?"
+    return ""
 
 
 def package_version() -> str:

@@ -819,11 +819,18 @@ class _StatusJson(msgspec.Struct):
 def command_payload(robot_id: str, tick: int, stamp: float, d: Decision) -> bytes:
     """`encode(decision_to_command(...))` without building the model when the numbers are
     finite (guidance's always are): the headless log's hot path. Same bytes (tested)."""
-    fields = _CommandJson(robot_id, tick, stamp, d.v, d.w)
-    size = abs(stamp) + abs(d.v) + abs(d.w)
+    return command_json(robot_id, tick, stamp, d.v, d.w)
+
+
+def command_json(robot_id: str, tick: int, stamp: float, v: float, w: float) -> bytes:
+    """`command_payload` of a decision of command (`v`, `w`)."""
+    fields = _CommandJson(robot_id, tick, stamp, v, w)
+    size = abs(stamp) + abs(v) + abs(w)
     if size < SAME_JSON_BELOW:
         return _plain_json(fields)
-    return _slow_json(fields, size, lambda: decision_to_command(robot_id, tick, stamp, d))
+    return _slow_json(
+        fields, size, lambda: VelocityCommand(robot_id=robot_id, tick=tick, stamp=stamp, v=v, w=w)
+    )
 
 
 _MODES = frozenset(("pursuit", "avoidance", "captured"))

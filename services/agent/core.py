@@ -34,6 +34,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import zenoh
 
 from pursuit_msgs import keys
@@ -48,6 +49,7 @@ from pursuit_msgs.views import (
 )
 from services.convert import (
     command_batches,
+    command_json,
     command_payload,
     guidance_params,
     params_from_map,
@@ -57,8 +59,9 @@ from services.convert import (
     status_payload,
 )
 from services.guidance import Decision, GuidanceError, GuidanceParams, Perception, RobotSpec
-from services.guidance.batch import make_together
+from services.guidance.batch import CODE_AVOIDANCE, SIDE_NAME, BatchDecision, make_together
 from services.guidance.engine import BATCH_FROM, CHOICES
+from services.guidance.types import MODES
 from services.runtime.closing import ClosedOnExit
 from services.runtime.liveliness import process_ident, refused_holder
 from services.runtime.mailbox import Received
@@ -582,24 +585,65 @@ class AgentIO(ClosedOnExit):
         if not _decision_finite(decision):
             raise UnusableDecisionError(spec.id, decision)
         t0, c0 = time.perf_counter(), time.thread_time()
-        payload = command_payload(spec.id, tick, stamp, decision)
-        self._round.append((spec.id, payload))
-        self._last_cmd[spec.id] = payload
-        self.last_tick[spec.id] = tick
-        self.last_stamp[spec.id] = stamp
+        self._note(spec.id, tick, stamp, command_payload(spec.id, tick, stamp, decision))
         with self._epoch_lock:
             self._epoch_of_answer[spec.id] = self._world_epoch
-        last = self._last_status.get(spec.id)
-        if (
-            last is None
-            or (decision.mode, decision.detour) != last[1:]
-            or not 0.0 <= stamp - last[0] < self.status_period - 1e-9
-        ):
+        if self._status_due(spec.id, stamp, decision.mode, decision.detour):
             self._due.append((spec, tick, stamp, decision, full))
-            phase = self._status_phase.get(spec.id, 0.0) if last is None else 0.0
-            self._last_status[spec.id] = (stamp - phase, decision.mode, decision.detour)
         self.encode_s += time.perf_counter() - t0
         self.encode_cpu_s += time.thread_time() - c0
+
+    def answer_rows(
+        self, answered: Sequence[tuple[RobotSpec, int, float, int]], out: BatchDecision
+    ) -> None:
+        """`answer` of each (spec, tick, stamp, i) with row i of one batch step's `out`: the
+        rows' numbers checked and read at once, a row's `Decision` made only when its status
+        is due (its full one, by `send_statuses`); UnusableDecisionError, and none of the rows
+        answered, if any row is not finite."""
+        t0, c0 = time.perf_counter(), time.thread_time()
+        rows = [a[3] for a in answered]
+        numbers = (out.v, out.w, out.range, out.los, out.los_rate, out.theta_star)
+        finite = np.isfinite(np.stack([a[rows] for a in numbers])).all(axis=0)
+        if not finite.all():
+            bad = int(np.flatnonzero(~finite)[0])
+            raise UnusableDecisionError(answered[bad][0].id, out.brief(rows[bad]))
+        v, w = out.v[rows].tolist(), out.w[rows].tolist()
+        modes, sides = out.mode_code[rows].tolist(), out.detour_code[rows].tolist()
+        ids = [a[0].id for a in answered]
+        for (spec, tick, stamp, i), rid, vi, wi, code, side in zip(
+            answered, ids, v, w, modes, sides, strict=True
+        ):
+            self._note(rid, tick, stamp, command_json(rid, tick, stamp, vi, wi))
+            mode = MODES[code]
+            detour = SIDE_NAME[side] if code == CODE_AVOIDANCE else None
+            if self._status_due(rid, stamp, mode, detour):
+                self._due.append((spec, tick, stamp, out.brief(i), out.deferred(i)))
+        with self._epoch_lock:
+            self._epoch_of_answer.update(dict.fromkeys(ids, self._world_epoch))
+        self.encode_s += time.perf_counter() - t0
+        self.encode_cpu_s += time.thread_time() - c0
+
+    def _note(self, rid: str, tick: int, stamp: float, payload: bytes) -> None:
+        """The command `payload` answers `rid`'s observation `tick`: for `send_commands`,
+        and to answer the same tick again (`repeat`)."""
+        self._round.append((rid, payload))
+        self._last_cmd[rid] = payload
+        self.last_tick[rid] = tick
+        self.last_stamp[rid] = stamp
+
+    def _status_due(self, rid: str, stamp: float, mode: str, detour: str | None) -> bool:
+        """`rid`'s status is due with this answer (a period since its last, or a change of
+        mode or detour side); if so, it counts as sent now."""
+        last = self._last_status.get(rid)
+        if (
+            last is not None
+            and (mode, detour) == last[1:]
+            and 0.0 <= stamp - last[0] < self.status_period - 1e-9
+        ):
+            return False
+        phase = self._status_phase.get(rid, 0.0) if last is None else 0.0
+        self._last_status[rid] = (stamp - phase, mode, detour)
+        return True
 
     def send_commands(self) -> None:
         """Put the commands noted since the last call: a host's in one CommandBatch (a few

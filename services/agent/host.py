@@ -29,7 +29,7 @@ import math
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from itertools import chain
 from pathlib import Path
@@ -149,6 +149,10 @@ class Answers(Protocol):
         stamp: float,
         decision: Decision,
         full: Callable[[], Decision] | None = None,
+    ) -> None: ...
+
+    def answer_rows(
+        self, answered: Sequence[tuple[RobotSpec, int, float, int]], out: BatchDecision
     ) -> None: ...
 
 
@@ -332,17 +336,11 @@ class HostDecider:
         self, out: BatchDecision, answered: list[tuple[str, int, float]], io: Answers
     ) -> None:
         """Answer each (robot, tick, stamp) with its row of `out`."""
-        # The command needs the row's numbers only; its full Decision (blocked sectors and
-        # point A) only when a status is due (`full`): `AgentIO.send_statuses` makes the
-        # round's due rows in one compiled call (`make_together`).
-        v, w, ts = out.v.tolist(), out.w.tolist(), out.theta_star.tolist()
-        r, los, rate = out.range.tolist(), out.los.tolist(), out.los_rate.tolist()
-        modes, sides = out.mode.tolist(), out.detour_code.tolist()
+        rows = []
         for rid, tick, stamp in answered:
             i = self.index[rid]
-            side = {1: "left", -1: "right"}.get(sides[i]) if modes[i] == "avoidance" else None
-            brief = Decision(v[i], w[i], modes[i], ts[i], side, None, r[i], los[i], rate[i], ())
-            io.answer(self.specs[i], tick, stamp, brief, full=out.deferred(i))
+            rows.append((self.specs[i], tick, stamp, i))
+        io.answer_rows(rows, out)
 
 
 def _rows_in(lists: list[list[int]], ks: list[int]) -> list[int]:

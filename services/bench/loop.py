@@ -504,7 +504,8 @@ def _transport_line(
         f"    the transport alone: {count} echo processes, each sent this point's message "
         f"({out_bytes} B at most) and answering with one of {back_bytes} B, no work: "
         f"{fan.rounds_per_s:.0f} rounds/s{against}; replies {_ms(fan.reply)}, "
-        f"p99 = {fan.reply['p99'] / rtt['p99']:.1f} x round trip p99"
+        f"p99 = {fan.reply['p99'] / rtt['p99']:.1f} x round trip p99; "
+        f"all processes' CPU {1e3 * fan.cpu_per_round_s:.2f} ms a round"
         + (f"; {fan.lost} rounds lost" if fan.lost else "")
     )
 

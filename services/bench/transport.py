@@ -25,6 +25,7 @@ from typing import Any
 
 import zenoh
 
+from services.bench.process_stats import cpu_seconds
 from services.runtime.children import Children
 from services.runtime.latency import latency_figures
 from services.runtime.mailbox import NewestSample
@@ -112,6 +113,8 @@ class FanOut:
     """latency figures (ms) of each round's last reply"""
     lost: int
     """rounds that timed out without every reply"""
+    cpu_per_round_s: float
+    """CPU s of every process (the echoes and the sender, with its zenoh threads) a round"""
 
 
 def fan_out(
@@ -142,12 +145,13 @@ def fan_out(
             session.liveliness().declare_subscriber("bench/alive/echo/*", on_alive),
         ]
         puts = [session.declare_publisher(ping_key(i), express=True) for i in range(count)]
-        for i in range(count):
-            argv = [
+        echoes = [
+            children.start(f"echo-{i}", [
                 sys.executable, "-m", "services.bench.transport", "echo", endpoint,
                 str(int(from_loop)), str(i), str(reply_bytes),
-            ]  # fmt: skip
-            children.start(f"echo-{i}", argv)
+            ])
+            for i in range(count)
+        ]  # fmt: skip
         with up:
             if not up.wait_for(lambda: len(alive) >= count, 60.0):
                 missing = count - len(alive)
@@ -157,6 +161,7 @@ def fan_out(
         lasts: list[float] = []
         lost = rounds = 0
         number = 0
+        cpu0 = _cpu_of(echoes)
         started = time.perf_counter()
         end = started + seconds
         while time.perf_counter() < end:
@@ -175,11 +180,23 @@ def fan_out(
                 replies.extend(t - sent for t in got)
                 lasts.append(max(got) - sent)
         elapsed = time.perf_counter() - started
+        cpu = _cpu_of(echoes) - cpu0
         for put in puts:
             put.put(b"stop")
         for sub in subs:
             sub.undeclare()
-    return FanOut(rounds / elapsed, latency_figures(replies), latency_figures(lasts), lost)
+    return FanOut(
+        rounds / elapsed,
+        latency_figures(replies),
+        latency_figures(lasts),
+        lost,
+        cpu / max(1, rounds),
+    )
+
+
+def _cpu_of(echoes: Sequence[Any]) -> float:
+    """CPU s so far of this process and of the `echoes` (child processes)."""
+    return time.process_time() + sum(cpu_seconds(e.pid) or 0.0 for e in echoes)
 
 
 def round_trip(seconds: float, from_loop: bool) -> dict[str, Any]:

@@ -42,7 +42,7 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: `BatchDecision.mode_code` values index `MODES`.
 CODE_PURSUIT, CODE_AVOIDANCE, CODE_CAPTURED, CODE_INACTIVE = range(4)
-_SIDE_NAME: dict[int, str | None] = {0: None, 1: LEFT, -1: RIGHT}
+SIDE_NAME: dict[int, str | None] = {0: None, 1: LEFT, -1: RIGHT}
 _MODE_NAMES = np.asarray(MODES)
 
 # Slack of the pre-filter (m): it must keep every circle the exact scalar test could find
@@ -131,13 +131,23 @@ class BatchDecision:
             lo, hi = bounds[a], bounds[a + 1]
             blocked = tuple(zip(starts[lo:hi], ends[lo:hi], strict=True))
             avoiding = codes[a] == CODE_AVOIDANCE
-            side = _SIDE_NAME[sides[a]] if avoiding else None
+            side = SIDE_NAME[sides[a]] if avoiding else None
             point = (wx[a], wy[a]) if avoiding and not math.isnan(wx[a]) else None
             mode = MODES[codes[a]]
             out.append(
                 Decision(v[a], w[a], mode, ts[a], side, point, r[a], los[a], rate[a], blocked)
             )
         return out
+
+    def brief(self, i: int) -> Decision:
+        """Row i's command, mode, detour side and LOS as a `Decision` without its blocked
+        sectors and point A (those `decision(i)` makes)."""
+        code = int(self.mode_code[i])
+        side = SIDE_NAME[int(self.detour_code[i])] if code == CODE_AVOIDANCE else None
+        return Decision(
+            float(self.v[i]), float(self.w[i]), MODES[code], float(self.theta_star[i]), side,
+            None, float(self.range[i]), float(self.los[i]), float(self.los_rate[i]), (),
+        )  # fmt: skip
 
     def deferred(self, i: int) -> DeferredDecision:
         """A call that gives `decision(i)` later (`make_together` makes many at once)."""

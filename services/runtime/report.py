@@ -12,6 +12,16 @@ def counts(values: Mapping[str, int]) -> str:
     return ", ".join(f"{k} {v}" for k, v in sorted(values.items())) or "none"
 
 
+def robots_named(robots: Mapping[str, int], most: int = 6) -> str:
+    """` (robots s03, s07)`: the robots of `robots`, the first `most` by name and how many
+    more; empty when there are none."""
+    if not robots:
+        return ""
+    names = sorted(robots)
+    more = f" and {len(names) - most} more" if len(names) > most else ""
+    return f" (robot{'s' if len(names) > 1 else ''} {', '.join(names[:most])}{more})"
+
+
 def ms(value: float | None) -> str:
     """A latency figure in ms, or `-` when there were no samples."""
     return "-" if value is None else f"{value:g} ms"
@@ -62,9 +72,10 @@ def network_line(network: Mapping[str, Any]) -> str:
     """The world's network figures in one line."""
     latency = network["loop_latency_ms"]
     refused = network.get("agents_refused") or []
+    lost = counts(network["agents_lost"]) + robots_named(network.get("agents_lost_by_robot", {}))
     return (
         f"  network: {network['commands_accepted']} commands taken, rejected "
-        f"{counts(network['commands_rejected'])}; agents lost {counts(network['agents_lost'])}"
+        f"{counts(network['commands_rejected'])}; agents lost {lost}"
         f"; second agents refused {len(refused) or 'none'}; obs->cmd p50 {ms(latency['p50'])}, "
         f"p99 {ms(latency['p99'])}"
     )

@@ -99,6 +99,8 @@ class LinkStats:
     realtime_overruns: int = 0
     agents_joined: Counter[str] = field(default_factory=Counter)
     agents_lost: Counter[str] = field(default_factory=Counter)
+    agents_lost_by_robot: Counter[str] = field(default_factory=Counter)
+    """robot -> times its agent (its driving claim) went away"""
     resent_by_robot: Counter[str] = field(default_factory=Counter)
     """observations put again, per robot"""
     agents_refused: list[str] = field(default_factory=list)
@@ -366,6 +368,8 @@ class WorldRunner:
             self.link.put_map(self._map_payload)
         elif change.kind == "lost":
             self.stats.agents_lost[change.role] += 1
+            if robot is not None:
+                self.stats.agents_lost_by_robot[robot] += 1
             self.event("agent_lost", robot, who)
         else:
             # The holder named in the detail stops steering the robot (services/agent/core.py).
@@ -614,6 +618,7 @@ class WorldRunner:
             "access_denied": {} if self.denials is None else self.denials.by_kind(),
             "agents_joined": dict(s.agents_joined),
             "agents_lost": dict(s.agents_lost),
+            "agents_lost_by_robot": dict(sorted(s.agents_lost_by_robot.items())),
             "agents_refused": list(s.agents_refused),
             "loop_latency_ms": latency_figures(s.latencies),
             "cost_us_per_robot_tick": self.costs_per_robot_tick(),

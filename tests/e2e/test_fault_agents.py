@@ -92,6 +92,7 @@ def test_killed_agents_stop_their_robots_and_come_back(
     result = json.loads(summary.read_text())
     assert result["captured"], result
     assert result["network"]["agents_lost"]["agent"] == 3
+    assert sum(result["network"]["agents_lost_by_robot"].values()) == 3
     assert not result["network"]["commands_rejected"].get("invalid")
 
 
@@ -142,5 +143,6 @@ def test_a_killed_agent_host_stops_its_robots_and_a_restarted_one_takes_them_bac
         assert procs.wait(world, 90.0) == 0, procs.log("world")
     net = json.loads(summary.read_text())["network"]
     assert net["agents_lost"] == {"agent": 3, "agents": 1}, net
+    assert net["agents_lost_by_robot"] == dict.fromkeys(hosts["h0"], 1), net
     assert net["commands_rejected"] == {}, net
     assert all(n > 0 for n in net["commands_by_robot"].values()), net

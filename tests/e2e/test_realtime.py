@@ -82,6 +82,7 @@ def test_killed_agent_stops_its_robot_and_the_others_go_on(
     assert r0["path_length"] < r1["path_length"]  # r0 stood still since the kill
     net = got["network"]
     assert net["agents_lost"] == {"agent": 1}
+    assert net["agents_lost_by_robot"] == {"r0": 1}
     # The ticks not all in time are named (the first LATE_TICKS_KEPT), in order.
     late = net["realtime_ticks"] - net["realtime_ticks_all_in_time"]
     named = net["realtime_late_ticks"]

@@ -51,6 +51,14 @@ def test_a_mistyped_option_is_named_under_its_command(
     assert capsys.readouterr().err == (
         "pursuit sim: unrecognized arguments: --zzzz (see pursuit sim --help)\n"
     )
+    # a required option mistyped: argparse misses the required one first
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["agent", "--robt", "r0"])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == (
+        "pursuit agent: the following arguments are required: --robot; --robt: did you mean "
+        "--robot? (see pursuit agent --help)\n"
+    )
 
 
 def test_an_interrupt_while_starting_is_one_line(
@@ -140,6 +148,13 @@ def test_the_end_of_a_run_has_no_python_reprs() -> None:
     for repr_mark in ("{", "}", "[", "]", "None", "'"):
         assert repr_mark not in text, text
     assert "rejected stale 78" in text and "p50 -" in text
+    assert "agents lost none;" in text
+    lost = summary()
+    many = {f"r{k}": 1 for k in range(9)}
+    lost["network"].update(agents_lost={"agent": 9, "agents": 1}, agents_lost_by_robot=many)
+    assert "agents lost agent 9, agents 1 (robots r0, r1, r2, r3, r4, r5 and 3 more);" in (
+        "\n".join(run_report(lost))
+    )
     assert "not captured; 1200 ticks, 12.00 s simulated in 1.50 s wall" in text
 
 

@@ -5,7 +5,7 @@ resets guidance."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from itertools import pairwise
 from pathlib import Path
 
@@ -23,6 +23,7 @@ from services.convert import (
     robot_specs,
 )
 from services.guidance import Decision, Perception, Pursuer, RobotSpec
+from services.guidance.batch import BatchDecision
 from services.sim.command import simulate
 from sim_world.scenario import load_scenario
 from sim_world.world import World
@@ -59,6 +60,12 @@ class FakeIO:
             assert whole.detour == decision.detour or decision.mode != "avoidance"
         self.answers.append((spec.id, tick, decision))
         self.last_tick[spec.id] = tick
+
+    def answer_rows(
+        self, answered: Sequence[tuple[RobotSpec, int, float, int]], out: BatchDecision
+    ) -> None:
+        for spec, tick, stamp, i in answered:
+            self.answer(spec, tick, stamp, out.brief(i), full=out.deferred(i))
 
 
 class QuickIO(FakeIO):

@@ -6,14 +6,19 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import time
+from contextlib import ExitStack
+
+import numpy as np
+import pytest
 
 from pursuit_msgs import keys
 from pursuit_msgs.codec import decode
 from pursuit_msgs.models import CommandBatch
-from services.agent.core import AgentIO, Rejections
+from services.agent.core import AgentIO, Rejections, UnusableDecisionError
 from services.agent.host import GATHER_S, AgentHostIO, gather
-from services.guidance import Decision, RobotSpec
+from services.guidance import BatchPursuer, Decision, GuidanceParams, RobotSpec
 from services.runtime.mailbox import BoundedFifo, LatestByKey, Received
 from services.runtime.zenoh_config import ZenohOptions, build_config, open_session
 
@@ -151,3 +156,76 @@ def test_a_hosts_statuses_come_every_period_for_each_robot_spread_over_its_ticks
         assert all(0 < b - a <= 5 for a, b in itertools.pairwise(mine)), (rid, mine)
         assert ticks - 1 - mine[-1] < 5, (rid, mine)
     assert dict(log.counts) == {}
+
+
+def test_a_batch_steps_rows_answered_at_once_put_what_each_answered_alone_puts(
+    endpoint: str,
+) -> None:
+    """`answer_rows` (a host's batch path) puts the same commands and statuses as `answer` of
+    each row's brief decision with its full one deferred; a row that is not finite answers
+    none of them."""
+    rng = np.random.default_rng(7)
+    n = 12
+    specs = [RobotSpec(id=f"r{i}", law="dpgl", alpha=0.1 * (i % 3)) for i in range(n)]
+    poses = np.column_stack([rng.uniform(-6, 6, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
+    obstacles = np.column_stack([rng.uniform(-6, 6, (8, 2)), rng.uniform(0.3, 1.5, 8)])
+    others = np.column_stack([poses[:, :2], np.full(n, 0.3)])
+    batch = BatchPursuer(specs, GuidanceParams(sensing_range=6.0))
+    steps = []
+    for t in range(12):  # the robots jostled: modes and detour sides change
+        moved = poses + rng.normal(0.0, 0.4, poses.shape)
+        goals = np.tile([20.0, 3.0], (n, 1))
+        steps.append(batch.step(0.02 * t, moved, goals, obstacles, others, np.arange(n)))
+    rows = [3, 0, 11, 7, 5]  # a round's robots, in the order it answers them
+    briefs = [[(d.mode, d.detour) for d in map(out.brief, rows)] for out in steps]
+    flips = sum(
+        a[0] == b[0] == "avoidance" and a[1] != b[1]
+        for before, after in itertools.pairwise(briefs)
+        for a, b in zip(before, after, strict=True)
+    )
+    assert flips > 0  # a side changed within avoidance: a status at once
+    heard: dict[str, BoundedFifo[tuple[str, bytes]]] = {
+        "rows": BoundedFifo(1000),
+        "each": BoundedFifo(1000),
+    }
+    config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
+    with open_session(config) as session, ExitStack() as stack:
+        ios = {}
+        for way in heard:
+            ios[way] = stack.enter_context(
+                AgentIO(session, way, specs, host="h0", status_period=0.06)
+            )
+            for key in (keys.host_cmd_key(way, "h0"), keys.all_status_keys(way)):
+                stack.enter_context(
+                    session.declare_subscriber(
+                        key,
+                        lambda s, q=heard[way]: q.push(
+                            (str(s.key_expr).split("/", 2)[2], s.payload.to_bytes())
+                        ),
+                    )
+                )
+        for t, out in enumerate(steps):
+            ios["rows"].answer_rows([(specs[i], t, 0.02 * t, i) for i in rows], out)
+            for i in rows:
+                ios["each"].answer(specs[i], t, 0.02 * t, out.brief(i), full=out.deferred(i))
+            for io in ios.values():
+                io.send_commands()
+                io.send_statuses()
+        got = {}
+        for way, fifo in heard.items():
+            deadline = time.monotonic() + 5.0
+            items: list[tuple[str, bytes]] = []
+            while len(items) < len(steps) + 5 * 4 and time.monotonic() < deadline:
+                items += fifo.drain(timeout=0.2)
+            items += fifo.drain(timeout=0.2)
+            got[way] = sorted(items)
+        assert got["rows"] == got["each"]
+        assert sum(1 for key, _ in got["rows"] if key.endswith("/cmd")) == len(steps)
+        assert sum(1 for key, _ in got["rows"] if key.endswith("/status")) > len(rows)
+        # a non-finite row: nothing of the round is noted
+        bad = steps[-1]
+        bad.v[7] = math.nan
+        io = ios["rows"]
+        with pytest.raises(UnusableDecisionError, match="r7"):
+            io.answer_rows([(specs[i], 99, 2.0, i) for i in rows], bad)
+        assert all(io.last_tick[specs[i].id] == len(steps) - 1 for i in rows)

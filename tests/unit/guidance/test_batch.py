@@ -176,6 +176,9 @@ def test_decisions_of_many_rows_and_deferred_ones_equal_each_rows_decision() -> 
     assert sorted(again._done) == sorted(rows[:3])
     assert [f() for f in calls] == again.decisions(rows[:3])
     assert each[3].mode == "inactive" and each[3].blocked == ()
+    # the brief one: the same but for the blocked sectors and point A
+    for i, whole in zip(rows, each, strict=True):
+        assert out.brief(i) == whole._replace(waypoint=None, blocked=())
     assert {d.mode for d in out.decisions(range(n))} >= {"pursuit", "avoidance", "inactive"}
     with pytest.raises(IndexError):
         out.decisions([n])
