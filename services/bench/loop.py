@@ -13,7 +13,12 @@ Baselines, measured first, all over tcp/127.0.0.1:
 - the transport alone, for the ten-agent and the dense-100 points: as many echo processes as
   the point has agent processes, each sent the point's messages and answering with one of its
   answers' size, doing no work (`services.bench.transport.fan_out`): the rounds/s and reply
-  latency that bound any design sending those messages between those processes.
+  latency that bound any design sending those messages between those processes, and the CPU
+  all those processes spend a round;
+- the work alone, for the dense-100 point: the world's and its hosts' work of the lockstep
+  run's ticks in one process, one after another, with no transport
+  (`services.bench.work.work_alone`), CPU a tick by part. With the transport alone's CPU it
+  gives the most ticks/s the machine's cores allow any such design.
 
 Points (a world and agent processes; `--seconds` of stepping each):
 - one agent, lockstep: ticks/s against 1 / the round trip p50;
@@ -58,6 +63,7 @@ from pursuit_msgs.errors import DecodeError
 from pursuit_msgs.models import Event
 from services.bench.process_stats import cpu_seconds, peak_rss_mb, pss_mb
 from services.bench.transport import FanOut, fan_out, round_trip
+from services.bench.work import WorkAlone, work_alone
 from services.runtime.children import Child, Children, pursuit_argv
 from services.runtime.latency import latency_figures
 from services.runtime.mailbox import LatestSlot
@@ -510,6 +516,26 @@ def _transport_line(
     )
 
 
+def _work_line(work: WorkAlone, fan: FanOut, headless: float) -> str:
+    """The work alone (`work_alone`) by part, and the ceiling it and the transport alone put
+    on the lockstep ticks/s: all cores busy with nothing but their CPU."""
+    cores = os.cpu_count() or 1
+
+    def parts(values: dict[str, float]) -> str:
+        return ", ".join(f"{k} {1e3 * v:.2f}" for k, v in values.items())
+
+    floor = work.thread_s + fan.cpu_per_round_s
+    ceiling = cores / floor
+    return (
+        f"    the work alone: the world and its hosts' work of the same {work.ticks} ticks in "
+        f"one process, no transport, CPU a tick (ms): world {1e3 * sum(work.world_s.values()):.2f} "
+        f"({parts(work.world_s)}), hosts {1e3 * sum(work.hosts_s.values()):.2f} "
+        f"({parts(work.hosts_s)}); {1e3 * work.thread_s:.2f} ms in all\n"
+        f"    work alone + transport alone: {1e3 * floor:.2f} ms of CPU a tick over {cores} "
+        f"cores: at most {ceiling:.0f} ticks/s = {100 * ceiling / headless:.1f} % of headless"
+    )
+
+
 def _costs_line(result: LoopResult) -> str:
     world = result.net["cost_us_per_robot_tick"]
     parts = ", ".join(f"{k} {v:.2f}" for k, v in world.items())
@@ -613,7 +639,10 @@ def run_bench(options: LoopBenchOptions) -> int:
                 f"at most {cores / cpu_all:.0f} ticks/s = {100 * cores / cpu_all / headless:.1f} % "
                 f"of headless; 15 % needs {1e3 * cores / (0.15 * headless):.2f} ms a tick"
             )
-            _out(_transport_line(fan_out_of(dense100, 100 // HOSTS, seconds), rtt, headless))
+            fan = fan_out_of(dense100, 100 // HOSTS, seconds)
+            _out(_transport_line(fan, rtt, headless))
+            alone = work_alone(dense100, 100 // HOSTS, int(lock.world["ticks"]))
+            _out(_work_line(alone, fan[0], headless))
             rt = loop_run(LoopSetup(dense100, "realtime", seconds, 100 // HOSTS), work)
             _out(_realtime_line(f"100 dense robots in {HOSTS} hosts", rt) + " (target 99.9 %)")
             _out(_usage_line(rt, 50.0, 1 / 50.0))

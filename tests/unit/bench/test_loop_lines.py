@@ -3,6 +3,9 @@ from the summaries the world and `pursuit agents --summary` write."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from services.agent.host import HostCosts
@@ -68,3 +71,40 @@ def test_pss_is_read_for_a_live_process_and_none_once_it_is_gone() -> None:
     child = subprocess.Popen([sys.executable, "-c", "pass"])
     child.wait()
     assert pss_mb(child.pid) is None
+
+
+def test_the_work_alone_runs_a_world_and_its_hosts_in_one_process() -> None:
+    """`work_alone`: the hosts' answers drive the world (the robots move), every part costs
+    something, and the ceiling line shares the work and the transport among the cores."""
+    from services.bench.transport import FanOut
+    from services.bench.work import HOST_PARTS, WORLD_PARTS, work_alone
+
+    scenario = Path(__file__).resolve().parents[2] / "data" / "dense-small.yaml"
+    work = work_alone(scenario, 10, 40)
+    assert work.ticks == 40
+    assert set(work.world_s) == set(WORLD_PARTS) and set(work.hosts_s) == set(HOST_PARTS)
+    assert all(v > 0 for v in (*work.world_s.values(), *work.hosts_s.values())), work
+    assert work.process_s >= work.thread_s * 0.9
+    fan = FanOut(1000.0, {}, {}, 0, cpu_per_round_s=1e-3 - work.thread_s)
+    line = loop._work_line(work, fan, headless=1000.0)
+    cores = loop.os.cpu_count() or 1
+    assert f"1.00 ms of CPU a tick over {cores} cores: at most {cores * 1000} ticks/s" in line
+
+
+def test_the_work_alone_steps_the_world_with_the_hosts_commands(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from services.bench.work import work_alone
+    from sim_world.world import World
+
+    scenario = Path(__file__).resolve().parents[2] / "data" / "dense-small.yaml"
+    speeds: list[float] = []
+    original = World.step
+
+    def step(self: World, v: np.ndarray, w: np.ndarray) -> object:
+        speeds.append(float(np.abs(v).sum()))  # 0 if the gate took no command
+        return original(self, v, w)
+
+    monkeypatch.setattr(World, "step", step)
+    work_alone(scenario, 10, 5)
+    assert len(speeds) == 5 and all(s > 0 for s in speeds), speeds
