@@ -309,11 +309,11 @@ def loop_run(setup: LoopSetup, workdir: Path) -> LoopResult:
                     window.append(_sample(everyone))
                 elif len(window) == 1 and age >= setup.seconds - 0.3:
                     window.append(_sample(everyone))
-                    for c in everyone:
-                        if (mb := peak_rss_mb(c.pid)) is not None:
-                            usage.peak_mb[c.name] = mb
-                        if (mb := pss_mb(c.pid)) is not None:
-                            usage.pss_mb[c.name] = mb
+                    _memory_of([world], usage)
+            # The agents' memory once the world is done: reading a process's PSS walks its
+            # page tables (about 1 ms of CPU each), which for 100 agent processes made the
+            # last ticks of a real-time run late.
+            _memory_of(agents, usage)
             children.stop(agents)
         finally:
             watch.close()
@@ -326,6 +326,15 @@ def loop_run(setup: LoopSetup, workdir: Path) -> LoopResult:
         usage.machine_busy = (m1[0] - m0[0]) / max(1e-9, m1[1] - m0[1])
     hosts = [json.loads(p.read_text()) for p in host_summaries if p.exists()]
     return LoopResult(json.loads(summary.read_text()), hosts, usage)
+
+
+def _memory_of(processes: list[Any], usage: Usage) -> None:
+    """Note the peak resident memory and the PSS of each of `processes` that is alive."""
+    for c in processes:
+        if (mb := peak_rss_mb(c.pid)) is not None:
+            usage.peak_mb[c.name] = mb
+        if (mb := pss_mb(c.pid)) is not None:
+            usage.pss_mb[c.name] = mb
 
 
 # -- scenarios --------------------------------------------------------------------------------
