@@ -58,7 +58,7 @@ class OneLineParser(argparse.ArgumentParser):
         return super().parse_known_args(args, namespace)
 
     def error(self, message: str) -> NoReturn:
-        if "did you mean" not in message:
+        if message.startswith("the following arguments are required"):
             message += suggestion(self, self._given, named=True)
         self.exit(EXIT_USAGE, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
@@ -106,7 +106,9 @@ def suggestion(
         if arg == "--":
             break
         name = arg.partition("=")[0]
-        if arg.startswith("-") and name not in options:
+        # argparse takes an option's unambiguous start (`--rob` for --robot) as the option
+        taken = any(o.startswith(name) for o in options if o.startswith("--"))
+        if arg.startswith("-") and name not in options and not taken:
             close = difflib.get_close_matches(name, options, n=1, cutoff=0.6)
             if close:
                 return f"; {name + ': ' if named else ''}did you mean {close[0]}?"

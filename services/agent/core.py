@@ -601,15 +601,17 @@ class AgentIO(ClosedOnExit):
         is due (its full one, by `send_statuses`); UnusableDecisionError, and none of the rows
         answered, if any row is not finite."""
         t0, c0 = time.perf_counter(), time.thread_time()
-        rows = [a[3] for a in answered]
-        numbers = (out.v, out.w, out.range, out.los, out.los_rate, out.theta_star)
-        finite = np.isfinite(np.stack([a[rows] for a in numbers])).all(axis=0)
+        with self._epoch_lock:
+            epoch = self._world_epoch  # the run these rows' observations came in
+        rows = [row for *_, row in answered]
+        columns = (out.v, out.w, out.range, out.los, out.los_rate, out.theta_star)
+        finite = np.isfinite(np.stack([column[rows] for column in columns])).all(axis=0)
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])
             raise UnusableDecisionError(answered[bad][0].id, out.brief(rows[bad]))
         v, w = out.v[rows].tolist(), out.w[rows].tolist()
         modes, sides = out.mode_code[rows].tolist(), out.detour_code[rows].tolist()
-        ids = [a[0].id for a in answered]
+        ids = [spec.id for spec, *_ in answered]
         for (spec, tick, stamp, i), rid, vi, wi, code, side in zip(
             answered, ids, v, w, modes, sides, strict=True
         ):
@@ -619,7 +621,7 @@ class AgentIO(ClosedOnExit):
             if self._status_due(rid, stamp, mode, detour):
                 self._due.append((spec, tick, stamp, out.brief(i), out.deferred(i)))
         with self._epoch_lock:
-            self._epoch_of_answer.update(dict.fromkeys(ids, self._world_epoch))
+            self._epoch_of_answer.update(dict.fromkeys(ids, epoch))
         self.encode_s += time.perf_counter() - t0
         self.encode_cpu_s += time.thread_time() - c0
 

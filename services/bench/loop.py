@@ -529,6 +529,8 @@ def _work_line(work: WorkAlone, fan: FanOut, headless: float) -> str:
     """The work alone (`work_alone`) by part, and the ceiling it and the transport alone put
     on the lockstep ticks/s: all cores busy with nothing but their CPU."""
     cores = os.cpu_count() or 1
+    if not fan.last.get("n"):
+        return "    the work alone: no ceiling (the transport alone completed no round)"
 
     def parts(values: dict[str, float]) -> str:
         return ", ".join(f"{k} {1e3 * v:.2f}" for k, v in values.items())

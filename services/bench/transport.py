@@ -114,7 +114,8 @@ class FanOut:
     lost: int
     """rounds that timed out without every reply"""
     cpu_per_round_s: float
-    """CPU s of every process (the echoes and the sender, with its zenoh threads) a round"""
+    """CPU s of every process (the echoes and the sender, with its zenoh threads) a round put,
+    complete or lost"""
 
 
 def fan_out(
@@ -190,7 +191,7 @@ def fan_out(
         latency_figures(replies),
         latency_figures(lasts),
         lost,
-        cpu / max(1, rounds),
+        cpu / max(1, number),
     )
 
 

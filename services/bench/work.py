@@ -46,7 +46,7 @@ def work_alone(scenario: Path, per_host: int, ticks: int) -> WorkAlone:
     `loop_run` groups them), world and hosts in this process."""
     import zenoh
 
-    from services.agent.core import Rejections
+    from services.agent.core import STATUS_PERIOD, Rejections
     from services.agent.host import AgentHostIO, HostDecider
     from services.convert import TickPayloads, guidance_params, obstacle_json, robot_specs
     from services.runtime.mailbox import LatestByKey
@@ -71,7 +71,7 @@ def work_alone(scenario: Path, per_host: int, ticks: int) -> WorkAlone:
     with zenoh.open(build_config(ZenohOptions(mode="peer"))) as session:
         name = "bench-work"
         ios = [
-            AgentHostIO(session, name, [specs[i] for i in rows], host, LatestByKey(), 0.1)
+            AgentHostIO(session, name, [specs[i] for i in rows], host, LatestByKey(), STATUS_PERIOD)
             for host, rows in zip(hosts, groups, strict=True)
         ]
         deciders = [HostDecider([specs[i] for i in rows], params, batch=True) for rows in groups]
@@ -84,12 +84,14 @@ def work_alone(scenario: Path, per_host: int, ticks: int) -> WorkAlone:
             for _ in range(ticks):
                 c0 = clock()
                 payloads = TickPayloads(world, world.observed_goals(), obstacles)
-                messages = [payloads.host_observations(rows)[0] for rows in groups]
+                messages = [payloads.host_observations(rows) for rows in groups]
                 payloads.state()
                 world_s["encode"] += clock() - c0
-                for io, decider, message in zip(ios, deciders, messages, strict=True):
+                for io, decider, parts in zip(ios, deciders, messages, strict=True):
                     c0 = clock()
-                    rows = io.accept_host(Received("", message, 0.0), log)
+                    rows = [
+                        r for part in parts for r in io.accept_host(Received("", part, 0.0), log)
+                    ]
                     c1 = clock()
                     decider.decide_rows(rows, io, log)
                     io.send_commands()

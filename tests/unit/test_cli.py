@@ -59,6 +59,15 @@ def test_a_mistyped_option_is_named_under_its_command(
         "pursuit agent: the following arguments are required: --robot; --robt: did you mean "
         "--robot? (see pursuit agent --help)\n"
     )
+    # an option's start is the option (argparse's abbreviations): no hint for it
+    for argv in (
+        ["agent", "--rob", "r0", "--status-period", "abc"],
+        ["agent", "--rob", "r0", "--status-perio"],
+        ["agent", "--rob", "r0", "--zzzz"],
+    ):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+        assert "did you mean" not in capsys.readouterr().err, argv
 
 
 def test_an_interrupt_while_starting_is_one_line(

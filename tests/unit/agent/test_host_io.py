@@ -108,9 +108,13 @@ def test_a_round_gathers_the_messages_of_a_tick_and_keeps_each_robots_newest(
         # A robot in two messages: the later one's observation.
         slots.push("02", message(5, "r0", "r1"))
         slots.push("03", message(6, "r0"))
+        t1 = time.monotonic()
         got, waited = gather(slots, io, log, 3)
+        took = time.monotonic() - t1
         assert {r: row.message.tick for r, row in got.items()} == {"r0": 6, "r1": 5}
-        assert GATHER_S * 0.9 <= waited < 1.0  # r2's did not come: the round waited for it
+        # r2's did not come: the round waited for it, to its deadline (GATHER_S after the
+        # round began; the wait is that less the time taking the first messages)
+        assert GATHER_S <= took < 1.0 and 0.0 < waited <= took
         assert time.monotonic() - t0 < 1.0
     assert dict(log.counts) == {}
 
@@ -195,15 +199,15 @@ def test_a_batch_steps_rows_answered_at_once_put_what_each_answered_alone_puts(
             ios[way] = stack.enter_context(
                 AgentIO(session, way, specs, host="h0", status_period=0.06)
             )
-            for key in (keys.host_cmd_key(way, "h0"), keys.all_status_keys(way)):
-                stack.enter_context(
-                    session.declare_subscriber(
-                        key,
-                        lambda s, q=heard[way]: q.push(
-                            (str(s.key_expr).split("/", 2)[2], s.payload.to_bytes())
-                        ),
-                    )
+            # one subscriber for both keys, so that the mark put last comes last
+            stack.enter_context(
+                session.declare_subscriber(
+                    f"{keys.PREFIX}/{way}/**",
+                    lambda s, q=heard[way]: q.push(
+                        (str(s.key_expr).split("/", 2)[2], s.payload.to_bytes())
+                    ),
                 )
+            )
         for t, out in enumerate(steps):
             ios["rows"].answer_rows([(specs[i], t, 0.02 * t, i) for i in rows], out)
             for i in rows:
@@ -213,11 +217,12 @@ def test_a_batch_steps_rows_answered_at_once_put_what_each_answered_alone_puts(
                 io.send_statuses()
         got = {}
         for way, fifo in heard.items():
-            deadline = time.monotonic() + 5.0
+            session.put(f"{keys.PREFIX}/{way}/end", b"")
+            deadline = time.monotonic() + 10.0
             items: list[tuple[str, bytes]] = []
-            while len(items) < len(steps) + 5 * 4 and time.monotonic() < deadline:
+            while ("end", b"") not in items and time.monotonic() < deadline:
                 items += fifo.drain(timeout=0.2)
-            items += fifo.drain(timeout=0.2)
+            assert items.pop() == ("end", b""), way
             got[way] = sorted(items)
         assert got["rows"] == got["each"]
         assert sum(1 for key, _ in got["rows"] if key.endswith("/cmd")) == len(steps)

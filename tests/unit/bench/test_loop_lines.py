@@ -74,9 +74,7 @@ def test_pss_is_read_for_a_live_process_and_none_once_it_is_gone() -> None:
 
 
 def test_the_work_alone_runs_a_world_and_its_hosts_in_one_process() -> None:
-    """`work_alone`: the hosts' answers drive the world (the robots move), every part costs
-    something, and the ceiling line shares the work and the transport among the cores."""
-    from services.bench.transport import FanOut
+    """`work_alone`: every part of the world and of the hosts costs something."""
     from services.bench.work import HOST_PARTS, WORLD_PARTS, work_alone
 
     scenario = Path(__file__).resolve().parents[2] / "data" / "dense-small.yaml"
@@ -84,11 +82,26 @@ def test_the_work_alone_runs_a_world_and_its_hosts_in_one_process() -> None:
     assert work.ticks == 40
     assert set(work.world_s) == set(WORLD_PARTS) and set(work.hosts_s) == set(HOST_PARTS)
     assert all(v > 0 for v in (*work.world_s.values(), *work.hosts_s.values())), work
-    assert work.process_s >= work.thread_s * 0.9
-    fan = FanOut(1000.0, {}, {}, 0, cpu_per_round_s=1e-3 - work.thread_s)
-    line = loop._work_line(work, fan, headless=1000.0)
-    cores = loop.os.cpu_count() or 1
-    assert f"1.00 ms of CPU a tick over {cores} cores: at most {cores * 1000} ticks/s" in line
+
+
+def test_the_work_line_shares_the_work_and_the_transport_among_the_cores(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from services.bench.transport import FanOut
+    from services.bench.work import WorkAlone
+
+    monkeypatch.setattr(loop.os, "cpu_count", lambda: 2)
+    world = {"encode": 0.2e-3, "intake": 0.1e-3, "physics": 0.1e-3}
+    hosts = {"decode": 0.1e-3, "guidance": 0.1e-3, "encode": 0.2e-3}
+    work = WorkAlone(100, world, hosts, process_s=1e-3)
+    fan = FanOut(1000.0, {"n": 10}, {"n": 10}, 0, cpu_per_round_s=0.2e-3)
+    line = loop._work_line(work, fan, headless=10000.0)
+    assert "world 0.40 (encode 0.20, intake 0.10, physics 0.10), hosts 0.40" in line
+    assert "0.80 ms in all" in line
+    # 1 ms of CPU a tick over 2 cores: 2000 ticks/s at most
+    assert "1.00 ms of CPU a tick over 2 cores: at most 2000 ticks/s = 20.0 % of headless" in line
+    none = FanOut(0.0, {}, {}, 5, cpu_per_round_s=0.0)
+    assert "no ceiling" in loop._work_line(work, none, headless=10000.0)
 
 
 def test_the_work_alone_steps_the_world_with_the_hosts_commands(
