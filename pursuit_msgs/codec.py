@@ -56,6 +56,7 @@ MODEL_BY_KIND: dict[str, type[BaseModel]] = {
     "map": Map,
     "state": WorldState,
     "events": Event,
+    "notices": Event,
     "obs": Observation,
     "cmd": VelocityCommand,
     "status": AgentStatus,

@@ -37,6 +37,16 @@ def events_key(world: str = DEFAULT_WORLD) -> str:
     return f"{_base(world)}/events"
 
 
+NOTICE_KINDS = frozenset(("end", "agent_refused"))
+"""The Event kinds an agent acts on: the world puts them on `notices_key` too."""
+
+
+def notices_key(world: str = DEFAULT_WORLD) -> str:
+    """The events of `NOTICE_KINDS`, again: agents hear this key, not every event (a capture
+    or a robot stopping would wake every agent process)."""
+    return f"{_base(world)}/notices"
+
+
 def obs_key(world: str, robot_id: str) -> str:
     return f"{_base(world)}/robot/{check_chunk(robot_id, 'robot id')}/obs"
 
@@ -165,11 +175,12 @@ def alive_parts(key: str) -> AliveToken | None:
 
 
 def topic_kind(key: str) -> str | None:
-    """The message kind a key carries: 'map', 'state', 'events', 'scene', 'obs', 'cmd',
-    'status', 'host_obs', 'host_cmd' (an agent host's batches), or None for a key outside
-    docs/INTERFACES.md §1."""
+    """The message kind a key carries: 'map', 'state', 'events', 'notices', 'scene', 'obs',
+    'cmd', 'status', 'host_obs', 'host_cmd' (an agent host's batches), or None for a key
+    outside docs/INTERFACES.md §1."""
     parts = str(key).split("/")
-    if len(parts) == 3 and parts[0] == PREFIX and parts[2] in ("map", "state", "events", "scene"):
+    kinds = ("map", "state", "events", "notices", "scene")
+    if len(parts) == 3 and parts[0] == PREFIX and parts[2] in kinds:
         return parts[2]
     if len(parts) != 5 or parts[0] != PREFIX:
         return None
@@ -187,6 +198,10 @@ def status_of_every_world() -> str:
 
 def events_of_every_world() -> str:
     return f"{PREFIX}/*/events"
+
+
+def notices_of_every_world() -> str:
+    return f"{PREFIX}/*/notices"
 
 
 def chunks_except(ids: Iterable[str], excluded: Iterable[str]) -> list[str]:

@@ -384,7 +384,7 @@ class AgentIO(ClosedOnExit):
         )
         enter(
             session.declare_subscriber(
-                keys.events_key(world), self._on_event, allowed_origin=zenoh.Locality.REMOTE
+                keys.notices_key(world), self._on_event, allowed_origin=zenoh.Locality.REMOTE
             )
         )
         if host is not None:

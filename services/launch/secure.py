@@ -5,11 +5,12 @@ Every process logs in to the router with its own user name and a random password
 access control (`access_control`, default deny) then lets each user do exactly what its role
 needs, on the keys of docs/INTERFACES.md §1:
 
-- `world`: puts the map, the state, the events, every robot's obs and every agent host's
+- `world`: puts the map, the state, the events and notices, every robot's obs and every agent host's
   HostObservation, answers map queries, holds its token; hears every robot's cmd, every agent
   host's CommandBatch and every liveliness token.
 - `agent-{id}` (a single agent): puts its robot's cmd and status and holds its claim; hears
-  its robot's obs, the map, the events and the world's token; queries the map.
+  its robot's obs, the map, the notices (the events it acts on) and the world's token;
+  queries the map.
 - `agents-{n}` (an agent host): the same with its host keys: puts `host/{n}/cmd` and its
   robots' status, holds `alive/agents/{n}` and its robots' claims with itself as the holder
   (`alive/agent/{robot}/{n}`), so that the world routes only its own robots to it; hears
@@ -98,10 +99,12 @@ def _rule(rid: str, flow: str, messages: list[str], exprs: list[str]) -> Rule:
 def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
     """(flow, messages, key expressions) that principal `p` is allowed."""
     map_key, state, events = keys.map_key(world), keys.state_key(world), keys.events_key(world)
+    notices = keys.notices_key(world)
     world_token = keys.all_world_tokens(world)
     alive = keys.alive_tree(world)
     if p.role == "world":
-        mine = [map_key, state, events, keys.all_obs_keys(world), keys.all_host_obs_keys(world)]
+        mine = [map_key, state, events, notices]
+        mine += [keys.all_obs_keys(world), keys.all_host_obs_keys(world)]
         cmds = [keys.all_cmd_keys(world), keys.all_host_cmd_keys(world)]
         return [
             ("ingress", ["put", "declare_subscriber"], [*mine, *cmds]),
@@ -127,11 +130,11 @@ def _grants(world: str, p: Principal) -> list[tuple[str, list[str], list[str]]]:
         statuses = [keys.status_key(world, r) for r in p.robots]
         if p.host is None:
             out_keys = [keys.cmd_key(world, r) for r in p.robots] + statuses
-            in_keys = [keys.obs_key(world, r) for r in p.robots] + [map_key, events]
+            in_keys = [keys.obs_key(world, r) for r in p.robots] + [map_key, notices]
             tokens = [keys.all_agent_tokens(world, r) for r in p.robots]
         else:
             out_keys = [keys.host_cmd_key(world, p.host), *statuses]
-            in_keys = [keys.host_obs_key(world, p.host), map_key, events]
+            in_keys = [keys.host_obs_key(world, p.host), map_key, notices]
             tokens = [keys.agent_token_key(world, r, p.host) for r in p.robots]
             tokens.append(keys.alive_key(world, "agents", p.host))
         return [

@@ -96,6 +96,7 @@ def size_filters() -> list[dict[str, object]]:
     sized = [
         ("status", keys.status_of_every_world(), MAX_BYTES[AgentStatus]),
         ("events", keys.events_of_every_world(), MAX_BYTES[Event]),
+        ("notices", keys.notices_of_every_world(), MAX_BYTES[Event]),
     ]
     return [
         {

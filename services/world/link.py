@@ -116,6 +116,11 @@ class WorldLink(ClosedOnExit):
                 keys.events_key(world), encoding=ENCODING, congestion_control=block
             )
         )
+        self._notices = enter(
+            session.declare_publisher(
+                keys.notices_key(world), encoding=ENCODING, congestion_control=block
+            )
+        )
         self._map = enter(
             session.declare_publisher(
                 keys.map_key(world), encoding=ENCODING, congestion_control=block
@@ -236,8 +241,12 @@ class WorldLink(ClosedOnExit):
     def put_state(self, payload: bytes) -> None:
         self._state.put(payload)
 
-    def put_event(self, payload: bytes) -> None:
+    def put_event(self, payload: bytes, *, notice: bool = False) -> None:
+        """An Event on the events key; a `notice` (`keys.NOTICE_KINDS`) on the notices key
+        too, after it."""
         self._events.put(payload)
+        if notice:
+            self._notices.put(payload)
 
     def close(self) -> None:
         for host in list(self._hosts):

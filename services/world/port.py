@@ -109,4 +109,5 @@ class WorldPort(Protocol):
 
     def put_state(self, payload: bytes) -> None: ...
 
-    def put_event(self, payload: bytes) -> None: ...
+    def put_event(self, payload: bytes, *, notice: bool = False) -> None:
+        """An Event; a `notice` (`keys.NOTICE_KINDS`) is put on the notices key too."""

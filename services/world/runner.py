@@ -278,7 +278,7 @@ class WorldRunner:
             robot_id=robot_id,
             detail=detail,
         )
-        self.link.put_event(encode(message))
+        self.link.put_event(encode(message), notice=kind in keys.NOTICE_KINDS)
 
     def notices(self, notices: list[Notice]) -> None:
         for notice in notices:

@@ -46,6 +46,8 @@ class FakePort:
         self.obs: Counter[int] = Counter()
         self.states: list[int] = []
         self.events: list[Event] = []
+        self.notices: list[Event] = []
+        """the events also put on the notices key"""
         self.maps = 0
         self._answers: dict[str, tuple[int, bytes]] = {}
         self._hostile, self._hostile_at = hostile, hostile_at
@@ -95,8 +97,10 @@ class FakePort:
     def put_state(self, payload: bytes) -> None:
         self.states.append(decode(WorldState, payload).tick)
 
-    def put_event(self, payload: bytes) -> None:
+    def put_event(self, payload: bytes, *, notice: bool = False) -> None:
         self.events.append(decode(Event, payload))
+        if notice:
+            self.notices.append(decode(Event, payload))
 
 
 def runner_for(world: World, port: WorldPort, timeout: float = 5.0) -> WorldRunner:

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from pursuit_msgs import keys
-from pursuit_msgs.codec import decode
-from pursuit_msgs.models import CommandBatch
+from pursuit_msgs.codec import decode, encode
+from pursuit_msgs.models import CommandBatch, Event
 from services.agent.core import AgentIO, Rejections, UnusableDecisionError
 from services.agent.host import GATHER_S, AgentHostIO, gather
 from services.guidance import BatchPursuer, Decision, GuidanceParams, RobotSpec
@@ -234,3 +234,39 @@ def test_a_batch_steps_rows_answered_at_once_put_what_each_answered_alone_puts(
         with pytest.raises(UnusableDecisionError, match="r7"):
             io.answer_rows([(specs[i], 99, 2.0, i) for i in rows], bad)
         assert all(io.last_tick[specs[i].id] == len(steps) - 1 for i in rows)
+
+
+def test_an_agent_hears_the_notices_not_every_event(endpoint: str) -> None:
+    """A capture or a robot stopping is put on the events key only: it does not wake an agent
+    process. The events an agent acts on (a run's end, a refusal) come on the notices key."""
+    specs = [RobotSpec(id="r0", law="vpgl")]
+    log = Rejections("test", quiet=True)
+    woken: list[float] = []
+    config = build_config(ZenohOptions(mode="peer", listen=(endpoint,)))
+    world_side = build_config(ZenohOptions(mode="peer", connect=(endpoint,)))
+    with (
+        open_session(config) as session,
+        AgentIO(session, W, specs, host=None, wake=lambda: woken.append(time.monotonic())) as io,
+        open_session(world_side) as world,
+    ):
+
+        def event(kind: str) -> bytes:
+            return encode(Event(tick=1, stamp=0.01, kind=kind, robot_id="r0", detail="d"))
+
+        token = world.liveliness().declare_token(keys.alive_key(W, "world", "run1"))
+        deadline = time.monotonic() + 5.0
+        while io.run_id is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert io.run_id == "run1"
+        for kind in ("captured", "robot_stopped", "end"):
+            world.put(keys.events_key(W), event(kind))
+        time.sleep(0.5)
+        io.housekeeping(log)
+        assert woken == [] and not io.finished
+        world.put(keys.notices_key(W), event("end"))
+        deadline = time.monotonic() + 5.0
+        while not woken and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert woken, "the end on the notices key did not wake the agent"
+        io.housekeeping(log)
+        token.undeclare()
