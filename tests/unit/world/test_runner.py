@@ -61,9 +61,10 @@ def test_lockstep_over_a_fake_port_is_the_headless_run_of_a_dense_swarm() -> Non
     assert all(v > 0 for v in costs.values())
     assert port.maps >= 1
     # the events an agent acts on go on the notices key too, and no other
+    runner.event("agent_refused", "s00", "a second agent refused")
     runner.event("end", None, "over")
-    assert {"command_rejected", "end"} <= {e.kind for e in port.events}
-    assert [e.kind for e in port.notices] == ["end"]
+    assert {"command_rejected", "agent_refused", "end"} <= {e.kind for e in port.events}
+    assert [e.kind for e in port.notices] == ["agent_refused", "end"]
 
 
 def test_an_agent_that_goes_silent_stops_its_robot_after_the_timeout() -> None:
