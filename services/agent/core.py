@@ -605,11 +605,12 @@ class AgentIO(ClosedOnExit):
             epoch = self._world_epoch  # the run these rows' observations came in
         rows = [row for *_, row in answered]
         columns = (out.v, out.w, out.range, out.los, out.los_rate, out.theta_star)
-        finite = np.isfinite(np.stack([column[rows] for column in columns])).all(axis=0)
+        numbers = np.stack([column[rows] for column in columns])
+        finite = np.isfinite(numbers).all(axis=0)
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])
             raise UnusableDecisionError(answered[bad][0].id, out.brief(rows[bad]))
-        v, w = out.v[rows].tolist(), out.w[rows].tolist()
+        v, w = numbers[0].tolist(), numbers[1].tolist()
         modes, sides = out.mode_code[rows].tolist(), out.detour_code[rows].tolist()
         ids = [spec.id for spec, *_ in answered]
         for (spec, tick, stamp, i), rid, vi, wi, code, side in zip(

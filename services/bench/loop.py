@@ -541,7 +541,8 @@ def _work_line(work: WorkAlone, fan: FanOut, headless: float) -> str:
         f"    the work alone: the world and its hosts' work of the same {work.ticks} ticks in "
         f"one process, no transport, CPU a tick (ms): world {1e3 * sum(work.world_s.values()):.2f} "
         f"({parts(work.world_s)}), hosts {1e3 * sum(work.hosts_s.values()):.2f} "
-        f"({parts(work.hosts_s)}); {1e3 * work.thread_s:.2f} ms in all\n"
+        f"({parts(work.hosts_s)}); {1e3 * work.thread_s:.2f} ms in all (the process, zenoh's "
+        f"threads too: {1e3 * work.process_s:.2f} ms)\n"
         f"    work alone + transport alone: {1e3 * floor:.2f} ms of CPU a tick over {cores} "
         f"cores: at most {ceiling:.0f} ticks/s = {100 * ceiling / headless:.1f} % of headless"
     )

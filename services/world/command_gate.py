@@ -307,8 +307,7 @@ class CommandGate:
         of a robot with a `live` agent counts as taken at `now` (one whose agent has gone
         keeps its age). While the world waited for the last agents to answer, the
         first ones' answers grew old: past the command timeout, every such robot would be
-        stopped at the first step and resumed at the next (two events each, which every agent
-        process hears)."""
+        stopped at the first step and resumed at the next (two events each)."""
         for rid, latest in zip(self.robot_ids, self._latest, strict=True):
             if latest is not None and latest.tick == tick and rid in live:
                 latest.wall = now

@@ -97,7 +97,7 @@ def test_the_work_line_shares_the_work_and_the_transport_among_the_cores(
     fan = FanOut(1000.0, {"n": 10}, {"n": 10}, 0, cpu_per_round_s=0.2e-3)
     line = loop._work_line(work, fan, headless=10000.0)
     assert "world 0.40 (encode 0.20, intake 0.10, physics 0.10), hosts 0.40" in line
-    assert "0.80 ms in all" in line
+    assert "0.80 ms in all (the process, zenoh's threads too: 1.00 ms)" in line
     # 1 ms of CPU a tick over 2 cores: 2000 ticks/s at most
     assert "1.00 ms of CPU a tick over 2 cores: at most 2000 ticks/s = 20.0 % of headless" in line
     none = FanOut(0.0, {}, {}, 5, cpu_per_round_s=0.0)
